@@ -105,7 +105,10 @@ std::vector<Knobs> TrainingPlan(const KnobSpace& space, int core_points, int fre
 Result<PerformanceModel> PerformanceModel::Fit(std::span<const TrainingSample> samples,
                                                const KnobSpace& space) {
   const bool f_knob = HasFreq(space);
-  const int cols = f_knob ? 4 : 3;
+  // A part with 2 cores and no frequency knob offers only 2 core counts: the contention term
+  // a3 c then goes (t = a0 + a2 / c), which is all 2 points can pin down.
+  const bool c_term = f_knob || space.max_cores >= 3;
+  const int cols = f_knob ? 4 : (c_term ? 3 : 2);
   PARVIS_RETURN_IF_ERROR(CheckSamples(samples, space, cols, "PerformanceModel::Fit"));
   Eigen::MatrixXd x(samples.size(), cols);
   Eigen::VectorXd y(samples.size());
@@ -114,8 +117,10 @@ Result<PerformanceModel> PerformanceModel::Fit(std::span<const TrainingSample> s
     if (f_knob) {
       const double f = Ghz(samples[i].knobs);
       x.row(i) << 1.0, 1.0 / f, 1.0 / (f * c), c;
-    } else {
+    } else if (c_term) {
       x.row(i) << 1.0, 1.0 / c, c;
+    } else {
+      x.row(i) << 1.0, 1.0 / c;
     }
     y(i) = samples[i].latency_ms;
   }
@@ -126,7 +131,7 @@ Result<PerformanceModel> PerformanceModel::Fit(std::span<const TrainingSample> s
   if (f_knob) {
     m.a_ = {(*theta)(0), (*theta)(1), (*theta)(2), (*theta)(3)};
   } else {
-    m.a_ = {(*theta)(0), 0.0, (*theta)(1), (*theta)(2)};
+    m.a_ = {(*theta)(0), 0.0, (*theta)(1), c_term ? (*theta)(2) : 0.0};
   }
   return m;
 }
@@ -146,7 +151,13 @@ double PerformanceModel::Fps(const Knobs& k) const {
 Result<PowerModel> PowerModel::Fit(std::span<const TrainingSample> samples,
                                    const KnobSpace& space) {
   const bool f_knob = HasFreq(space);
-  const int cols = f_knob ? 3 : 2;
+  // Unknown voltages (cpufreq does not give them; VoltAt says 1) or one voltage for every
+  // sample make the b1 v column a copy of b0's: the model is then i = b0 + b2 v f c.
+  const bool v_term =
+      f_knob && std::any_of(samples.begin(), samples.end(), [&](const TrainingSample& t) {
+        return t.volt != samples.front().volt;
+      });
+  const int cols = f_knob ? (v_term ? 3 : 2) : 2;
   PARVIS_RETURN_IF_ERROR(CheckSamples(samples, space, cols, "PowerModel::Fit"));
   Eigen::MatrixXd x(samples.size(), cols);
   Eigen::VectorXd y(samples.size());
@@ -160,8 +171,10 @@ Result<PowerModel> PowerModel::Fit(std::span<const TrainingSample> samples,
     const double v = f_knob ? s.volt : 1.0;
     if (!(v > 0)) return InvalidArgumentError("PowerModel::Fit: volt must be > 0");
     const double c = s.knobs.cores;
-    if (f_knob) {
+    if (v_term) {
       x.row(i) << 1.0, v, v * Ghz(s.knobs) * c;
+    } else if (f_knob) {
+      x.row(i) << 1.0, v * Ghz(s.knobs) * c;
     } else {
       x.row(i) << 1.0, c;
     }
@@ -171,8 +184,10 @@ Result<PowerModel> PowerModel::Fit(std::span<const TrainingSample> samples,
   if (!theta.ok()) return theta.status();
   PowerModel m;
   m.has_freq_ = f_knob;
-  if (f_knob) {
+  if (v_term) {
     m.b_ = {(*theta)(0), (*theta)(1), (*theta)(2)};
+  } else if (f_knob) {
+    m.b_ = {(*theta)(0), 0.0, (*theta)(1)};
   } else {
     m.b_ = {(*theta)(0), 0.0, (*theta)(1)};
   }

@@ -104,6 +104,37 @@ TEST(RtmModels, WithoutFrequencyKnobTheFrequencyTermsCollapse) {
   EXPECT_NEAR(power->PowerW({.cores = 7}, 1.0), 26.0, 1e-9);
 }
 
+TEST(RtmModels, TwoCoresWithoutFrequencyKnobDropTheContentionTerm) {
+  KnobSpace s;
+  s.max_cores = 2;
+  std::vector<TrainingSample> samples;
+  for (const Knobs& k : TrainingPlan(s)) samples.push_back({k, 1.0, 20.0 + 60.0 / k.cores, 5.0 + 2.0 * k.cores});
+  ASSERT_EQ(samples.size(), 2u);
+  auto perf = PerformanceModel::Fit(samples, s);
+  ASSERT_TRUE(perf.ok()) << perf.status().ToString();
+  EXPECT_NEAR(perf->LatencyMs({1, 0}), 80.0, 1e-9);
+  EXPECT_NEAR(perf->LatencyMs({2, 0}), 50.0, 1e-9);
+  EXPECT_EQ(perf->coefficients()[3], 0.0);
+  auto power = PowerModel::Fit(samples, s);
+  ASSERT_TRUE(power.ok());
+  EXPECT_NEAR(power->PowerW({2, 0}, 1.0), 9.0, 1e-9);
+}
+
+TEST(RtmModels, UnknownVoltagesFitCurrentWithoutTheVoltageTerm) {
+  // cpufreq gives frequencies but no voltages: VoltAt is 1 everywhere, so i = b0 + b2 f c.
+  KnobSpace s;
+  s.max_cores = 8;
+  s.freq_khz = {800000, 1600000, 2400000, 3200000};
+  std::vector<TrainingSample> samples;
+  for (const Knobs& k : TrainingPlan(s)) {
+    samples.push_back({k, VoltAt(s, k.freq_khz), TrueLatencyMs(k), 3.0 + 0.5 * k.freq_khz / 1e6 * k.cores});
+  }
+  auto power = PowerModel::Fit(samples, s);
+  ASSERT_TRUE(power.ok()) << power.status().ToString();
+  EXPECT_NEAR(power->PowerW({5, 2400000}, 1.0), 3.0 + 0.5 * 2.4 * 5, 1e-9);
+  EXPECT_EQ(power->coefficients()[1], 0.0);
+}
+
 TEST(RtmModels, BadSamples) {
   const KnobSpace s = PhiLikeSpace();
   auto samples = Samples(s, TrainingPlan(s));

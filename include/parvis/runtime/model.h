@@ -39,7 +39,7 @@ PARVIS_API std::vector<Knobs> TrainingPlan(const KnobSpace& space, int core_poin
 PARVIS_API double VoltAt(const KnobSpace& space, int freq_khz);
 
 // Latency t = a0 + a1 / f + a2 / (f c) + a3 c (f in GHz, t in ms). Without a frequency knob the
-// f terms collapse: t = a0 + a2 / c + a3 c.
+// f terms collapse: t = a0 + a2 / c + a3 c; with, in addition, only 2 cores: t = a0 + a2 / c.
 class PARVIS_API PerformanceModel {
  public:
   // Relative least squares over the samples (each residual divided by its measured latency).
@@ -57,7 +57,8 @@ class PARVIS_API PerformanceModel {
 };
 
 // Current i = b0 + b1 v + b2 v f c, power P = v i (the sensor's power is turned into current
-// by i = P / v). Without a frequency knob (v, f fixed): i = b0 + b2 c.
+// by i = P / v). Without a frequency knob (v, f fixed): i = b0 + b2 c. With unknown voltages
+// (v = 1 everywhere, as from cpufreq) or one voltage for all samples: i = b0 + b2 v f c.
 class PARVIS_API PowerModel {
  public:
   // Relative least squares of the current (each residual divided by its measured current).
