@@ -274,11 +274,12 @@ TEST(CliRun, FakeCpufreqAndHwmonAreUsedAndRestored) {
   // Restored on exit.
   EXPECT_EQ(ReadWholeFile((policy / "scaling_governor").string()).substr(0, 8), "ondemand");
   EXPECT_EQ(ReadWholeFile((policy / "scaling_min_freq").string()).substr(0, 6), "800000");
-  // A cap needs the power model, which needs voltages that cpufreq does not give.
-  r = RunParvis("run stereo-cvf --input " + scene + " --target-fps 40 --power-cap 50 "
-                "--sysfs-root " + sys.string());
-  EXPECT_EQ(r.rc, 2);
-  EXPECT_NE(r.err.find("voltage"), std::string::npos) << r.err;
+  // A cap needs the power model: cpufreq gives no voltages, so it is fitted without its
+  // voltage term (i = b0 + b2 f c) and the cap is accepted.
+  r = RunParvis("run stereo-cvf --input " + scene + " --loop --frames 8 --target-fps 40 "
+                "--power-cap 50 --json --sysfs-root " + sys.string());
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["mean_power_w"].is_number());
   // With the sensor but no frequency knob the power model is fitted and the cap accepted.
   const fs::path sensor_only = dir.path() / "sensor-only";
   fs::create_directories(sensor_only / "class/hwmon/hwmon0");
@@ -361,13 +362,16 @@ TEST(CliRun, PoliciesChooseSensibleThreadCounts) {
   const auto high = run("--frames 6 --target-fps 100000");
   ASSERT_TRUE(low.is_object() && high.is_object());
   EXPECT_LE(low["mean_threads"].get<double>(), high["mean_threads"].get<double>());
-  if (!low["notes"].empty()) {
-    EXPECT_EQ(low["workers"], 3);  // fewer than 3 CPUs, no frequency knob: widened
-  }
-  // An explicit --threads the manager cannot learn with is refused, not exceeded.
-  auto r = RunParvis("run stereo-cvf --input " + scene + " --target-fps 4 --threads 2" + sys);
+  // Two CPUs and no frequency knob: the manager fits t = a0 + a2/c from the 2 core counts, so
+  // it needs no extra worker and an explicit --threads 2 is accepted.
+  EXPECT_EQ(low["workers"], high["workers"]);
+  EXPECT_GE(low["workers"].get<int>(), 2);
+  auto r = RunParvis("run stereo-cvf --input " + scene + " --loop --frames 4 --target-fps 4 --threads 2 --json" + sys);
+  EXPECT_EQ(r.rc, 0) << r.err;
+  // One thread cannot give the manager two core counts: refused, not exceeded.
+  r = RunParvis("run stereo-cvf --input " + scene + " --target-fps 4 --threads 1" + sys);
   EXPECT_EQ(r.rc, 2);
-  EXPECT_NE(r.err.find("needs 3 core counts"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("needs 2 core counts"), std::string::npos) << r.err;
 }
 
 TEST(CliDemo, WritesEveryOutputIntoItsFolder) {

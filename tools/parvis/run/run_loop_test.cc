@@ -88,17 +88,20 @@ TEST(RunPolicy, NamesRoundTrip) {
 }
 
 TEST(ManagerCoresNeeded, WidensOnlyWhereThePlanCannotBeFitted) {
-  EXPECT_EQ(*ManagerCoresNeeded(2, {}), 3);  // t = a0 + a2/c + a3 c: 3 core counts
-  EXPECT_EQ(*ManagerCoresNeeded(1, {}), 3);
+  // Without a frequency knob: 2 core counts fit t = a0 + a2/c (the contention term goes), one
+  // cannot fit anything, so a 1-CPU machine gets a second, oversubscribing worker.
+  EXPECT_EQ(*ManagerCoresNeeded(2, {}), 2);
+  EXPECT_EQ(*ManagerCoresNeeded(1, {}), 2);
   EXPECT_EQ(*ManagerCoresNeeded(8, {}), 8);
   EXPECT_EQ(*ManagerCoresNeeded(2, {800000, 1600000, 2400000}), 2);  // 6 points, 4 coefficients
   EXPECT_FALSE(ManagerCoresNeeded(0, {}).ok());
   EXPECT_FALSE(ManagerCoresNeeded(-2, {}).ok());
 }
 
-TEST(ManagerCanFitPower, NotWithFrequenciesButNoVoltages) {
+TEST(ManagerCanFitPower, AlsoWithFrequenciesButNoVoltages) {
   EXPECT_TRUE(ManagerCanFitPower({.max_cores = 4}));
-  EXPECT_FALSE(ManagerCanFitPower({.max_cores = 4, .freq_khz = {800000, 1600000, 2400000}}));
+  // cpufreq gives no voltages: the model drops its b1 v term (i = b0 + b2 f c) and still fits.
+  EXPECT_TRUE(ManagerCanFitPower({.max_cores = 4, .freq_khz = {800000, 1600000, 2400000}}));
   EXPECT_TRUE(ManagerCanFitPower(
       {.max_cores = 4, .freq_khz = {800000, 1600000, 2400000}, .volt = {0.8, 0.95, 1.1}}));
 }
