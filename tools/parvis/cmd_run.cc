@@ -231,7 +231,7 @@ int RunMain(const RunArgs& a, Json* summary_out) {
     if (*needed > cpus) {
       workers = *needed;
       notes.push_back("the manager's latency model needs " + std::to_string(workers) +
-                      " core counts without a frequency knob; this machine has " +
+                      " core counts; this machine has " +
                       std::to_string(cpus) + " CPUs, so the executor has " +
                       std::to_string(workers) + " workers (" + std::to_string(workers - cpus) +
                       " oversubscribing; measured like any other point)");
@@ -239,8 +239,8 @@ int RunMain(const RunArgs& a, Json* summary_out) {
   }
   if (*policy == RunPolicy::kRtm && machine.sensor &&
       !ManagerCanFitPower({.max_cores = workers, .freq_khz = freq_khz})) {
-    notes.push_back("cpufreq gives no voltage per frequency level, so the manager's power model "
-                    "cannot be fitted: it learns latency only and minimises cores x frequency; "
+    notes.push_back("the manager's power model cannot be fitted from this machine's training "
+                    "plan: it learns latency only and minimises cores x frequency; "
                     "power and energy are still measured and reported");
   }
   auto executor = MakeExecutor(workers);

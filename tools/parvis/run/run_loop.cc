@@ -186,9 +186,9 @@ Status CheckConfig(const RunConfig& c, const rtm::KnobSpace& space, bool has_sen
                                   "machine has none, so the cap could not be enforced");
     }
     if (!ManagerCanFitPower(space)) {
-      return InvalidArgumentError("--power-cap needs the manager's power model, which needs the "
-                                  "supply voltage of every frequency level; cpufreq does not "
-                                  "give them, so the cap could not be enforced");
+      return InvalidArgumentError("--power-cap needs the manager's power model, which cannot be "
+                                  "fitted from this machine's training plan, so the cap could "
+                                  "not be enforced");
     }
   }
   if (c.fixed_freq_khz != 0) {

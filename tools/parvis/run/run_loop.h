@@ -134,17 +134,15 @@ struct RunReport {
 Result<RunReport> RunStream(PipelineWorkload& workload, FrameReader& reader,
                             const RunConfig& config);
 
-// The manager's latency model has 3 coefficients without a frequency knob and 4 with one, so
-// its training plan needs that many distinct operating points. The smallest core count >=
-// `cores` whose plan over `freq_khz` can be fitted (a 2-CPU machine without cpufreq has only
-// 2 points: it needs 3 cores, the third oversubscribing the CPUs). InvalidArgument for cores < 1.
+// The smallest core count >= `cores` whose training plan over `freq_khz` the manager's latency
+// model can be fitted from (it drops the terms a small plan cannot pin down, so only a 1-CPU
+// machine without cpufreq needs a second, oversubscribing worker). InvalidArgument for cores < 1.
 Result<int> ManagerCoresNeeded(int cores, const std::vector<int>& freq_khz);
 
-// Whether the manager's power model (current i = b0 + b1 v + b2 v f c) can be fitted from its
-// training plan over `space`. Not with a frequency knob but no voltages (KnobSpace::volt empty,
-// as from cpufreq, which exposes none): v = 1 makes b0 and b1 the same column. There the
-// manager is given the latency only and minimises its dynamic-power proxy c f; the trace and
-// the summary still report the measured power and energy.
+// Whether the manager's power model can be fitted from its training plan over `space` (with
+// cpufreq's unknown voltages it drops its b1 v term and still can). Where it cannot, the manager
+// is given the latency only and minimises its dynamic-power proxy c f; the trace and the
+// summary still report the measured power and energy.
 bool ManagerCanFitPower(const rtm::KnobSpace& space);
 
 // The trace as CSV (header + one line per frame); the same text RunStream writes.
