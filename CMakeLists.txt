@@ -78,6 +78,15 @@ parvis_module(features
 set_source_files_properties(src/features/harris.cc src/features/harris_ref.cc
                             PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
+parvis_module(geometry
+  SOURCES src/geometry/homography.cc src/geometry/homography_ref.cc
+          src/geometry/homography_solver.cc src/geometry/registration.cc
+  DEPS parvis::core parvis::features
+  PRIVATE_DEPS hwy::hwy Eigen3::Eigen)
+# The SIMD scoring and the reference scoring must round identically (no FMA contraction).
+set_source_files_properties(src/geometry/homography.cc src/geometry/homography_ref.cc
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+
 # Built-in simulated platforms, embedded into the runtime library.
 set(PARVIS_PLATFORM_HEADER ${PROJECT_BINARY_DIR}/generated/parvis_platform_xeon_phi.h)
 add_custom_command(OUTPUT ${PARVIS_PLATFORM_HEADER}
@@ -106,7 +115,7 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/colormap.cc
             tools/parvis/plot.cc tools/parvis/run/frame_source.cc tools/parvis/run/target.cc
             tools/parvis/run/run_loop.cc tools/parvis/harris_pipeline.cc
-            tools/parvis/ssd_pipeline.cc)
+            tools/parvis/ssd_pipeline.cc tools/parvis/homography_pipeline.cc)
 target_include_directories(parvis_cli_run PUBLIC ${PROJECT_SOURCE_DIR}/tools/parvis)
 target_link_libraries(parvis_cli_run PUBLIC parvis::parvis nlohmann_json::nlohmann_json
                       PRIVATE parvis_warnings)
@@ -115,7 +124,7 @@ add_executable(parvis_cli tools/parvis/main.cc tools/parvis/cli_common.cc
                tools/parvis/cmd_eval.cc tools/parvis/stereo_methods.cc
                tools/parvis/cmd_stereo.cc tools/parvis/cmd_rtm.cc
                tools/parvis/cmd_rtm_platform.cc tools/parvis/cmd_run.cc tools/parvis/cmd_demo.cc
-               tools/parvis/cmd_harris.cc)
+               tools/parvis/cmd_harris.cc tools/parvis/cmd_homography.cc)
 target_compile_definitions(parvis_cli PRIVATE PARVIS_VERSION="${PROJECT_VERSION}"
                            PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(parvis_cli PROPERTIES OUTPUT_NAME parvis)
@@ -163,6 +172,9 @@ if(PARVIS_BUILD_TESTS)
             src/stereo/ssd_test.cc
     DEPS parvis::stereo)
   parvis_test(features_tests SOURCES src/features/harris_test.cc DEPS parvis::features hwy::hwy)
+  parvis_test(geometry_tests
+    SOURCES src/geometry/homography_test.cc src/geometry/registration_test.cc
+    DEPS parvis::geometry hwy::hwy)
   parvis_test(runtime_tests
     SOURCES src/runtime/cpufreq_test.cc src/runtime/power_sensor_test.cc
             src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc
@@ -171,6 +183,8 @@ if(PARVIS_BUILD_TESTS)
   add_dependencies(cli_tests parvis_cli)
   parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_harris_tests parvis_cli)
+  parvis_test(cli_homography_tests SOURCES tests/cli_homography_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  add_dependencies(cli_homography_tests parvis_cli)
   parvis_test(cli_run_tests SOURCES tests/cli_run_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_run_tests parvis_cli)
   parvis_test(run_unit_tests
@@ -205,4 +219,5 @@ if(PARVIS_BUILD_BENCHMARKS)
   parvis_bench(bench_stereo_cvf bench/stereo_cvf_bench.cc)
   parvis_bench(bench_stereo_ssd bench/stereo_ssd_bench.cc)
   parvis_bench(bench_harris bench/harris_bench.cc)
+  parvis_bench(bench_homography bench/homography_bench.cc)
 endif()

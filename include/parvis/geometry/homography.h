@@ -1,0 +1,110 @@
+// P-RANSAC homography estimation ("RANSAC", ../shared/papers/001, Table 5): hypotheses are
+// generated and verified in stages of M (default 192) in parallel, instead of one at a time.
+// Contract, termination formula, tolerances and figures: docs/homography.md.
+//
+//   parvis::PointCorrespondences m;                       // structure of arrays
+//   m.Add(x1, y1, x2, y2);                                // ... once per correspondence
+//   parvis::HomographyEstimate est;
+//   PARVIS_RETURN_IF_ERROR(parvis::EstimateHomography(m, {.threshold_px = 3}, executor, est));
+//   if (est.found) Use(est.H);                            // else: no consensus, H is all zero
+//
+// Contract:
+//  - H (row-major) maps image-1 pixels to image 2, 0-based pixel coordinates:
+//    (x2, y2) ~ H (x1, y1, 1).
+//  - A correspondence i is an inlier of H when its forward transfer error
+//    (x2 - u / w)^2 + (y2 - v / w)^2 < threshold_px^2, with (u, v, w) = H (x1, y1, 1),
+//    evaluated in single precision with the operations in a fixed order (docs/homography.md),
+//    so the SIMD scoring and ref:: agree bit for bit.
+//  - Hypothesis k (0-based over all stages) draws its minimal sample of 4 from a random stream
+//    seeded by (seed, k) only, so the result is identical for any worker count and SIMD target.
+//  - Model selection: most inliers; ties go to the lower hypothesis index.
+//  - After each stage: stages_needed = ceil(log(1 - confidence) / log(1 - w^4) / M), w = best
+//    inliers / n; it stops when stages >= stages_needed or stages == max_stages.
+//  - Then a least-squares (normalised DLT) refit on the inliers, re-scoring, and optionally a
+//    Gauss-Newton refinement of the transfer error (refine). found is false (H all zero,
+//    inliers 0) when the best model has fewer than min_inliers inliers or the refit is
+//    degenerate: never a garbage matrix.
+//  - H is scaled so that H[8] = 1 (or the Frobenius norm is 1 when |H[8]| is tiny).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "parvis/core/executor.h"
+#include "parvis/core/export.h"
+#include "parvis/core/status.h"
+#include "parvis/features/repeatability.h"  // parvis::Homography (row-major 3x3)
+
+namespace parvis {
+
+// Correspondences (x1[i], y1[i]) in image 1 <-> (x2[i], y2[i]) in image 2, pixels, as a
+// structure of arrays (the four vectors have the same length).
+struct PointCorrespondences {
+  std::vector<float> x1, y1, x2, y2;
+  size_t size() const { return x1.size(); }
+  void Add(float ax, float ay, float bx, float by) {
+    x1.push_back(ax), y1.push_back(ay), x2.push_back(bx), y2.push_back(by);
+  }
+};
+
+struct RansacOptions {
+  double threshold_px = 3.0;   // inlier transfer-error threshold, pixels, in (0, 1e4]
+  double confidence = 0.995;   // probability of drawing one all-inlier sample, in (0, 1)
+  int stage_hypotheses = 192;  // M: hypotheses generated and verified per stage, [1, 65536]
+  int max_stages = 100;        // cap on the number of stages, [1, 100000]
+  uint64_t seed = 0;           // random stream of hypothesis k is a function of (seed, k)
+  int min_inliers = 8;         // fewer inliers = no consensus (found = false), >= 5
+  bool refine = true;          // Gauss-Newton refinement after the least-squares refit
+};
+
+struct HomographyEstimate {
+  bool found = false;             // false: no consensus; H is all zero, inliers 0
+  Homography H{};                 // image 1 -> image 2 (see the contract)
+  int inliers = 0;                // inliers of the final H
+  int stages = 0;                 // stages run
+  int64_t hypotheses = 0;         // hypotheses generated (stages * M)
+  int64_t degenerate = 0;         // hypotheses left without a model (every draw degenerate)
+  int ransac_inliers = 0;         // inliers of the best hypothesis, before the refit
+  double generation_ms = 0;       // sampling + degeneracy checks + minimal solves, wall clock
+  double verification_ms = 0;     // scoring of the hypotheses, wall clock
+  double refinement_ms = 0;       // refit, refinement and the final scoring
+  std::vector<uint8_t> inlier_mask;  // 1 per correspondence of the final H (empty if !found)
+};
+
+// The checks EstimateHomography makes (InvalidArgument naming the parameter, the rule and the
+// value): options in range; at least 4 correspondences; equal array lengths; every coordinate
+// finite; the points of neither image all identical.
+PARVIS_API Status CheckHomographyInput(const PointCorrespondences& matches,
+                                       const RansacOptions& options);
+
+// Fast path: stages of M hypotheses, generation and verification each parallel over fixed
+// chunks of hypotheses with the executor; scoring in SIMD (Highway) over a padded copy of the
+// points. `estimate` is replaced. Identical to ref::EstimateHomography for any worker count and
+// SIMD target (the time fields aside). Not thread-safe for concurrent calls on one Executor.
+PARVIS_API Status EstimateHomography(const PointCorrespondences& matches,
+                                     const RansacOptions& options, Executor& executor,
+                                     HomographyEstimate& estimate);
+
+// Least-squares normalised DLT (Hartley) on the correspondences with mask[i] != 0 (mask empty:
+// all), at least 4 of them. InvalidArgument on bad input; InvalidArgument "degenerate" when the
+// points do not determine a homography.
+PARVIS_API Result<Homography> FitHomography(const PointCorrespondences& matches,
+                                            const std::vector<uint8_t>& mask = {});
+
+// Mean distance, pixels, between the four corners (0,0), (w-1,0), (w-1,h-1), (0,h-1) of a
+// width x height image 1 mapped by `estimate` and by `truth`. InvalidArgument for sizes < 1;
+// +inf when a corner maps to infinity under either matrix.
+PARVIS_API Result<double> MeanCornerErrorPx(const Homography& estimate, const Homography& truth,
+                                            int width, int height);
+
+namespace ref {
+// Plain scalar reference: the same stages, samples, solver and termination, serial, with
+// scalar scoring. Written from the contract above.
+PARVIS_API Status EstimateHomography(const PointCorrespondences& matches,
+                                     const RansacOptions& options, HomographyEstimate& estimate);
+// Inliers of H (the contract's test, scalar); mask (if not null) gets 1 per inlier.
+PARVIS_API int CountInliers(const PointCorrespondences& matches, const Homography& H,
+                            double threshold_px, std::vector<uint8_t>* mask = nullptr);
+}  // namespace ref
+
+}  // namespace parvis

@@ -1,0 +1,55 @@
+// Highway body of the P-RANSAC scoring, compiled once per SIMD target (homography.cc): the
+// forward transfer error of every correspondence under one model, compared with threshold^2.
+// The operations are exactly those of ref::CountInliers in the same order (Mul and Add, never
+// MulAdd: an FMA would round differently), so the counts agree bit for bit on every target.
+
+#if defined(PARVIS_GEOMETRY_HOMOGRAPHY_INL_H_) == defined(HWY_TARGET_TOGGLE)
+#ifdef PARVIS_GEOMETRY_HOMOGRAPHY_INL_H_
+#undef PARVIS_GEOMETRY_HOMOGRAPHY_INL_H_
+#else
+#define PARVIS_GEOMETRY_HOMOGRAPHY_INL_H_
+#endif
+
+#include <cstddef>
+#include <cstdint>
+#include <hwy/highway.h>
+
+HWY_BEFORE_NAMESPACE();
+namespace parvis::homography_internal::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+// x1..y2: padded_n floats each, padded_n a multiple of 64 (>= any vector length), aligned;
+// padding lanes hold NaN and never count. h: the float model, row-major. mask (may be null):
+// 1 per inlier, padded_n bytes.
+int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2,
+               const float* y2, size_t padded_n, float threshold2, uint8_t* mask) {
+  const hn::ScalableTag<float> d;
+  const size_t N = hn::Lanes(d);
+  const auto h0 = hn::Set(d, h[0]), h1 = hn::Set(d, h[1]), h2 = hn::Set(d, h[2]);
+  const auto h3 = hn::Set(d, h[3]), h4 = hn::Set(d, h[4]), h5 = hn::Set(d, h[5]);
+  const auto h6 = hn::Set(d, h[6]), h7 = hn::Set(d, h[7]), h8 = hn::Set(d, h[8]);
+  const auto t2 = hn::Set(d, threshold2);
+  size_t count = 0;
+  HWY_ALIGN float lanes[hn::MaxLanes(d)];
+  for (size_t i = 0; i < padded_n; i += N) {
+    const auto x = hn::Load(d, x1 + i), y = hn::Load(d, y1 + i);
+    const auto u = hn::Add(hn::Add(hn::Mul(h0, x), hn::Mul(h1, y)), h2);
+    const auto v = hn::Add(hn::Add(hn::Mul(h3, x), hn::Mul(h4, y)), h5);
+    const auto w = hn::Add(hn::Add(hn::Mul(h6, x), hn::Mul(h7, y)), h8);
+    const auto ex = hn::Sub(hn::Div(u, w), hn::Load(d, x2 + i));
+    const auto ey = hn::Sub(hn::Div(v, w), hn::Load(d, y2 + i));
+    const auto e2 = hn::Add(hn::Mul(ex, ex), hn::Mul(ey, ey));
+    const auto in = hn::Lt(e2, t2);  // NaN (padding, w = 0) compares false
+    count += hn::CountTrue(d, in);
+    if (mask) {
+      hn::Store(hn::IfThenElseZero(in, hn::Set(d, 1.0f)), d, lanes);
+      for (size_t j = 0; j < N; ++j) mask[i + j] = lanes[j] != 0.0f;
+    }
+  }
+  return static_cast<int>(count);
+}
+
+}  // namespace parvis::homography_internal::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#endif  // PARVIS_GEOMETRY_HOMOGRAPHY_INL_H_ toggle

@@ -1,0 +1,138 @@
+// P-RANSAC fast path: argument checks, the staged generation/verification over fixed chunks of
+// hypotheses with the executor, SIMD scoring (homography-inl.h) over a NaN-padded, aligned copy
+// of the points, and the shared refit (homography_solver.cc).
+#include "parvis/geometry/homography.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "geometry/homography_internal.h"
+
+#include <hwy/aligned_allocator.h>
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "geometry/homography-inl.h"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#include "geometry/homography-inl.h"
+
+#if HWY_ONCE
+namespace parvis {
+namespace homography_internal {
+HWY_EXPORT(ScoreModel);
+}  // namespace homography_internal
+
+namespace {
+
+using namespace homography_internal;
+using Clock = std::chrono::steady_clock;
+
+// Hypotheses per executor task, for generation and verification alike. A 4-point solve is
+// ~1 us and scoring 1024 points ~0.5 us (AVX2), so 8 per task keeps the task counter out of
+// the profile while a 192-hypothesis stage still gives 24 tasks to balance over the workers.
+constexpr int kChunk = 8;
+// Padding of the SoA copy: a multiple of every Highway vector length (AVX-512: 16 floats).
+constexpr size_t kPad = 64;
+
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+struct Padded {
+  size_t n = 0, padded = 0;
+  hwy::AlignedFreeUniquePtr<float[]> x1, y1, x2, y2;
+
+  explicit Padded(const PointCorrespondences& m) : n(m.size()) {
+    padded = (n + kPad - 1) / kPad * kPad;
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    auto copy = [&](const std::vector<float>& v) {
+      auto p = hwy::AllocateAligned<float>(padded);
+      std::copy(v.begin(), v.end(), p.get());
+      std::fill(p.get() + n, p.get() + padded, nan);
+      return p;
+    };
+    x1 = copy(m.x1), y1 = copy(m.y1), x2 = copy(m.x2), y2 = copy(m.y2);
+  }
+
+  int Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
+            std::vector<uint8_t>& scratch) const {
+    const std::array<float, 9> h = ToFloatModel(H);
+    uint8_t* out = nullptr;
+    if (mask) {
+      scratch.resize(padded);
+      out = scratch.data();
+    }
+    const int c = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(),
+                                                   y2.get(), padded, threshold2, out);
+    if (mask) mask->assign(scratch.begin(), scratch.begin() + static_cast<ptrdiff_t>(n));
+    return c;
+  }
+};
+
+}  // namespace
+
+Status EstimateHomography(const PointCorrespondences& matches, const RansacOptions& o,
+                          Executor& executor, HomographyEstimate& est) {
+  PARVIS_RETURN_IF_ERROR(CheckHomographyInput(matches, o));
+  est = HomographyEstimate{};
+  const Padded pts(matches);
+  const int64_t n = static_cast<int64_t>(matches.size());
+  const float threshold2 = static_cast<float>(o.threshold_px * o.threshold_px);
+  const int M = o.stage_hypotheses;
+  const int64_t tasks = (M + kChunk - 1) / kChunk;
+  std::vector<Homography> models(M);
+  std::vector<uint8_t> valid(M);
+  std::vector<int> counts(M);
+
+  Homography best{};
+  int best_count = -1;
+  int stages_needed = o.max_stages;
+  while (est.stages < stages_needed) {
+    const int64_t k0 = est.hypotheses;
+    const auto t0 = Clock::now();
+    executor.ParallelFor(0, tasks, [&](int64_t t, int) {
+      const int end = std::min<int>(M, static_cast<int>(t + 1) * kChunk);
+      for (int j = static_cast<int>(t) * kChunk; j < end; ++j) {
+        std::array<int, 4> idx;
+        valid[j] = DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
+      }
+    });
+    const auto t1 = Clock::now();
+    executor.ParallelFor(0, tasks, [&](int64_t t, int) {
+      const int end = std::min<int>(M, static_cast<int>(t + 1) * kChunk);
+      std::vector<uint8_t> unused;
+      for (int j = static_cast<int>(t) * kChunk; j < end; ++j) {
+        counts[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, unused) : -1;
+      }
+    });
+    const auto t2 = Clock::now();
+    est.generation_ms += Ms(t0, t1);
+    est.verification_ms += Ms(t1, t2);
+    for (int j = 0; j < M; ++j) {  // ties: the lower hypothesis index wins
+      if (!valid[j]) ++est.degenerate;
+      if (counts[j] > best_count) best_count = counts[j], best = models[j];
+    }
+    est.hypotheses += M;
+    ++est.stages;
+    stages_needed = StagesNeeded(std::max(best_count, 0), n, o.confidence, M, o.max_stages);
+  }
+  est.ransac_inliers = std::max(best_count, 0);
+  const auto t3 = Clock::now();
+  if (best_count >= o.min_inliers) {
+    std::vector<uint8_t> scratch;
+    Finish(matches, o, best,
+           [&](const Homography& H, std::vector<uint8_t>* mask) {
+             return pts.Score(H, threshold2, mask, scratch);
+           },
+           est);
+  }
+  est.refinement_ms = Ms(t3, Clock::now());
+  return Status::Ok();
+}
+
+}  // namespace parvis
+#endif  // HWY_ONCE

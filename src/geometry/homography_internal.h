@@ -1,0 +1,69 @@
+// Pieces the fast path (homography.cc) and the reference (homography_ref.cc) share: the random
+// stream per hypothesis, the sample draw with its degeneracy checks, the 4-point solver, the
+// termination rule and the refit/refinement after the stages. Scoring is not shared: the fast
+// path scores in SIMD (homography-inl.h), ref:: with a plain loop.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "parvis/geometry/homography.h"
+
+namespace parvis::homography_internal {
+
+// splitmix64 (Steele, Lea, Flood, "Fast splittable pseudorandom number generators", 2014):
+// one 64-bit state, so seeding from (seed, hypothesis index) is a couple of multiplies.
+class SplitMix64 {
+ public:
+  explicit SplitMix64(uint64_t state) : s_(state) {}
+  uint64_t Next() {
+    uint64_t z = (s_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  // Uniform in [0, n), n < 2^32 (multiply-shift; bias < n / 2^32).
+  uint32_t Below(uint32_t n) { return static_cast<uint32_t>(((Next() >> 32) * n) >> 32); }
+
+ private:
+  uint64_t s_;
+};
+
+// The stream of hypothesis k: depends on (seed, k) only.
+SplitMix64 HypothesisStream(uint64_t seed, int64_t k);
+
+// Draws from hypothesis k's stream until 4 distinct indices pass the degeneracy checks (at
+// most kMaxDraws tries). False: every draw was degenerate.
+constexpr int kMaxDraws = 16;
+bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::array<int, 4>& idx);
+
+// Degenerate: a collinear (or repeated) triple in either image, or a triple whose orientation
+// differs between the images (a homography of a plane seen from its front side keeps it).
+bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx);
+
+// Normalised 4-point DLT (h33 = 1 in normalised coordinates, 8x8 Gaussian elimination with
+// partial pivoting). False when the system is singular or the result not finite.
+bool SolveMinimal(const PointCorrespondences& m, const std::array<int, 4>& idx, Homography& H);
+
+// H scaled to H[8] = 1 (Frobenius norm 1 when |H[8]| is tiny); false if not finite or zero.
+bool NormaliseH(Homography& H);
+
+// The single-precision coefficients the scoring uses.
+std::array<float, 9> ToFloatModel(const Homography& H);
+
+// ceil(log(1 - confidence) / log(1 - w^4) / M) clamped to [1, max_stages], w = inliers / n.
+int StagesNeeded(int64_t inliers, int64_t n, double confidence, int stage_hypotheses,
+                 int max_stages);
+
+// Scores H: inlier count, and the mask when mask != nullptr (resized to n).
+using ScoreFn = std::function<int(const Homography& H, std::vector<uint8_t>* mask)>;
+
+// After the stages: least-squares refit on the inliers of `best` (repeated while the inlier set
+// grows, at most 3 times), optional Gauss-Newton refinement, final scoring; fills H, found,
+// inliers, inlier_mask of `est`.
+void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homography& best,
+            const ScoreFn& score, HomographyEstimate& est);
+
+}  // namespace parvis::homography_internal

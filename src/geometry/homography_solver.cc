@@ -1,0 +1,438 @@
+// The shared, scalar parts of P-RANSAC (homography_internal.h) and the public helpers
+// CheckHomographyInput, FitHomography and MeanCornerErrorPx.
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "geometry/homography_internal.h"
+
+namespace parvis {
+namespace homography_internal {
+namespace {
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.17g", v);
+  return buf;
+}
+
+// Twice the signed area of the triangle (a, b, c).
+double Cross(double ax, double ay, double bx, double by, double cx, double cy) {
+  return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
+}
+
+// Similarity T (centroid to 0, mean distance to sqrt(2)) of n points, Hartley's normalisation:
+// it makes the DLT's normal equations well conditioned for pixel coordinates.
+struct Similarity {
+  double s = 1, tx = 0, ty = 0;  // x' = s x + tx
+};
+
+template <typename Get>
+bool Normaliser(int n, Get get, Similarity& t) {
+  double cx = 0, cy = 0;
+  for (int i = 0; i < n; ++i) {
+    auto [x, y] = get(i);
+    cx += x, cy += y;
+  }
+  cx /= n, cy /= n;
+  double d = 0;
+  for (int i = 0; i < n; ++i) {
+    auto [x, y] = get(i);
+    d += std::hypot(x - cx, y - cy);
+  }
+  d /= n;
+  if (!(d > 0) || !std::isfinite(d)) return false;
+  t.s = std::sqrt(2.0) / d;
+  t.tx = -t.s * cx, t.ty = -t.s * cy;
+  return true;
+}
+
+// H = T2^-1 Hn T1.
+Homography Denormalise(const Eigen::Matrix3d& hn, const Similarity& t1, const Similarity& t2) {
+  Eigen::Matrix3d T1, T2inv;
+  T1 << t1.s, 0, t1.tx, 0, t1.s, t1.ty, 0, 0, 1;
+  T2inv << 1 / t2.s, 0, -t2.tx / t2.s, 0, 1 / t2.s, -t2.ty / t2.s, 0, 0, 1;
+  const Eigen::Matrix3d h = T2inv * hn * T1;
+  Homography H;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) H[3 * r + c] = h(r, c);
+  return H;
+}
+
+// Sum of squared transfer errors over the mask, and the 8x8 Gauss-Newton system (h8 = 1).
+double TransferCost(const PointCorrespondences& m, const std::vector<uint8_t>& mask,
+                    const Homography& H, Eigen::Matrix<double, 8, 8>* JtJ,
+                    Eigen::Matrix<double, 8, 1>* Jtr) {
+  double cost = 0;
+  if (JtJ) JtJ->setZero(), Jtr->setZero();
+  for (size_t i = 0; i < m.size(); ++i) {
+    if (!mask[i]) continue;
+    const double x = m.x1[i], y = m.y1[i];
+    const double u = H[0] * x + H[1] * y + H[2];
+    const double v = H[3] * x + H[4] * y + H[5];
+    const double w = H[6] * x + H[7] * y + H[8];
+    const double iw = 1.0 / w;
+    const double px = u * iw, py = v * iw;
+    const double rx = px - m.x2[i], ry = py - m.y2[i];
+    cost += rx * rx + ry * ry;
+    if (JtJ) {
+      Eigen::Matrix<double, 8, 1> jx, jy;
+      jx << x * iw, y * iw, iw, 0, 0, 0, -x * px * iw, -y * px * iw;
+      jy << 0, 0, 0, x * iw, y * iw, iw, -x * py * iw, -y * py * iw;
+      *JtJ += jx * jx.transpose() + jy * jy.transpose();
+      *Jtr += jx * rx + jy * ry;
+    }
+  }
+  return cost;
+}
+
+// Levenberg-Marquardt on the forward transfer error of the masked points (parameters h0..h7,
+// h8 = 1). Keeps H when no step lowers the cost. 20 iterations: the refit starts within a
+// fraction of a pixel, and it converges in 3-5 on the synthetic benchmark.
+void Refine(const PointCorrespondences& m, const std::vector<uint8_t>& mask, Homography& H) {
+  if (!(std::abs(H[8]) > 1e-8)) return;
+  Homography h = H;
+  for (double& v : h) v /= H[8];
+  Eigen::Matrix<double, 8, 8> JtJ;
+  Eigen::Matrix<double, 8, 1> Jtr;
+  double cost = TransferCost(m, mask, h, &JtJ, &Jtr);
+  double lambda = 1e-3;
+  for (int it = 0; it < 20 && std::isfinite(cost); ++it) {
+    Eigen::Matrix<double, 8, 8> A = JtJ;
+    for (int d = 0; d < 8; ++d) A(d, d) *= 1 + lambda;
+    const Eigen::Matrix<double, 8, 1> step = A.ldlt().solve(-Jtr);
+    if (!step.allFinite()) break;
+    Homography trial = h;
+    for (int d = 0; d < 8; ++d) trial[d] += step[d];
+    Eigen::Matrix<double, 8, 8> JtJ2;
+    Eigen::Matrix<double, 8, 1> Jtr2;
+    const double c2 = TransferCost(m, mask, trial, &JtJ2, &Jtr2);
+    if (std::isfinite(c2) && c2 < cost) {
+      const bool converged = cost - c2 < 1e-12 * cost;
+      h = trial, cost = c2, JtJ = JtJ2, Jtr = Jtr2;
+      lambda = std::max(lambda * 0.1, 1e-12);
+      if (converged) break;
+    } else {
+      lambda *= 10;
+      if (lambda > 1e8) break;
+    }
+  }
+  H = h;
+}
+
+}  // namespace
+
+SplitMix64 HypothesisStream(uint64_t seed, int64_t k) {
+  SplitMix64 a(seed);
+  const uint64_t s = a.Next();
+  SplitMix64 b(s ^ (static_cast<uint64_t>(k) * 0xD1B54A32D192ED03ull));
+  b.Next();
+  return b;
+}
+
+bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx) {
+  // Triples (0,1,2), (0,1,3), (0,2,3), (1,2,3). A triple is "collinear" when the sine of the
+  // angle at its first vertex is below 1e-3 (0.06 degrees): the 4-point DLT is singular or
+  // close to it there.
+  constexpr int kTriples[4][3] = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
+  constexpr double kMinSine = 1e-3;
+  for (const auto& t : kTriples) {
+    double c[2];
+    for (int img = 0; img < 2; ++img) {
+      const std::vector<float>& X = img == 0 ? m.x1 : m.x2;
+      const std::vector<float>& Y = img == 0 ? m.y1 : m.y2;
+      const double ax = X[idx[t[0]]], ay = Y[idx[t[0]]];
+      const double bx = X[idx[t[1]]], by = Y[idx[t[1]]];
+      const double cx = X[idx[t[2]]], cy = Y[idx[t[2]]];
+      c[img] = Cross(ax, ay, bx, by, cx, cy);
+      const double lab = std::hypot(bx - ax, by - ay), lac = std::hypot(cx - ax, cy - ay);
+      if (!(std::abs(c[img]) > kMinSine * lab * lac)) return true;
+    }
+    if ((c[0] > 0) != (c[1] > 0)) return true;  // orientation not kept
+  }
+  return false;
+}
+
+bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::array<int, 4>& idx) {
+  SplitMix64 rng = HypothesisStream(seed, k);
+  const uint32_t n = static_cast<uint32_t>(m.size());
+  for (int draw = 0; draw < kMaxDraws; ++draw) {
+    for (int j = 0; j < 4; ++j) {
+      bool again = true;
+      while (again) {
+        idx[j] = static_cast<int>(rng.Below(n));
+        again = false;
+        for (int i = 0; i < j; ++i) again = again || idx[i] == idx[j];
+      }
+    }
+    if (!DegenerateSample(m, idx)) return true;
+  }
+  return false;
+}
+
+bool NormaliseH(Homography& H) {
+  double norm = 0;
+  for (double v : H) norm += v * v;
+  norm = std::sqrt(norm);
+  if (!(norm > 0) || !std::isfinite(norm)) return false;
+  const double d = std::abs(H[8]) > 1e-10 * norm ? H[8] : norm;
+  for (double& v : H) v /= d;
+  for (double v : H) {
+    if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
+bool SolveMinimal(const PointCorrespondences& m, const std::array<int, 4>& idx, Homography& H) {
+  Similarity t1, t2;
+  if (!Normaliser(4, [&](int i) { return std::pair<double, double>(m.x1[idx[i]], m.y1[idx[i]]); },
+                  t1) ||
+      !Normaliser(4, [&](int i) { return std::pair<double, double>(m.x2[idx[i]], m.y2[idx[i]]); },
+                  t2)) {
+    return false;
+  }
+  // Rows: [x y 1 0 0 0 -x u -y u] h = u, [0 0 0 x y 1 -x v -y v] h = v (h33 = 1).
+  double a[8][9];
+  for (int i = 0; i < 4; ++i) {
+    const double x = t1.s * m.x1[idx[i]] + t1.tx, y = t1.s * m.y1[idx[i]] + t1.ty;
+    const double u = t2.s * m.x2[idx[i]] + t2.tx, v = t2.s * m.y2[idx[i]] + t2.ty;
+    double* r = a[2 * i];
+    r[0] = x, r[1] = y, r[2] = 1, r[3] = 0, r[4] = 0, r[5] = 0, r[6] = -x * u, r[7] = -y * u;
+    r[8] = u;
+    r = a[2 * i + 1];
+    r[0] = 0, r[1] = 0, r[2] = 0, r[3] = x, r[4] = y, r[5] = 1, r[6] = -x * v, r[7] = -y * v;
+    r[8] = v;
+  }
+  for (int c = 0; c < 8; ++c) {
+    int p = c;
+    for (int r = c + 1; r < 8; ++r) {
+      if (std::abs(a[r][c]) > std::abs(a[p][c])) p = r;
+    }
+    if (!(std::abs(a[p][c]) > 1e-10)) return false;
+    if (p != c) std::swap(a[p], a[c]);
+    for (int r = c + 1; r < 8; ++r) {
+      const double f = a[r][c] / a[c][c];
+      for (int k = c; k < 9; ++k) a[r][k] -= f * a[c][k];
+    }
+  }
+  double h[9];
+  h[8] = 1;
+  for (int c = 7; c >= 0; --c) {
+    double s = a[c][8];
+    for (int k = c + 1; k < 8; ++k) s -= a[c][k] * h[k];
+    h[c] = s / a[c][c];
+  }
+  Eigen::Matrix3d hn;
+  hn << h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8];
+  H = Denormalise(hn, t1, t2);
+  return NormaliseH(H);
+}
+
+std::array<float, 9> ToFloatModel(const Homography& H) {
+  std::array<float, 9> f;
+  for (int i = 0; i < 9; ++i) f[i] = static_cast<float>(H[i]);
+  return f;
+}
+
+int StagesNeeded(int64_t inliers, int64_t n, double confidence, int stage_hypotheses,
+                 int max_stages) {
+  if (inliers <= 0 || n <= 0) return max_stages;
+  const double w = static_cast<double>(inliers) / static_cast<double>(n);
+  const double p = w * w * w * w;  // all four samples inliers
+  if (p >= 1) return 1;
+  const double denom = std::log1p(-p);
+  if (!(denom < 0)) return max_stages;  // p too small to register: never confident
+  const double hyps = std::log1p(-confidence) / denom;
+  const double stages = std::ceil(hyps / stage_hypotheses);
+  if (!(stages < max_stages)) return max_stages;
+  return std::max(1, static_cast<int>(stages));
+}
+
+void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homography& best,
+            const ScoreFn& score, HomographyEstimate& est) {
+  Homography H = best;
+  std::vector<uint8_t> mask;
+  int count = score(H, &mask);
+  for (int pass = 0; pass < 3; ++pass) {
+    auto fit = FitHomography(m, mask);
+    if (!fit.ok()) break;
+    std::vector<uint8_t> mask2;
+    const int c2 = score(*fit, &mask2);
+    // Keep the least-squares model unless it loses most of the consensus (a refit pulled by a
+    // bad inlier set); stop once the inlier set no longer changes.
+    if (c2 < count / 2) break;
+    const bool same = mask2 == mask;
+    H = *fit, mask = std::move(mask2), count = c2;
+    if (same) break;
+  }
+  if (o.refine && count >= 5) {
+    Homography r = H;
+    Refine(m, mask, r);
+    if (NormaliseH(r)) {
+      std::vector<uint8_t> mask2;
+      const int c2 = score(r, &mask2);
+      if (c2 >= count / 2) H = r, mask = std::move(mask2), count = c2;
+    }
+  }
+  est.found = count >= o.min_inliers && NormaliseH(H);
+  if (est.found) {
+    // A homography with a (near) singular matrix collapses the plane: no useful answer.
+    Eigen::Matrix3d h;
+    h << H[0], H[1], H[2], H[3], H[4], H[5], H[6], H[7], H[8];
+    const double det = h.determinant();
+    est.found = std::isfinite(det) && std::abs(det) > 1e-12 * std::pow(h.norm(), 3);
+  }
+  if (!est.found) {
+    est.H = Homography{};
+    est.inliers = 0;
+    est.inlier_mask.clear();
+    return;
+  }
+  est.H = H;
+  est.inliers = count;
+  est.inlier_mask = std::move(mask);
+}
+
+}  // namespace homography_internal
+
+Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& o) {
+  using homography_internal::Num;
+  const std::string fn = "EstimateHomography: ";
+  if (!(o.threshold_px > 0 && o.threshold_px <= 1e4)) {
+    return InvalidArgumentError(fn + "threshold_px must be in (0, 10000], got " +
+                                Num(o.threshold_px));
+  }
+  if (!(o.confidence > 0 && o.confidence < 1)) {
+    return InvalidArgumentError(fn + "confidence must be in (0, 1), got " + Num(o.confidence));
+  }
+  if (o.stage_hypotheses < 1 || o.stage_hypotheses > 65536) {
+    return InvalidArgumentError(fn + "stage_hypotheses must be in [1, 65536], got " +
+                                std::to_string(o.stage_hypotheses));
+  }
+  if (o.max_stages < 1 || o.max_stages > 100000) {
+    return InvalidArgumentError(fn + "max_stages must be in [1, 100000], got " +
+                                std::to_string(o.max_stages));
+  }
+  if (o.min_inliers < 5) {
+    return InvalidArgumentError(fn + "min_inliers must be >= 5, got " +
+                                std::to_string(o.min_inliers));
+  }
+  const size_t n = m.x1.size();
+  if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n) {
+    return InvalidArgumentError(fn + "x1, y1, x2, y2 must have the same length, got " +
+                                std::to_string(n) + ", " + std::to_string(m.y1.size()) + ", " +
+                                std::to_string(m.x2.size()) + ", " + std::to_string(m.y2.size()));
+  }
+  if (n < 4) {
+    return InvalidArgumentError(fn + "at least 4 correspondences are needed, got " +
+                                std::to_string(n));
+  }
+  if (n > (size_t{1} << 30)) {
+    return InvalidArgumentError(fn + "at most 2^30 correspondences, got " + std::to_string(n));
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(m.x1[i]) || !std::isfinite(m.y1[i]) || !std::isfinite(m.x2[i]) ||
+        !std::isfinite(m.y2[i])) {
+      return InvalidArgumentError(fn + "coordinates must be finite, correspondence " +
+                                  std::to_string(i) + " is (" + Num(m.x1[i]) + ", " +
+                                  Num(m.y1[i]) + ") -> (" + Num(m.x2[i]) + ", " + Num(m.y2[i]) +
+                                  ")");
+    }
+  }
+  for (int img = 0; img < 2; ++img) {
+    const std::vector<float>& X = img == 0 ? m.x1 : m.x2;
+    const std::vector<float>& Y = img == 0 ? m.y1 : m.y2;
+    bool all_same = true;
+    for (size_t i = 1; i < n && all_same; ++i) all_same = X[i] == X[0] && Y[i] == Y[0];
+    if (all_same) {
+      return InvalidArgumentError(fn + "the points of image " + std::to_string(img + 1) +
+                                  " are all identical (" + Num(X[0]) + ", " + Num(Y[0]) +
+                                  "): no homography is defined");
+    }
+  }
+  return Status::Ok();
+}
+
+Result<Homography> FitHomography(const PointCorrespondences& m, const std::vector<uint8_t>& mask) {
+  using namespace homography_internal;
+  const size_t n = m.x1.size();
+  if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n) {
+    return InvalidArgumentError("FitHomography: x1, y1, x2, y2 must have the same length");
+  }
+  if (!mask.empty() && mask.size() != n) {
+    return InvalidArgumentError("FitHomography: mask must be empty or of length " +
+                                std::to_string(n) + ", got " + std::to_string(mask.size()));
+  }
+  std::vector<int> sel;
+  for (size_t i = 0; i < n; ++i) {
+    if (mask.empty() || mask[i]) sel.push_back(static_cast<int>(i));
+  }
+  if (sel.size() < 4) {
+    return InvalidArgumentError("FitHomography: at least 4 selected correspondences are "
+                                "needed, got " + std::to_string(sel.size()));
+  }
+  for (int i : sel) {
+    if (!std::isfinite(m.x1[i]) || !std::isfinite(m.y1[i]) || !std::isfinite(m.x2[i]) ||
+        !std::isfinite(m.y2[i])) {
+      return InvalidArgumentError("FitHomography: coordinates must be finite, correspondence " +
+                                  std::to_string(i) + " is not");
+    }
+  }
+  const int k = static_cast<int>(sel.size());
+  Similarity t1, t2;
+  if (!Normaliser(k, [&](int i) { return std::pair<double, double>(m.x1[sel[i]], m.y1[sel[i]]); },
+                  t1) ||
+      !Normaliser(k, [&](int i) { return std::pair<double, double>(m.x2[sel[i]], m.y2[sel[i]]); },
+                  t2)) {
+    return InvalidArgumentError("FitHomography: degenerate points (all identical)");
+  }
+  // A^T A of the 2k x 9 DLT system; h = eigenvector of its smallest eigenvalue.
+  Eigen::Matrix<double, 9, 9> ata = Eigen::Matrix<double, 9, 9>::Zero();
+  for (int i : sel) {
+    const double x = t1.s * m.x1[i] + t1.tx, y = t1.s * m.y1[i] + t1.ty;
+    const double u = t2.s * m.x2[i] + t2.tx, v = t2.s * m.y2[i] + t2.ty;
+    Eigen::Matrix<double, 9, 1> r1, r2;
+    r1 << x, y, 1, 0, 0, 0, -x * u, -y * u, -u;
+    r2 << 0, 0, 0, x, y, 1, -x * v, -y * v, -v;
+    ata += r1 * r1.transpose() + r2 * r2.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eig(ata);
+  if (eig.info() != Eigen::Success) return InvalidArgumentError("FitHomography: degenerate");
+  // A second (near) zero eigenvalue: the points do not pin the homography down.
+  const auto ev = eig.eigenvalues();
+  if (!(ev[1] > 1e-12 * ev[8])) return InvalidArgumentError("FitHomography: degenerate points");
+  const Eigen::Matrix<double, 9, 1> h = eig.eigenvectors().col(0);
+  Eigen::Matrix3d hn;
+  hn << h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8];
+  Homography H = Denormalise(hn, t1, t2);
+  if (!NormaliseH(H)) return InvalidArgumentError("FitHomography: degenerate points");
+  return H;
+}
+
+Result<double> MeanCornerErrorPx(const Homography& est, const Homography& truth, int width,
+                                 int height) {
+  if (width < 1 || height < 1) {
+    return InvalidArgumentError("MeanCornerErrorPx: width and height must be >= 1, got " +
+                                std::to_string(width) + "x" + std::to_string(height));
+  }
+  const double cx[4] = {0, width - 1.0, width - 1.0, 0};
+  const double cy[4] = {0, 0, height - 1.0, height - 1.0};
+  double sum = 0;
+  for (int i = 0; i < 4; ++i) {
+    double p[2][2];
+    for (int k = 0; k < 2; ++k) {
+      const Homography& H = k == 0 ? est : truth;
+      const double w = H[6] * cx[i] + H[7] * cy[i] + H[8];
+      p[k][0] = (H[0] * cx[i] + H[1] * cy[i] + H[2]) / w;
+      p[k][1] = (H[3] * cx[i] + H[4] * cy[i] + H[5]) / w;
+    }
+    const double d = std::hypot(p[0][0] - p[1][0], p[0][1] - p[1][1]);
+    if (!std::isfinite(d)) return INFINITY;
+    sum += d;
+  }
+  return sum / 4;
+}
+
+}  // namespace parvis

@@ -1,0 +1,250 @@
+// P-RANSAC: the fast path against ref:: bit for bit (every SIMD target, 1, 2 and 4 workers),
+// accuracy on synthetic correspondences, the termination rule, no consensus, degenerate input
+// and every bad argument. Tolerance (docs/homography.md): identical models, masks and counts;
+// mean corner error < 0.3 px for 0.5 px noise with 50 % outliers.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <hwy/targets.h>
+#include <limits>
+#include <random>
+
+#include "geometry/homography_internal.h"
+#include "parvis/geometry/homography.h"
+
+namespace parvis {
+namespace {
+
+std::unique_ptr<Executor> MakeEx(int n) { return std::move(*Executor::Create({.num_workers = n})); }
+
+Homography TrueH() {
+  // A rotation of 0.2 rad, scale 1.1, shift and a mild perspective, about a 640x480 image.
+  const double c = std::cos(0.2) * 1.1, s = std::sin(0.2) * 1.1;
+  Homography H = {c, -s, 40, s, c, -25, 2e-4, -1e-4, 1};
+  return H;
+}
+
+void Apply(const Homography& H, double x, double y, double& u, double& v) {
+  const double w = H[6] * x + H[7] * y + H[8];
+  u = (H[0] * x + H[1] * y + H[2]) / w;
+  v = (H[3] * x + H[4] * y + H[5]) / w;
+}
+
+PointCorrespondences Synthetic(int n, double outliers, double noise_px, uint32_t seed,
+                               const Homography& H) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(0, 640), uy(0, 480), coin(0, 1);
+  std::normal_distribution<double> g(0, noise_px);
+  PointCorrespondences m;
+  for (int i = 0; i < n; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    double u, v;
+    if (coin(rng) < outliers) {
+      u = ux(rng), v = uy(rng);
+    } else {
+      Apply(H, x, y, u, v);
+      u += g(rng), v += g(rng);
+    }
+    m.Add(static_cast<float>(x), static_cast<float>(y), static_cast<float>(u),
+          static_cast<float>(v));
+  }
+  return m;
+}
+
+void ExpectSame(const HomographyEstimate& a, const HomographyEstimate& b, const std::string& what) {
+  EXPECT_EQ(a.found, b.found) << what;
+  for (int i = 0; i < 9; ++i) EXPECT_EQ(a.H[i], b.H[i]) << what << " H[" << i << "]";
+  EXPECT_EQ(a.inliers, b.inliers) << what;
+  EXPECT_EQ(a.ransac_inliers, b.ransac_inliers) << what;
+  EXPECT_EQ(a.stages, b.stages) << what;
+  EXPECT_EQ(a.hypotheses, b.hypotheses) << what;
+  EXPECT_EQ(a.degenerate, b.degenerate) << what;
+  EXPECT_EQ(a.inlier_mask, b.inlier_mask) << what;
+}
+
+TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
+  const PointCorrespondences m = Synthetic(301, 0.6, 0.5, 7, TrueH());
+  for (uint64_t seed : {0ull, 12345ull}) {
+    const RansacOptions o{.seed = seed};
+    HomographyEstimate want;
+    ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
+    ASSERT_TRUE(want.found);
+    for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+      hwy::SetSupportedTargetsForTest(target);
+      for (int workers : {1, 2, 4}) {
+        auto ex = MakeEx(workers);
+        HomographyEstimate got;
+        ASSERT_TRUE(EstimateHomography(m, o, *ex, got).ok());
+        ExpectSame(want, got, std::string(hwy::TargetName(target)) + " workers " +
+                                  std::to_string(workers) + " seed " + std::to_string(seed));
+      }
+    }
+    hwy::SetSupportedTargetsForTest(0);
+  }
+}
+
+TEST(Homography, SimdScoringEqualsReferenceOverTails) {
+  // Odd sizes around the vector lengths, models from noisy data: the per-target counts and
+  // masks equal ref::CountInliers (inlier counts of the final refit go through the SIMD scorer).
+  for (int n : {4, 5, 7, 8, 9, 15, 16, 17, 31, 33, 63, 65, 100}) {
+    const PointCorrespondences m = Synthetic(n, 0.3, 1.5, 100 + n, TrueH());
+    const RansacOptions o{.threshold_px = 2.0, .min_inliers = 5};
+    HomographyEstimate want;
+    ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
+    for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+      hwy::SetSupportedTargetsForTest(target);
+      auto ex = MakeEx(2);
+      HomographyEstimate got;
+      ASSERT_TRUE(EstimateHomography(m, o, *ex, got).ok());
+      ExpectSame(want, got, std::string(hwy::TargetName(target)) + " n " + std::to_string(n));
+    }
+    hwy::SetSupportedTargetsForTest(0);
+  }
+}
+
+TEST(Homography, AccurateWithHalfOutliers) {
+  const Homography H = TrueH();
+  const PointCorrespondences m = Synthetic(1024, 0.5, 0.5, 3, H);
+  auto ex = MakeEx(2);
+  HomographyEstimate est;
+  ASSERT_TRUE(EstimateHomography(m, {}, *ex, est).ok());
+  ASSERT_TRUE(est.found);
+  auto err = MeanCornerErrorPx(est.H, H, 640, 480);
+  ASSERT_TRUE(err.ok());
+  EXPECT_LT(*err, 0.3);
+  EXPECT_GT(est.inliers, 450);
+  EXPECT_LT(est.inliers, 560);
+  EXPECT_EQ(est.H[8], 1.0);
+  EXPECT_EQ(est.hypotheses, int64_t{est.stages} * 192);
+  EXPECT_EQ(est.inlier_mask.size(), m.size());
+  // The stage rule: ~50 % inliers need log(0.005) / log(1 - 0.5^4) = 82 hypotheses: 1 stage.
+  EXPECT_EQ(est.stages, 1);
+  EXPECT_GE(est.generation_ms, 0.0);
+  EXPECT_GE(est.verification_ms, 0.0);
+}
+
+TEST(Homography, StagesNeededFollowsTheConfidenceFormula) {
+  using homography_internal::StagesNeeded;
+  // w = 0.5: 82.03 hypotheses -> 1 stage of 192, 9 stages of 10.
+  EXPECT_EQ(StagesNeeded(500, 1000, 0.995, 192, 100), 1);
+  EXPECT_EQ(StagesNeeded(500, 1000, 0.995, 10, 100), 9);
+  // w = 0.2: log(0.005) / log(1 - 0.0016) = 3309 hypotheses -> 18 stages of 192.
+  EXPECT_EQ(StagesNeeded(200, 1000, 0.995, 192, 100), 18);
+  EXPECT_EQ(StagesNeeded(200, 1000, 0.995, 192, 5), 5);   // capped
+  EXPECT_EQ(StagesNeeded(0, 1000, 0.995, 192, 7), 7);     // nothing found yet
+  EXPECT_EQ(StagesNeeded(1000, 1000, 0.995, 192, 100), 1);
+}
+
+TEST(Homography, NoConsensusSaysSoAndReturnsNoMatrix) {
+  // Independent random points: no homography explains more than a handful.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0, 1000);
+  PointCorrespondences m;
+  for (int i = 0; i < 200; ++i) m.Add(u(rng), u(rng), u(rng), u(rng));
+  auto ex = MakeEx(2);
+  HomographyEstimate est;
+  ASSERT_TRUE(EstimateHomography(m, {.threshold_px = 1.0, .max_stages = 3, .min_inliers = 20},
+                                 *ex, est)
+                  .ok());
+  EXPECT_FALSE(est.found);
+  EXPECT_EQ(est.inliers, 0);
+  EXPECT_TRUE(est.inlier_mask.empty());
+  for (double v : est.H) EXPECT_EQ(v, 0.0);
+  EXPECT_EQ(est.stages, 3);  // never confident: ran to max_stages
+}
+
+TEST(Homography, CollinearPointsAreDegenerateNotGarbage) {
+  PointCorrespondences m;
+  for (int i = 0; i < 50; ++i) m.Add(i * 3.0f, i * 2.0f + 1, i * 1.5f, i * 4.0f);
+  auto ex = MakeEx(1);
+  HomographyEstimate est;
+  ASSERT_TRUE(EstimateHomography(m, {.max_stages = 2}, *ex, est).ok());
+  EXPECT_FALSE(est.found);
+  EXPECT_EQ(est.degenerate, est.hypotheses);
+  for (double v : est.H) EXPECT_EQ(v, 0.0);
+}
+
+TEST(Homography, DegeneracyChecksRejectCollinearAndFlippedSamples) {
+  using homography_internal::DegenerateSample;
+  PointCorrespondences m;
+  m.Add(0, 0, 0, 0), m.Add(10, 0, 10, 0), m.Add(10, 10, 10, 10), m.Add(0, 10, 0, 10);
+  m.Add(5, 0, 5, 0);                         // on the edge 0-1
+  m.Add(0, 0, 10, 10);                       // image 2 order flipped below
+  EXPECT_FALSE(DegenerateSample(m, {0, 1, 2, 3}));
+  EXPECT_TRUE(DegenerateSample(m, {0, 1, 4, 2}));
+  PointCorrespondences mirror;  // x -> -x: orientation reversed
+  for (int i = 0; i < 4; ++i) mirror.Add(m.x1[i], m.y1[i], -m.x2[i], m.y2[i]);
+  EXPECT_TRUE(DegenerateSample(mirror, {0, 1, 2, 3}));
+}
+
+TEST(Homography, FitIsExactOnNoiselessPoints) {
+  const Homography H = TrueH();
+  const PointCorrespondences m = Synthetic(50, 0.0, 0.0, 9, H);
+  auto fit = FitHomography(m);
+  ASSERT_TRUE(fit.ok()) << fit.status().ToString();
+  auto err = MeanCornerErrorPx(*fit, H, 640, 480);
+  ASSERT_TRUE(err.ok());
+  EXPECT_LT(*err, 1e-2);
+  EXPECT_FALSE(FitHomography(m, std::vector<uint8_t>(3, 1)).ok());  // wrong mask length
+  std::vector<uint8_t> three(50, 0);
+  three[0] = three[1] = three[2] = 1;
+  EXPECT_FALSE(FitHomography(m, three).ok());  // fewer than 4 selected
+}
+
+TEST(Homography, MeanCornerError) {
+  const Homography I = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const Homography T = {1, 0, 3, 0, 1, 4, 0, 0, 1};
+  EXPECT_DOUBLE_EQ(*MeanCornerErrorPx(I, T, 100, 50), 5.0);
+  EXPECT_DOUBLE_EQ(*MeanCornerErrorPx(T, T, 100, 50), 0.0);
+  EXPECT_TRUE(std::isinf(*MeanCornerErrorPx(I, Homography{}, 10, 10)));
+  EXPECT_FALSE(MeanCornerErrorPx(I, T, 0, 10).ok());
+  EXPECT_FALSE(MeanCornerErrorPx(I, T, 10, -1).ok());
+}
+
+TEST(Homography, BadArgumentsNameTheParameter) {
+  const PointCorrespondences good = Synthetic(20, 0.0, 0.0, 1, TrueH());
+  auto ex = MakeEx(1);
+  auto expect_bad = [&](const PointCorrespondences& m, const RansacOptions& o,
+                        const std::string& part) {
+    HomographyEstimate est;
+    est.inliers = 77;
+    const Status st = EstimateHomography(m, o, *ex, est);
+    EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << part;
+    EXPECT_NE(st.message().find(part), std::string::npos) << st.message();
+    HomographyEstimate r;
+    EXPECT_EQ(ref::EstimateHomography(m, o, r).code(), StatusCode::kInvalidArgument) << part;
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  expect_bad(good, {.threshold_px = 0}, "threshold_px");
+  expect_bad(good, {.threshold_px = -1}, "threshold_px");
+  expect_bad(good, {.threshold_px = nan}, "threshold_px");
+  expect_bad(good, {.confidence = 1}, "confidence");
+  expect_bad(good, {.confidence = 0}, "confidence");
+  expect_bad(good, {.stage_hypotheses = 0}, "stage_hypotheses");
+  expect_bad(good, {.stage_hypotheses = 70000}, "stage_hypotheses");
+  expect_bad(good, {.max_stages = 0}, "max_stages");
+  expect_bad(good, {.min_inliers = 4}, "min_inliers");
+  PointCorrespondences three;
+  for (int i = 0; i < 3; ++i) three.Add(good.x1[i], good.y1[i], good.x2[i], good.y2[i]);
+  expect_bad(three, {}, "at least 4 correspondences");
+  expect_bad(PointCorrespondences{}, {}, "at least 4 correspondences");
+  PointCorrespondences ragged = good;
+  ragged.y2.pop_back();
+  expect_bad(ragged, {}, "same length");
+  for (int which = 0; which < 4; ++which) {
+    for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()}) {
+      PointCorrespondences m = good;
+      (which == 0 ? m.x1 : which == 1 ? m.y1 : which == 2 ? m.x2 : m.y2)[5] = bad;
+      expect_bad(m, {}, "finite, correspondence 5");
+    }
+  }
+  PointCorrespondences same;
+  for (int i = 0; i < 10; ++i) same.Add(3, 4, static_cast<float>(i), static_cast<float>(i * i));
+  expect_bad(same, {}, "image 1 are all identical");
+  PointCorrespondences same2;
+  for (int i = 0; i < 10; ++i) same2.Add(static_cast<float>(i), static_cast<float>(i * i), 7, 7);
+  expect_bad(same2, {}, "image 2 are all identical");
+}
+
+}  // namespace
+}  // namespace parvis

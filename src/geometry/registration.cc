@@ -1,0 +1,364 @@
+// The registration front end (parvis/geometry/registration.h): pyramid, Harris corners per
+// level, orientation, rotated BRIEF, Hamming matching, P-RANSAC. Scalar code parallel over
+// fixed rows / keypoint chunks; the SIMD work is in HarrisCorners and the RANSAC scoring.
+#include "parvis/geometry/registration.h"
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+
+#include "parvis/features/harris.h"
+
+namespace parvis {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Corners keep this distance from the level border: the orientation disc (radius 15) and the
+// rotated pattern (radius <= 13 + rounding) then never leave the level.
+constexpr int kBorder = 16;
+constexpr int kDiscRadius = 15;
+constexpr int kPatternRadius = 13;
+constexpr int kMinLevelSize = 2 * kBorder + 1;
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+struct PatternPair {
+  int8_t x1, y1, x2, y2;
+};
+
+// BRIEF G II pattern (Calonder et al., ECCV 2010): both points of each of the 256 tests i.i.d.
+// Gaussian with sigma = S / 5 for a patch of S = 31, clipped to the disc of radius 13 (redrawn
+// outside it) so that any rotation stays inside the level border. Drawn once from a fixed
+// splitmix64 seed (Box-Muller); the seed is arbitrary and not tuned.
+const std::array<PatternPair, 256>& Pattern() {
+  static const std::array<PatternPair, 256> pattern = [] {
+    std::array<PatternPair, 256> p{};
+    uint64_t s = 0x5EED0F0B12EFull;
+    auto next = [&s] {
+      uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+      z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+      return z ^ (z >> 31);
+    };
+    auto uniform = [&] { return (static_cast<double>(next() >> 11) + 0.5) * 0x1.0p-53; };
+    auto point = [&](int8_t& x, int8_t& y) {
+      const double sigma = 31.0 / 5.0;
+      while (true) {
+        const double r = std::sqrt(-2 * std::log(uniform())), t = 2 * M_PI * uniform();
+        const long px = std::lround(sigma * r * std::cos(t)), py = std::lround(sigma * r * std::sin(t));
+        if (px * px + py * py <= kPatternRadius * kPatternRadius) {
+          x = static_cast<int8_t>(px), y = static_cast<int8_t>(py);
+          return;
+        }
+      }
+    };
+    for (PatternPair& q : p) {
+      do {
+        point(q.x1, q.y1);
+        point(q.x2, q.y2);
+      } while (q.x1 == q.x2 && q.y1 == q.y2);
+    }
+    return p;
+  }();
+  return pattern;
+}
+
+// Bilinear resampling of src to dst (pixel centres aligned), rows in parallel.
+void Resample(ImageView<const uint8_t> src, ImageView<uint8_t> dst, Executor& ex) {
+  const double sx = static_cast<double>(src.width()) / dst.width();
+  const double sy = static_cast<double>(src.height()) / dst.height();
+  ex.ParallelForStripes(dst.height(), 16, [&](int y0, int y1, int) {
+    for (int y = y0; y < y1; ++y) {
+      const double fy = std::clamp((y + 0.5) * sy - 0.5, 0.0, src.height() - 1.0);
+      const int iy = std::min(static_cast<int>(fy), src.height() - 2 < 0 ? 0 : src.height() - 2);
+      const double wy = fy - iy;
+      const uint8_t* r0 = src.Row(iy);
+      const uint8_t* r1 = src.Row(std::min(iy + 1, src.height() - 1));
+      uint8_t* out = dst.Row(y);
+      for (int x = 0; x < dst.width(); ++x) {
+        const double fx = std::clamp((x + 0.5) * sx - 0.5, 0.0, src.width() - 1.0);
+        const int ix = std::min(static_cast<int>(fx), std::max(src.width() - 2, 0));
+        const int ix1 = std::min(ix + 1, src.width() - 1);
+        const double wx = fx - ix;
+        const double top = r0[ix] + wx * (r0[ix1] - r0[ix]);
+        const double bot = r1[ix] + wx * (r1[ix1] - r1[ix]);
+        out[x] = static_cast<uint8_t>(std::lround(top + wy * (bot - top)));
+      }
+    }
+  });
+}
+
+// Binomial [1 6 15 20 15 6 1] / 64 along rows then columns, clamped borders (exact integers,
+// one rounding at the end).
+void Smooth(ImageView<const uint8_t> src, ImageView<uint8_t> dst, Image<int32_t>& tmp,
+            Executor& ex) {
+  constexpr int kW[7] = {1, 6, 15, 20, 15, 6, 1};
+  const int w = src.width(), h = src.height();
+  ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
+    for (int y = y0; y < y1; ++y) {
+      const uint8_t* in = src.Row(y);
+      int32_t* out = tmp.view().Row(y);
+      for (int x = 0; x < w; ++x) {
+        int s = 0;
+        for (int k = -3; k <= 3; ++k) s += kW[k + 3] * in[std::clamp(x + k, 0, w - 1)];
+        out[x] = s;
+      }
+    }
+  });
+  ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
+    for (int y = y0; y < y1; ++y) {
+      uint8_t* out = dst.Row(y);
+      for (int x = 0; x < w; ++x) {
+        int s = 0;
+        for (int k = -3; k <= 3; ++k) s += kW[k + 3] * tmp.cview().Row(std::clamp(y + k, 0, h - 1))[x];
+        out[x] = static_cast<uint8_t>((s + 2048) >> 12);
+      }
+    }
+  });
+}
+
+Status CheckFeatureOptions(const FeatureOptions& o) {
+  const std::string fn = "DetectFeatures: ";
+  if (o.max_features < 1 || o.max_features > 100000) {
+    return InvalidArgumentError(fn + "max_features must be in [1, 100000], got " +
+                                std::to_string(o.max_features));
+  }
+  if (o.levels < 1 || o.levels > 16) {
+    return InvalidArgumentError(fn + "levels must be in [1, 16], got " + std::to_string(o.levels));
+  }
+  if (!(o.scale_factor > 1 && o.scale_factor <= 2)) {
+    return InvalidArgumentError(fn + "scale_factor must be in (1, 2], got " + Num(o.scale_factor));
+  }
+  return Status::Ok();
+}
+
+#if defined(__x86_64__) || defined(__i386__)
+__attribute__((target("popcnt"))) int HammingPopcnt(const BinaryDescriptor& a,
+                                                    const BinaryDescriptor& b) {
+  return __builtin_popcountll(a[0] ^ b[0]) + __builtin_popcountll(a[1] ^ b[1]) +
+         __builtin_popcountll(a[2] ^ b[2]) + __builtin_popcountll(a[3] ^ b[3]);
+}
+#endif
+int HammingPortable(const BinaryDescriptor& a, const BinaryDescriptor& b) {
+  return std::popcount(a[0] ^ b[0]) + std::popcount(a[1] ^ b[1]) + std::popcount(a[2] ^ b[2]) +
+         std::popcount(a[3] ^ b[3]);
+}
+
+// Nearest and second-nearest of each query among `train`, queries in parallel chunks.
+struct Nearest {
+  int index = -1, d1 = std::numeric_limits<int>::max(), d2 = std::numeric_limits<int>::max();
+};
+
+template <typename Dist>
+void NearestAll(const std::vector<BinaryDescriptor>& query, const std::vector<BinaryDescriptor>& train,
+                Executor& ex, std::vector<Nearest>& out, Dist dist) {
+  out.assign(query.size(), Nearest{});
+  constexpr int kChunk = 32;
+  const int64_t n = static_cast<int64_t>(query.size());
+  ex.ParallelFor(0, (n + kChunk - 1) / kChunk, [&](int64_t t, int) {
+    const int64_t end = std::min(n, (t + 1) * kChunk);
+    for (int64_t i = t * kChunk; i < end; ++i) {
+      Nearest b;
+      for (size_t j = 0; j < train.size(); ++j) {
+        const int d = dist(query[i], train[j]);
+        if (d < b.d1) {
+          b.d2 = b.d1, b.d1 = d, b.index = static_cast<int>(j);
+        } else if (d < b.d2) {
+          b.d2 = d;
+        }
+      }
+      out[i] = b;
+    }
+  });
+}
+
+void NearestAll(const std::vector<BinaryDescriptor>& query, const std::vector<BinaryDescriptor>& train,
+                Executor& ex, std::vector<Nearest>& out) {
+#if defined(__x86_64__) || defined(__i386__)
+  if (__builtin_cpu_supports("popcnt")) return NearestAll(query, train, ex, out, HammingPopcnt);
+#endif
+  NearestAll(query, train, ex, out, HammingPortable);
+}
+
+}  // namespace
+
+Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& o, Executor& ex,
+                      Features& features) {
+  PARVIS_RETURN_IF_ERROR(CheckFeatureOptions(o));
+  if (image.empty() || image.width() < kMinLevelSize || image.height() < kMinLevelSize) {
+    return InvalidArgumentError("DetectFeatures: image must be at least " +
+                                std::to_string(kMinLevelSize) + "x" +
+                                std::to_string(kMinLevelSize) + ", got " +
+                                std::to_string(image.width()) + "x" +
+                                std::to_string(image.height()));
+  }
+  features.keypoints.clear();
+  features.descriptors.clear();
+  const double q = 1.0 / o.scale_factor;
+  const double first_share = (1 - q) / (1 - std::pow(q, o.levels));
+  const std::array<PatternPair, 256>& pattern = Pattern();
+  Image<uint8_t> prev;
+  HarrisWorkspace hws;
+  std::vector<HarrisCorner> corners;
+  for (int l = 0; l < o.levels; ++l) {
+    const double f = std::pow(o.scale_factor, l);
+    const int lw = static_cast<int>(std::lround(image.width() / f));
+    const int lh = static_cast<int>(std::lround(image.height() / f));
+    if (lw < kMinLevelSize || lh < kMinLevelSize) break;
+    auto lev = Image<uint8_t>::Create(lw, lh);
+    if (!lev.ok()) return lev.status();
+    if (l == 0) {
+      for (int y = 0; y < lh; ++y) std::copy(image.Row(y), image.Row(y) + lw, lev->view().Row(y));
+    } else {
+      Resample(prev.cview(), lev->view(), ex);
+    }
+    const int want = static_cast<int>(std::lround(o.max_features * first_share * std::pow(q, l)));
+    HarrisOptions ho{.window = 5, .k = 0.04, .threshold = 0, .relative_threshold = 1e-3,
+                     .nms_radius = 2, .max_corners = 0, .subpixel = false};
+    PARVIS_RETURN_IF_ERROR(HarrisCorners(lev->cview(), ho, ex, corners, hws));
+    std::vector<HarrisCorner> kept;
+    for (const HarrisCorner& c : corners) {
+      if (static_cast<int>(kept.size()) >= want) break;
+      const int x = static_cast<int>(c.x), y = static_cast<int>(c.y);
+      if (x >= kBorder && y >= kBorder && x < lw - kBorder && y < lh - kBorder) kept.push_back(c);
+    }
+    auto smooth = Image<uint8_t>::Create(lw, lh);
+    auto tmp = Image<int32_t>::Create(lw, lh);
+    if (!smooth.ok()) return smooth.status();
+    if (!tmp.ok()) return tmp.status();
+    Smooth(lev->cview(), smooth->view(), *tmp, ex);
+    const size_t base = features.keypoints.size();
+    features.keypoints.resize(base + kept.size());
+    features.descriptors.resize(base + kept.size());
+    const double sx = static_cast<double>(image.width()) / lw;
+    const double sy = static_cast<double>(image.height()) / lh;
+    const ImageView<const uint8_t> L = lev->cview(), S = smooth->cview();
+    constexpr int kChunk = 64;
+    const int64_t n = static_cast<int64_t>(kept.size());
+    ex.ParallelFor(0, (n + kChunk - 1) / kChunk, [&](int64_t t, int) {
+      for (int64_t i = t * kChunk; i < std::min(n, (t + 1) * kChunk); ++i) {
+        const int cx = static_cast<int>(kept[i].x), cy = static_cast<int>(kept[i].y);
+        int64_t m10 = 0, m01 = 0;
+        for (int dy = -kDiscRadius; dy <= kDiscRadius; ++dy) {
+          const uint8_t* row = L.Row(cy + dy);
+          const int half = static_cast<int>(std::sqrt(kDiscRadius * kDiscRadius - dy * dy));
+          for (int dx = -half; dx <= half; ++dx) {
+            m10 += dx * row[cx + dx];
+            m01 += dy * row[cx + dx];
+          }
+        }
+        const double angle = std::atan2(static_cast<double>(m01), static_cast<double>(m10));
+        const double ca = std::cos(angle), sa = std::sin(angle);
+        BinaryDescriptor d{};
+        for (int b = 0; b < 256; ++b) {
+          const PatternPair& p = pattern[b];
+          const int ax = cx + static_cast<int>(std::lround(ca * p.x1 - sa * p.y1));
+          const int ay = cy + static_cast<int>(std::lround(sa * p.x1 + ca * p.y1));
+          const int bx = cx + static_cast<int>(std::lround(ca * p.x2 - sa * p.y2));
+          const int by = cy + static_cast<int>(std::lround(sa * p.x2 + ca * p.y2));
+          if (S(ax, ay) < S(bx, by)) d[b >> 6] |= uint64_t{1} << (b & 63);
+        }
+        Keypoint& k = features.keypoints[base + i];
+        k.x = static_cast<float>((cx + 0.5) * sx - 0.5);
+        k.y = static_cast<float>((cy + 0.5) * sy - 0.5);
+        k.angle_rad = static_cast<float>(angle);
+        k.response = kept[i].response;
+        k.level = l;
+        features.descriptors[base + i] = d;
+      }
+    });
+    prev = std::move(*lev);
+  }
+  return Status::Ok();
+}
+
+Status MatchFeatures(const Features& f1, const Features& f2, const MatchOptions& o, Executor& ex,
+                     std::vector<FeatureMatch>& matches) {
+  if (!(o.ratio > 0 && o.ratio <= 1)) {
+    return InvalidArgumentError("MatchFeatures: ratio must be in (0, 1], got " + Num(o.ratio));
+  }
+  for (const Features* f : {&f1, &f2}) {
+    if (f->keypoints.size() != f->descriptors.size()) {
+      return InvalidArgumentError("MatchFeatures: features" + std::string(f == &f1 ? "1" : "2") +
+                                  " has " + std::to_string(f->keypoints.size()) +
+                                  " keypoints but " + std::to_string(f->descriptors.size()) +
+                                  " descriptors");
+    }
+  }
+  matches.clear();
+  if (f1.descriptors.empty() || f2.descriptors.empty()) return Status::Ok();
+  std::vector<Nearest> fwd, bwd;
+  NearestAll(f1.descriptors, f2.descriptors, ex, fwd);
+  if (o.mutual) NearestAll(f2.descriptors, f1.descriptors, ex, bwd);
+  for (size_t i = 0; i < fwd.size(); ++i) {
+    const Nearest& b = fwd[i];
+    if (b.index < 0) continue;
+    // Ratio test; with one train feature there is no second nearest and it passes.
+    if (o.ratio < 1 && b.d2 != std::numeric_limits<int>::max() &&
+        !(b.d1 < o.ratio * b.d2)) {
+      continue;
+    }
+    if (o.mutual && bwd[b.index].index != static_cast<int>(i)) continue;
+    matches.push_back({static_cast<int>(i), b.index, b.d1});
+  }
+  return Status::Ok();
+}
+
+Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> image2,
+                      const RegistrationOptions& o, Executor& ex, RegistrationResult& r) {
+  PARVIS_RETURN_IF_ERROR(CheckFeatureOptions(o.features));
+  if (!(o.matching.ratio > 0 && o.matching.ratio <= 1)) {
+    return InvalidArgumentError("RegisterImages: matching.ratio must be in (0, 1], got " +
+                                Num(o.matching.ratio));
+  }
+  {
+    // The RANSAC options, checked on a valid dummy input so the message names the option.
+    PointCorrespondences dummy;
+    for (int i = 0; i < 4; ++i) dummy.Add(i, i * i, i, i * i);
+    PARVIS_RETURN_IF_ERROR(CheckHomographyInput(dummy, o.ransac));
+  }
+  r = RegistrationResult{};
+  const auto t0 = Clock::now();
+  Features f1, f2;
+  PARVIS_RETURN_IF_ERROR(DetectFeatures(image1, o.features, ex, f1).WithContext("image1"));
+  PARVIS_RETURN_IF_ERROR(DetectFeatures(image2, o.features, ex, f2).WithContext("image2"));
+  const auto t1 = Clock::now();
+  std::vector<FeatureMatch> m;
+  PARVIS_RETURN_IF_ERROR(MatchFeatures(f1, f2, o.matching, ex, m));
+  const auto t2 = Clock::now();
+  r.features1 = static_cast<int>(f1.keypoints.size());
+  r.features2 = static_cast<int>(f2.keypoints.size());
+  r.matches = static_cast<int>(m.size());
+  r.detect_ms = Ms(t0, t1);
+  r.match_ms = Ms(t1, t2);
+  PointCorrespondences pc;
+  for (const FeatureMatch& fm : m) {
+    const Keypoint& a = f1.keypoints[fm.index1];
+    const Keypoint& b = f2.keypoints[fm.index2];
+    pc.Add(a.x, a.y, b.x, b.y);
+  }
+  if (pc.size() < 4) return Status::Ok();  // too few matches: found = false
+  Status st = EstimateHomography(pc, o.ransac, ex, r.estimate);
+  // Matches whose points are all identical in one image: no homography, not a caller error.
+  if (!st.ok() && st.code() == StatusCode::kInvalidArgument) {
+    r.estimate = HomographyEstimate{};
+    st = Status::Ok();
+  }
+  r.ransac_ms = Ms(t2, Clock::now());
+  return st;
+}
+
+}  // namespace parvis

@@ -1,0 +1,146 @@
+// Registration front end: a textured synthetic image and its warp by a known homography
+// (rotation, scale, shift, perspective) are registered to < 1 px mean corner error; features,
+// matches and the estimate are identical for 1, 2 and 4 workers; bad arguments are rejected.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "parvis/geometry/registration.h"
+
+namespace parvis {
+namespace {
+
+std::unique_ptr<Executor> MakeEx(int n) { return std::move(*Executor::Create({.num_workers = n})); }
+
+// Smooth random texture: a sum of random Gaussian blobs, 8-bit.
+Image<uint8_t> Texture(int w, int h, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(0, w), uy(0, h), ua(-1, 1), ur(2, 9);
+  std::vector<std::array<double, 4>> blobs(w * h / 60);
+  for (auto& b : blobs) b = {ux(rng), uy(rng), ua(rng), ur(rng)};
+  std::vector<double> f(static_cast<size_t>(w) * h, 0.0);
+  for (const auto& b : blobs) {
+    const int r = static_cast<int>(3 * b[3]);
+    for (int y = std::max(0, static_cast<int>(b[1]) - r); y < std::min(h, static_cast<int>(b[1]) + r); ++y)
+      for (int x = std::max(0, static_cast<int>(b[0]) - r); x < std::min(w, static_cast<int>(b[0]) + r); ++x) {
+        const double d2 = (x - b[0]) * (x - b[0]) + (y - b[1]) * (y - b[1]);
+        f[static_cast<size_t>(y) * w + x] += b[2] * std::exp(-d2 / (2 * b[3] * b[3]));
+      }
+  }
+  Image<uint8_t> img = std::move(*Image<uint8_t>::Create(w, h));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      img(x, y) = static_cast<uint8_t>(std::clamp(128 + 60 * f[static_cast<size_t>(y) * w + x], 0.0, 255.0));
+  return img;
+}
+
+// out(x) = in(H^-1 x), bilinear, 0 outside.
+Image<uint8_t> Warp(const Image<uint8_t>& in, const Homography& Hinv) {
+  Image<uint8_t> out = std::move(*Image<uint8_t>::Create(in.width(), in.height()));
+  for (int y = 0; y < in.height(); ++y)
+    for (int x = 0; x < in.width(); ++x) {
+      const double w = Hinv[6] * x + Hinv[7] * y + Hinv[8];
+      const double u = (Hinv[0] * x + Hinv[1] * y + Hinv[2]) / w;
+      const double v = (Hinv[3] * x + Hinv[4] * y + Hinv[5]) / w;
+      const int iu = static_cast<int>(std::floor(u)), iv = static_cast<int>(std::floor(v));
+      if (iu < 0 || iv < 0 || iu + 1 >= in.width() || iv + 1 >= in.height()) {
+        out(x, y) = 0;
+        continue;
+      }
+      const double a = u - iu, b = v - iv;
+      const double val = (1 - b) * ((1 - a) * in(iu, iv) + a * in(iu + 1, iv)) +
+                         b * ((1 - a) * in(iu, iv + 1) + a * in(iu + 1, iv + 1));
+      out(x, y) = static_cast<uint8_t>(std::lround(val));
+    }
+  return out;
+}
+
+Homography Inverse(const Homography& h) {
+  const double a = h[0], b = h[1], c = h[2], d = h[3], e = h[4], f = h[5], g = h[6], k = h[7],
+               i = h[8];
+  const double A = e * i - f * k, B = -(d * i - f * g), C = d * k - e * g;
+  const double det = a * A + b * B + c * C;
+  return {A / det, -(b * i - c * k) / det, (b * f - c * e) / det,
+          B / det, (a * i - c * g) / det,  -(a * f - c * d) / det,
+          C / det, -(a * k - b * g) / det, (a * e - b * d) / det};
+}
+
+TEST(Registration, RecoversAKnownHomographyIdenticallyForAnyWorkerCount) {
+  const Image<uint8_t> img1 = Texture(320, 240, 11);
+  const double c = std::cos(0.25) * 0.9, s = std::sin(0.25) * 0.9;
+  const Homography H = {c, -s, 50, s, c, -10, 1e-4, 5e-5, 1};
+  const Image<uint8_t> img2 = Warp(img1, Inverse(H));
+  RegistrationResult want;
+  for (int workers : {1, 2, 4}) {
+    auto ex = MakeEx(workers);
+    RegistrationResult r;
+    ASSERT_TRUE(RegisterImages(img1.cview(), img2.cview(), {}, *ex, r).ok());
+    ASSERT_TRUE(r.estimate.found) << r.matches << " matches";
+    EXPECT_GT(r.matches, 50);
+    EXPECT_LT(*MeanCornerErrorPx(r.estimate.H, H, 320, 240), 1.0);
+    if (workers == 1) {
+      want = r;
+      continue;
+    }
+    EXPECT_EQ(r.features1, want.features1);
+    EXPECT_EQ(r.matches, want.matches);
+    EXPECT_EQ(r.estimate.H, want.estimate.H) << workers;
+    EXPECT_EQ(r.estimate.inlier_mask, want.estimate.inlier_mask) << workers;
+  }
+}
+
+TEST(Registration, MatchingAFeatureSetWithItselfIsTheIdentity) {
+  const Image<uint8_t> img = Texture(160, 120, 3);
+  auto ex = MakeEx(2);
+  Features f;
+  ASSERT_TRUE(DetectFeatures(img.cview(), {.max_features = 300}, *ex, f).ok());
+  ASSERT_GT(f.keypoints.size(), 20u);
+  EXPECT_LE(f.keypoints.size(), 300u);
+  std::vector<FeatureMatch> m;
+  ASSERT_TRUE(MatchFeatures(f, f, {.ratio = 1.0, .mutual = false}, *ex, m).ok());
+  ASSERT_EQ(m.size(), f.keypoints.size());
+  int same = 0;
+  for (const FeatureMatch& fm : m) {
+    EXPECT_EQ(fm.distance, 0);
+    same += fm.index1 == fm.index2;  // duplicates (equal descriptors) go to the lowest index
+  }
+  EXPECT_GT(same, static_cast<int>(m.size()) * 9 / 10);
+}
+
+TEST(Registration, BadArguments) {
+  auto ex = MakeEx(1);
+  const Image<uint8_t> img = Texture(64, 64, 1);
+  const Image<uint8_t> tiny = Texture(32, 40, 1);
+  Features f;
+  auto bad = [](const Status& st, const std::string& part) {
+    EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << part;
+    EXPECT_NE(st.message().find(part), std::string::npos) << st.message();
+  };
+  bad(DetectFeatures(tiny.cview(), {}, *ex, f), "at least 33x33");
+  bad(DetectFeatures(ImageView<const uint8_t>(), {}, *ex, f), "at least 33x33");
+  bad(DetectFeatures(img.cview(), {.max_features = 0}, *ex, f), "max_features");
+  bad(DetectFeatures(img.cview(), {.levels = 0}, *ex, f), "levels");
+  bad(DetectFeatures(img.cview(), {.levels = 17}, *ex, f), "levels");
+  bad(DetectFeatures(img.cview(), {.scale_factor = 1.0}, *ex, f), "scale_factor");
+  bad(DetectFeatures(img.cview(), {.scale_factor = 2.5}, *ex, f), "scale_factor");
+  std::vector<FeatureMatch> m;
+  bad(MatchFeatures(f, f, {.ratio = 0}, *ex, m), "ratio");
+  bad(MatchFeatures(f, f, {.ratio = 1.5}, *ex, m), "ratio");
+  Features broken;
+  broken.keypoints.resize(2);
+  bad(MatchFeatures(broken, f, {}, *ex, m), "descriptors");
+  RegistrationResult r;
+  bad(RegisterImages(img.cview(), tiny.cview(), {}, *ex, r), "image2");
+  bad(RegisterImages(img.cview(), img.cview(), {.ransac = {.threshold_px = -1}}, *ex, r),
+      "threshold_px");
+  bad(RegisterImages(img.cview(), img.cview(), {.matching = {.ratio = 2}}, *ex, r), "ratio");
+  // A flat image: no features, no consensus, not an error.
+  Image<uint8_t> flat = std::move(*Image<uint8_t>::Create(64, 64));
+  ASSERT_TRUE(RegisterImages(flat.cview(), flat.cview(), {}, *ex, r).ok());
+  EXPECT_FALSE(r.estimate.found);
+  for (double v : r.estimate.H) EXPECT_EQ(v, 0.0);
+}
+
+}  // namespace
+}  // namespace parvis
