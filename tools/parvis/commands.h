@@ -20,5 +20,8 @@ void AddDemoCommand(CLI::App& app, std::vector<Command>& commands);
 // `parvis harris` and `parvis eval harris` (cmd_harris.cc).
 void AddHarrisCommand(CLI::App& app, std::vector<Command>& commands);
 void AddEvalHarrisCommand(CLI::App& eval, std::vector<Command>& commands);
+// `parvis homography` and `parvis eval homography` (cmd_homography.cc).
+void AddHomographyCommand(CLI::App& app, std::vector<Command>& commands);
+void AddEvalHomographyCommand(CLI::App& eval, std::vector<Command>& commands);
 
 }  // namespace parvis::cli

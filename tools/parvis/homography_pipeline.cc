@@ -1,1 +1,106 @@
-// placeholder
+// The `homography` pipeline of `parvis run` (registered in pipeline.cc): frame-to-frame
+// registration of a sequence. Per frame: RgbToGrey, DetectFeatures (ORB-like, 2000 features),
+// matching against the previous frame's features (ratio 0.8, mutual) and P-RANSAC (3 px,
+// confidence 0.995, seed 0); the features are kept for the next frame. Writes the last frame's
+// estimate (previous frame -> this frame) as homography.json.
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "parvis/core/convert.h"
+#include "parvis/core/image_io.h"
+#include "parvis/geometry/registration.h"
+#include "pipeline.h"
+
+namespace parvis::cli {
+namespace {
+
+class HomographyPipeline final : public Pipeline {
+ public:
+  Status Prepare(int width, int height) override {
+    if (width < 33 || height < 33) {
+      return InvalidArgumentError("homography: frames must be at least 33x33, got " +
+                                  std::to_string(width) + "x" + std::to_string(height));
+    }
+    auto g = Image<uint8_t>::Create(width, height);
+    if (!g.ok()) return g.status();
+    grey_ = std::move(*g);
+    have_frame_ = have_prev_ = false;
+    return Status::Ok();
+  }
+
+  Status Process(const Frame& frame, Executor& executor) override {
+    if (grey_.empty() || frame.left.width() != grey_.width() ||
+        frame.left.height() != grey_.height()) {
+      return InvalidArgumentError("homography: frame " + frame.name + " is " +
+                                  std::to_string(frame.left.width()) + "x" +
+                                  std::to_string(frame.left.height()) +
+                                  ", not the size given to Prepare");
+    }
+    PARVIS_RETURN_IF_ERROR(RgbToGrey(frame.left.cview(), grey_.view()));
+    PARVIS_RETURN_IF_ERROR(DetectFeatures(grey_.cview(), options_.features, executor, cur_));
+    estimate_ = HomographyEstimate{};
+    matches_ = 0;
+    if (have_prev_) {
+      PARVIS_RETURN_IF_ERROR(MatchFeatures(prev_, cur_, options_.matching, executor, m_));
+      matches_ = static_cast<int>(m_.size());
+      PointCorrespondences pc;
+      for (const FeatureMatch& fm : m_) {
+        const Keypoint& a = prev_.keypoints[fm.index1];
+        const Keypoint& b = cur_.keypoints[fm.index2];
+        pc.Add(a.x, a.y, b.x, b.y);
+      }
+      if (pc.size() >= 4) {
+        Status st = EstimateHomography(pc, options_.ransac, executor, estimate_);
+        // Matches all at one point: no homography, not an error of the stream.
+        if (!st.ok() && st.code() != StatusCode::kInvalidArgument) return st;
+        if (!st.ok()) estimate_ = HomographyEstimate{};
+      }
+    }
+    std::swap(prev_, cur_);
+    have_prev_ = true;
+    frame_name_ = frame.name;
+    frame_index_ = frame.index;
+    have_frame_ = true;
+    return Status::Ok();
+  }
+
+  Result<std::vector<std::string>> WriteOutputs(const std::string& dir) const override {
+    if (!have_frame_) {
+      return InvalidArgumentError("homography: no frame processed yet, nothing to write");
+    }
+    nlohmann::ordered_json h = nlohmann::ordered_json::array();
+    for (double v : estimate_.H) h.push_back(v);
+    const nlohmann::ordered_json j = {{"frame", frame_name_},
+                                      {"index", frame_index_},
+                                      {"found", estimate_.found},
+                                      {"H", h},
+                                      {"matches", matches_},
+                                      {"inliers", estimate_.inliers},
+                                      {"stages", estimate_.stages},
+                                      {"hypotheses", estimate_.hypotheses}};
+    const std::string path = (std::filesystem::path(dir) / "homography.json").string();
+    PARVIS_RETURN_IF_ERROR(WriteFileAtomic(path, j.dump(2) + "\n"));
+    return std::vector<std::string>{path};
+  }
+
+ private:
+  RegistrationOptions options_;
+  Image<uint8_t> grey_;
+  Features prev_, cur_;
+  std::vector<FeatureMatch> m_;
+  HomographyEstimate estimate_;
+  int matches_ = 0;
+  bool have_frame_ = false, have_prev_ = false;
+  std::string frame_name_;
+  int64_t frame_index_ = 0;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Pipeline>> MakeHomographyPipeline(const PipelineConfig&) {
+  return std::unique_ptr<Pipeline>(std::make_unique<HomographyPipeline>());
+}
+
+}  // namespace parvis::cli

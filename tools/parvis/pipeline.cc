@@ -95,6 +95,8 @@ Status CheckMaxDisp(const PipelineConfig& c) {
 // harris_pipeline.cc, ssd_pipeline.cc
 Result<std::unique_ptr<Pipeline>> MakeHarrisPipeline(const PipelineConfig& c);
 Result<std::unique_ptr<Pipeline>> MakeStereoSsdPipeline(const PipelineConfig& c);
+// homography_pipeline.cc
+Result<std::unique_ptr<Pipeline>> MakeHomographyPipeline(const PipelineConfig& c);
 
 const std::vector<PipelineInfo>& Pipelines() {
   static const std::vector<PipelineInfo> pipelines = {
@@ -118,6 +120,10 @@ const std::vector<PipelineInfo>& Pipelines() {
        "Harris corners (HCD_3x3, relative threshold 0.01, 3x3 NMS); writes corners.png and "
        "corners.csv",
        PipelineInput::kMono, MakeHarrisPipeline},
+      {"homography",
+       "frame-to-frame registration (ORB-like features, ratio + mutual matching, P-RANSAC "
+       "3 px); writes homography.json (previous frame -> last frame)",
+       PipelineInput::kMono, MakeHomographyPipeline},
   };
   return pipelines;
 }

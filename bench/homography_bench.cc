@@ -1,0 +1,264 @@
+// P-RANSAC homography against cv::findHomography (RANSAC and USAC_DEFAULT) in one process, on
+// the synthetic case (1024 correspondences, 50 % outliers, 0.5 px Gaussian noise,
+// threshold 3 px, confidence 0.995), in the paper's Table 5 layout (stages, hypotheses,
+// inliers, generation and verification time; ../shared/papers/001, "RANSAC"). Then the Oxford
+// pairs (boat 1->2..6, graf 1->3): parvis RegisterImages against an OpenCV pipeline of ORB
+// (2000 features), BFMatcher Hamming knn 2 with ratio 0.8, findHomography RANSAC 3 px; the
+// mean corner error of each against the ground truth.
+//
+//   build/bench/bench_homography --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//
+// Both sides get the same correspondences and the same threshold/confidence; OpenCV's
+// maxIters is its default 2000, parvis' cap is max_stages = 100 stages of 192. OpenCV runs with
+// cv::setNumThreads(threads). Before timing, the fast path is checked against
+// ref::EstimateHomography (identical model).
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bench_util.h"
+#include "parvis/core/convert.h"
+#include "parvis/core/image_io.h"
+#include "parvis/geometry/homography.h"
+#include "parvis/geometry/registration.h"
+
+namespace parvis {
+namespace {
+
+[[noreturn]] void Die(const Status& st) {
+  std::fprintf(stderr, "bench: %s\n", st.ToString().c_str());
+  std::exit(1);
+}
+
+constexpr int kWidth = 640, kHeight = 480;
+
+Homography TrueH() {
+  const double c = std::cos(0.3) * 0.9, s = std::sin(0.3) * 0.9;
+  return {c, -s, 120, s, c, -40, 3e-4, -2e-4, 1};
+}
+
+struct Synthetic {
+  PointCorrespondences m;
+  std::vector<cv::Point2f> src, dst;
+};
+
+// 1024 correspondences in a 640x480 image: 50 % map through TrueH plus N(0, 0.5^2) noise per
+// coordinate, 50 % are uniform random points of the image (outliers).
+Synthetic MakeSynthetic(uint32_t seed) {
+  Synthetic s;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(0, kWidth), uy(0, kHeight), coin(0, 1);
+  std::normal_distribution<double> g(0, 0.5);
+  const Homography H = TrueH();
+  for (int i = 0; i < 1024; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    double u, v;
+    if (i % 2) {
+      u = ux(rng), v = uy(rng);
+    } else {
+      const double w = H[6] * x + H[7] * y + H[8];
+      u = (H[0] * x + H[1] * y + H[2]) / w + g(rng);
+      v = (H[3] * x + H[4] * y + H[5]) / w + g(rng);
+    }
+    s.m.Add(float(x), float(y), float(u), float(v));
+    s.src.emplace_back(float(x), float(y));
+    s.dst.emplace_back(float(u), float(v));
+  }
+  return s;
+}
+
+const Synthetic& Data() {
+  static const Synthetic s = MakeSynthetic(2024);
+  return s;
+}
+
+Homography FromMat(const cv::Mat& h) {
+  Homography H{};
+  if (h.empty()) return H;
+  for (int i = 0; i < 9; ++i) H[i] = h.at<double>(i / 3, i % 3);
+  return H;
+}
+
+double CornerError(const Homography& H) {
+  auto e = MeanCornerErrorPx(H, TrueH(), kWidth, kHeight);
+  return e.ok() ? *e : INFINITY;
+}
+
+void BM_Parvis(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  auto ex = Executor::Create({.num_workers = threads});
+  if (!ex.ok()) Die(ex.status());
+  const RansacOptions o{.threshold_px = 3.0, .confidence = 0.995, .seed = 1};
+  HomographyEstimate est;
+  double gen = 0, ver = 0;
+  int64_t n = 0;
+  for (auto _ : state) {
+    if (Status st = EstimateHomography(Data().m, o, **ex, est); !st.ok()) Die(st);
+    gen += est.generation_ms, ver += est.verification_ms, ++n;
+  }
+  state.counters["corner_err_px"] = CornerError(est.H);
+  state.counters["inliers"] = est.inliers;
+  state.counters["stages"] = est.stages;
+  state.counters["hypotheses"] = static_cast<double>(est.hypotheses);
+  state.counters["gen_ms"] = gen / n;
+  state.counters["ver_ms"] = ver / n;
+  state.SetItemsProcessed(state.iterations() * est.hypotheses);
+}
+
+void BM_OpenCV(benchmark::State& state, int method) {
+  const int threads = static_cast<int>(state.range(0));
+  cv::setNumThreads(threads);
+  cv::Mat H, mask;
+  for (auto _ : state) {
+    H = cv::findHomography(Data().src, Data().dst, method, 3.0, mask, 2000, 0.995);
+  }
+  state.counters["corner_err_px"] = CornerError(FromMat(H));
+  state.counters["inliers"] = mask.empty() ? 0 : cv::countNonZero(mask);
+}
+
+
+void CheckAgainstRef() {
+  auto ex = Executor::Create({.num_workers = 2});
+  if (!ex.ok()) Die(ex.status());
+  const RansacOptions o{.seed = 1};
+  HomographyEstimate a, b;
+  if (Status st = EstimateHomography(Data().m, o, **ex, a); !st.ok()) Die(st);
+  if (Status st = ref::EstimateHomography(Data().m, o, b); !st.ok()) Die(st);
+  if (a.H != b.H || a.inliers != b.inliers || a.stages != b.stages) {
+    Die(InternalError("fast path differs from ref::EstimateHomography"));
+  }
+}
+
+// Accuracy over 20 synthetic draws (seeds 1..20), the mean corner error of each method.
+void AccuracyOverDraws() {
+  auto ex = Executor::Create({.num_workers = 2});
+  if (!ex.ok()) Die(ex.status());
+  double sum[3] = {0, 0, 0};
+  const int kDraws = 20;
+  for (int d = 1; d <= kDraws; ++d) {
+    const Synthetic s = MakeSynthetic(d);
+    HomographyEstimate est;
+    if (Status st = EstimateHomography(s.m, {.seed = 1}, **ex, est); !st.ok()) Die(st);
+    sum[0] += CornerError(est.H);
+    sum[1] += CornerError(FromMat(cv::findHomography(s.src, s.dst, cv::RANSAC, 3.0, cv::noArray(), 2000, 0.995)));
+    sum[2] += CornerError(
+        FromMat(cv::findHomography(s.src, s.dst, cv::USAC_DEFAULT, 3.0, cv::noArray(), 2000, 0.995)));
+  }
+  std::printf("\nmean corner error over %d synthetic draws (px): parvis %.4f, OpenCV RANSAC %.4f, "
+              "OpenCV USAC_DEFAULT %.4f\n",
+              kDraws, sum[0] / kDraws, sum[1] / kDraws, sum[2] / kDraws);
+}
+
+Image<uint8_t> ReadGreyAny(const std::string& path) {
+  auto rgb = ReadRgb8(path);
+  if (!rgb.ok()) Die(rgb.status());
+  auto g = Image<uint8_t>::Create(rgb->width(), rgb->height());
+  if (!g.ok()) Die(g.status());
+  if (Status st = RgbToGrey(rgb->cview(), g->view()); !st.ok()) Die(st);
+  return std::move(*g);
+}
+
+cv::Mat AsMat(const Image<uint8_t>& img) {
+  return cv::Mat(img.height(), img.width(), CV_8UC1, const_cast<uint8_t*>(img.cview().data()),
+                 static_cast<size_t>(img.cview().stride_bytes()));
+}
+
+void Oxford() {
+  const std::string data = std::string(PARVIS_SHARED_DATA_DIR) + "/oxford/";
+  struct Pair {
+    const char* seq;
+    int n;
+  };
+  const Pair pairs[] = {{"boat", 2}, {"boat", 3}, {"boat", 4}, {"boat", 5}, {"boat", 6}, {"graf", 3}};
+  auto ex = Executor::Create({.num_workers = 2});
+  if (!ex.ok()) Die(ex.status());
+  cv::setNumThreads(2);
+  std::printf("\nOxford pairs, mean corner error (px) against H1toNp; parvis RegisterImages "
+              "(defaults) vs OpenCV ORB 2000 + BF Hamming ratio 0.8 + findHomography RANSAC 3 px\n");
+  std::printf("%-8s | %10s %8s %8s %9s | %10s %8s %8s\n", "pair", "parvis px", "matches",
+              "inliers", "ms", "OpenCV px", "matches", "inliers");
+  double sum_ours = 0, sum_cv = 0;
+  for (const Pair& p : pairs) {
+    const std::string dir = data + p.seq;
+    const Image<uint8_t> a = ReadGreyAny(dir + "/img1.png");
+    const Image<uint8_t> b = ReadGreyAny(dir + "/img" + std::to_string(p.n) + ".png");
+    auto H = ReadHomography(dir + "/H1to" + std::to_string(p.n) + "p");
+    if (!H.ok()) Die(H.status());
+    RegistrationResult r;
+    const auto t0 = std::chrono::steady_clock::now();
+    if (Status st = RegisterImages(a.cview(), b.cview(), {}, **ex, r); !st.ok()) Die(st);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ours = r.estimate.found ? *MeanCornerErrorPx(r.estimate.H, *H, a.width(), a.height()) : INFINITY;
+
+    auto orb = cv::ORB::create(2000);
+    std::vector<cv::KeyPoint> ka, kb;
+    cv::Mat da, db;
+    orb->detectAndCompute(AsMat(a), cv::noArray(), ka, da);
+    orb->detectAndCompute(AsMat(b), cv::noArray(), kb, db);
+    cv::BFMatcher bf(cv::NORM_HAMMING);
+    std::vector<std::vector<cv::DMatch>> knn;
+    bf.knnMatch(da, db, knn, 2);
+    std::vector<cv::Point2f> src, dst;
+    for (const auto& k : knn) {
+      if (k.size() == 2 && k[0].distance < 0.8f * k[1].distance) {
+        src.push_back(ka[k[0].queryIdx].pt);
+        dst.push_back(kb[k[0].trainIdx].pt);
+      }
+    }
+    cv::Mat mask;
+    cv::Mat hcv = src.size() >= 4 ? cv::findHomography(src, dst, cv::RANSAC, 3.0, mask) : cv::Mat();
+    const double theirs = hcv.empty() ? INFINITY : *MeanCornerErrorPx(FromMat(hcv), *H, a.width(), a.height());
+    std::printf("%s 1->%d | %10.3f %8d %8d %9.1f | %10.3f %8zu %8d\n", p.seq, p.n, ours,
+                r.matches, r.estimate.inliers, ms, theirs, src.size(),
+                mask.empty() ? 0 : cv::countNonZero(mask));
+    sum_ours += ours, sum_cv += theirs;
+  }
+  std::printf("mean     | %10.3f %37s %10.3f\n", sum_ours / 6, "", sum_cv / 6);
+}
+
+}  // namespace
+}  // namespace parvis
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  parvis::CheckAgainstRef();
+  for (auto* b : {benchmark::RegisterBenchmark("BM_Parvis/n1024/out50", parvis::BM_Parvis),
+                  benchmark::RegisterBenchmark("BM_OpenCV_RANSAC/n1024/out50", parvis::BM_OpenCV,
+                                               int(cv::RANSAC)),
+                  benchmark::RegisterBenchmark("BM_OpenCV_USAC_DEFAULT/n1024/out50",
+                                               parvis::BM_OpenCV, int(cv::USAC_DEFAULT))}) {
+    b->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+  }
+  parvis::bench::RecordingReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::Shutdown();
+  parvis::bench::PrintMachine();
+  const auto& t = reporter.real_time_s();
+  auto find = [&](const std::string& key) {
+    const auto it = t.find(key);
+    return it == t.end() ? -1.0 : it->second;
+  };
+  std::printf("\nTable 5 layout (real-time medians), 1024 correspondences, 50 %% outliers, "
+              "0.5 px noise, 3 px, confidence 0.995\n");
+  for (int threads : {1, 2}) {
+    const std::string s = "/threads:" + std::to_string(threads);
+    const double ours = find("BM_Parvis/n1024/out50" + s);
+    const double ransac = find("BM_OpenCV_RANSAC/n1024/out50" + s);
+    const double usac = find("BM_OpenCV_USAC_DEFAULT/n1024/out50" + s);
+    std::printf("threads %d: parvis %.4f ms, OpenCV RANSAC %.4f ms, USAC_DEFAULT %.4f ms; "
+                "parvis/RANSAC %.3f, parvis/USAC %.3f\n",
+                threads, ours * 1e3, ransac * 1e3, usac * 1e3, ours / ransac, ours / usac);
+  }
+  parvis::AccuracyOverDraws();
+  parvis::Oxford();
+  return 0;
+}
