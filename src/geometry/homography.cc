@@ -1,5 +1,5 @@
-// P-RANSAC fast path: argument checks, the staged generation/verification over fixed chunks of
-// hypotheses with the executor, SIMD scoring (homography-inl.h) over a NaN-padded, aligned copy
+// P-RANSAC fast path: argument checks, the staged generation + verification over fixed chunks
+// of hypotheses with the executor (one parallel loop per stage), SIMD scoring (homography-inl.h) over a NaN-padded, aligned copy
 // of the points, and the shared refit (homography_solver.cc).
 #include "parvis/geometry/homography.h"
 
@@ -87,6 +87,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   std::vector<Homography> models(M);
   std::vector<uint8_t> valid(M);
   std::vector<int> counts(M);
+  std::vector<double> gen_s(tasks), ver_s(tasks);  // per task, seconds
 
   Homography best{};
   int best_count = -1;
@@ -94,24 +95,33 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   while (est.stages < stages_needed) {
     const int64_t k0 = est.hypotheses;
     const auto t0 = Clock::now();
+    // One parallel loop per stage: each task generates its chunk of hypotheses, then verifies
+    // it. Two loops (all generation, then all verification) cost a second wake-up of the
+    // workers per stage: on the 2-vCPU test machine under load that doubled the 2-worker time
+    // (0.24 ms vs 0.13 ms for 1024 points, one stage).
     executor.ParallelFor(0, tasks, [&](int64_t t, int) {
-      const int end = std::min<int>(M, static_cast<int>(t + 1) * kChunk);
-      for (int j = static_cast<int>(t) * kChunk; j < end; ++j) {
+      const int begin = static_cast<int>(t) * kChunk;
+      const int end = std::min<int>(M, begin + kChunk);
+      const auto a = Clock::now();
+      for (int j = begin; j < end; ++j) {
         std::array<int, 4> idx;
         valid[j] = DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
       }
-    });
-    const auto t1 = Clock::now();
-    executor.ParallelFor(0, tasks, [&](int64_t t, int) {
-      const int end = std::min<int>(M, static_cast<int>(t + 1) * kChunk);
+      const auto b = Clock::now();
       std::vector<uint8_t> unused;
-      for (int j = static_cast<int>(t) * kChunk; j < end; ++j) {
+      for (int j = begin; j < end; ++j) {
         counts[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, unused) : -1;
       }
+      gen_s[t] = std::chrono::duration<double>(b - a).count();
+      ver_s[t] = std::chrono::duration<double>(Clock::now() - b).count();
     });
-    const auto t2 = Clock::now();
-    est.generation_ms += Ms(t0, t1);
-    est.verification_ms += Ms(t1, t2);
+    // The stage's wall time, split in proportion to the time the workers spent in each phase.
+    const double wall_ms = Ms(t0, Clock::now());
+    double g = 0, v = 0;
+    for (int64_t t = 0; t < tasks; ++t) g += gen_s[t], v += ver_s[t];
+    const double share = g + v > 0 ? g / (g + v) : 0.5;
+    est.generation_ms += wall_ms * share;
+    est.verification_ms += wall_ms * (1 - share);
     for (int j = 0; j < M; ++j) {  // ties: the lower hypothesis index wins
       if (!valid[j]) ++est.degenerate;
       if (counts[j] > best_count) best_count = counts[j], best = models[j];

@@ -34,17 +34,18 @@ class SplitMix64 {
 // The stream of hypothesis k: depends on (seed, k) only.
 SplitMix64 HypothesisStream(uint64_t seed, int64_t k);
 
-// Draws from hypothesis k's stream until 4 distinct indices pass the degeneracy checks (at
-// most kMaxDraws tries). False: every draw was degenerate.
-constexpr int kMaxDraws = 16;
+// Draws 4 distinct indices from hypothesis k's stream. False: the sample is degenerate (the
+// hypothesis is counted and has no model; no redraw, so the confidence formula counts draws).
+// Redrawing up to 16 times cost ~300 ns per hypothesis with 50 % outliers (most rejected draws
+// are orientation-inconsistent outlier samples) and found the same models.
 bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::array<int, 4>& idx);
 
 // Degenerate: a collinear (or repeated) triple in either image, or a triple whose orientation
 // differs between the images (a homography of a plane seen from its front side keeps it).
 bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx);
 
-// Normalised 4-point DLT (h33 = 1 in normalised coordinates, 8x8 Gaussian elimination with
-// partial pivoting). False when the system is singular or the result not finite.
+// The homography of 4 correspondences (exact; the basis-map construction, which is the 4-point
+// DLT solved in closed form). False when the result is not finite or zero.
 bool SolveMinimal(const PointCorrespondences& m, const std::array<int, 4>& idx, Homography& H);
 
 // H scaled to H[8] = 1 (Frobenius norm 1 when |H[8]| is tiny); false if not finite or zero.
@@ -60,8 +61,8 @@ int StagesNeeded(int64_t inliers, int64_t n, double confidence, int stage_hypoth
 // Scores H: inlier count, and the mask when mask != nullptr (resized to n).
 using ScoreFn = std::function<int(const Homography& H, std::vector<uint8_t>* mask)>;
 
-// After the stages: least-squares refit on the inliers of `best` (repeated while the inlier set
-// grows, at most 3 times), optional Gauss-Newton refinement, final scoring; fills H, found,
+// After the stages: least-squares refit on the inliers of `best` (once more when the inlier set
+// changed), optional Gauss-Newton refinement, final scoring; fills H, found,
 // inliers, inlier_mask of `est`.
 void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homography& best,
             const ScoreFn& score, HomographyEstimate& est);

@@ -21,7 +21,7 @@
 //  - After each stage: stages_needed = ceil(log(1 - confidence) / log(1 - w^4) / M), w = best
 //    inliers / n; it stops when stages >= stages_needed or stages == max_stages.
 //  - Then a least-squares (normalised DLT) refit on the inliers, re-scoring, and optionally a
-//    Gauss-Newton refinement of the transfer error (refine). found is false (H all zero,
+//    Levenberg-Marquardt refinement of the transfer error (refine). found is false (H all zero,
 //    inliers 0) when the best model has fewer than min_inliers inliers or the refit is
 //    degenerate: never a garbage matrix.
 //  - H is scaled so that H[8] = 1 (or the Frobenius norm is 1 when |H[8]| is tiny).
@@ -54,7 +54,7 @@ struct RansacOptions {
   int max_stages = 100;        // cap on the number of stages, [1, 100000]
   uint64_t seed = 0;           // random stream of hypothesis k is a function of (seed, k)
   int min_inliers = 8;         // fewer inliers = no consensus (found = false), >= 5
-  bool refine = true;          // Gauss-Newton refinement after the least-squares refit
+  bool refine = false;         // Levenberg-Marquardt refinement after the least-squares refit
 };
 
 struct HomographyEstimate {
@@ -63,10 +63,12 @@ struct HomographyEstimate {
   int inliers = 0;                // inliers of the final H
   int stages = 0;                 // stages run
   int64_t hypotheses = 0;         // hypotheses generated (stages * M)
-  int64_t degenerate = 0;         // hypotheses left without a model (every draw degenerate)
+  int64_t degenerate = 0;         // hypotheses whose sample was degenerate (no model)
   int ransac_inliers = 0;         // inliers of the best hypothesis, before the refit
-  double generation_ms = 0;       // sampling + degeneracy checks + minimal solves, wall clock
-  double verification_ms = 0;     // scoring of the hypotheses, wall clock
+  // Wall-clock time of the stages, split between the phases in proportion to the time the
+  // workers spent in each (they run in one parallel loop per stage).
+  double generation_ms = 0;       // sampling + degeneracy checks + minimal solves
+  double verification_ms = 0;     // scoring of the hypotheses
   double refinement_ms = 0;       // refit, refinement and the final scoring
   std::vector<uint8_t> inlier_mask;  // 1 per correspondence of the final H (empty if !found)
 };
@@ -77,15 +79,15 @@ struct HomographyEstimate {
 PARVIS_API Status CheckHomographyInput(const PointCorrespondences& matches,
                                        const RansacOptions& options);
 
-// Fast path: stages of M hypotheses, generation and verification each parallel over fixed
-// chunks of hypotheses with the executor; scoring in SIMD (Highway) over a padded copy of the
+// Fast path: stages of M hypotheses, each stage one parallel loop over fixed chunks of 8
+// hypotheses (generate the chunk, then verify it) with the executor; scoring in SIMD (Highway) over a padded copy of the
 // points. `estimate` is replaced. Identical to ref::EstimateHomography for any worker count and
 // SIMD target (the time fields aside). Not thread-safe for concurrent calls on one Executor.
 PARVIS_API Status EstimateHomography(const PointCorrespondences& matches,
                                      const RansacOptions& options, Executor& executor,
                                      HomographyEstimate& estimate);
 
-// Least-squares normalised DLT (Hartley) on the correspondences with mask[i] != 0 (mask empty:
+// Least-squares normalised DLT (Hartley; h33 = 1 in normalised coordinates) on the correspondences with mask[i] != 0 (mask empty:
 // all), at least 4 of them. InvalidArgument on bad input; InvalidArgument "degenerate" when the
 // points do not determine a homography.
 PARVIS_API Result<Homography> FitHomography(const PointCorrespondences& matches,
