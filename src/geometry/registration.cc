@@ -227,12 +227,12 @@ Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& o, E
     }
     const int want = static_cast<int>(std::lround(o.max_features * first_share * std::pow(q, l)));
     HarrisOptions ho{.window = 5, .k = 0.04, .threshold = 0, .relative_threshold = 1e-3,
-                     .nms_radius = 2, .max_corners = 0, .subpixel = false};
+                     .nms_radius = 2, .max_corners = 0, .subpixel = true};
     PARVIS_RETURN_IF_ERROR(HarrisCorners(lev->cview(), ho, ex, corners, hws));
     std::vector<HarrisCorner> kept;
     for (const HarrisCorner& c : corners) {
       if (static_cast<int>(kept.size()) >= want) break;
-      const int x = static_cast<int>(c.x), y = static_cast<int>(c.y);
+      const int x = static_cast<int>(std::lround(c.x)), y = static_cast<int>(std::lround(c.y));
       if (x >= kBorder && y >= kBorder && x < lw - kBorder && y < lh - kBorder) kept.push_back(c);
     }
     auto smooth = Image<uint8_t>::Create(lw, lh);
@@ -250,7 +250,8 @@ Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& o, E
     const int64_t n = static_cast<int64_t>(kept.size());
     ex.ParallelFor(0, (n + kChunk - 1) / kChunk, [&](int64_t t, int) {
       for (int64_t i = t * kChunk; i < std::min(n, (t + 1) * kChunk); ++i) {
-        const int cx = static_cast<int>(kept[i].x), cy = static_cast<int>(kept[i].y);
+        const int cx = static_cast<int>(std::lround(kept[i].x));
+        const int cy = static_cast<int>(std::lround(kept[i].y));
         int64_t m10 = 0, m01 = 0;
         for (int dy = -kDiscRadius; dy <= kDiscRadius; ++dy) {
           const uint8_t* row = L.Row(cy + dy);
@@ -272,8 +273,8 @@ Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& o, E
           if (S(ax, ay) < S(bx, by)) d[b >> 6] |= uint64_t{1} << (b & 63);
         }
         Keypoint& k = features.keypoints[base + i];
-        k.x = static_cast<float>((cx + 0.5) * sx - 0.5);
-        k.y = static_cast<float>((cy + 0.5) * sy - 0.5);
+        k.x = static_cast<float>((kept[i].x + 0.5) * sx - 0.5);
+        k.y = static_cast<float>((kept[i].y + 0.5) * sy - 0.5);
         k.angle_rad = static_cast<float>(angle);
         k.response = kept[i].response;
         k.level = l;

@@ -108,6 +108,23 @@ TEST(Registration, MatchingAFeatureSetWithItselfIsTheIdentity) {
   EXPECT_GT(same, static_cast<int>(m.size()) * 9 / 10);
 }
 
+TEST(Registration, MutualMatchesAreTheMutualSubsetOfTheRatioMatches) {
+  const Image<uint8_t> a = Texture(160, 120, 4), b = Texture(160, 120, 5);
+  auto ex = MakeEx(2);
+  Features fa, fb;
+  ASSERT_TRUE(DetectFeatures(a.cview(), {.max_features = 200}, *ex, fa).ok());
+  ASSERT_TRUE(DetectFeatures(b.cview(), {.max_features = 200}, *ex, fb).ok());
+  std::vector<FeatureMatch> plain, mutual, back;
+  ASSERT_TRUE(MatchFeatures(fa, fb, {.ratio = 1.0}, *ex, plain).ok());
+  ASSERT_TRUE(MatchFeatures(fa, fb, {.ratio = 1.0, .mutual = true}, *ex, mutual).ok());
+  ASSERT_TRUE(MatchFeatures(fb, fa, {.ratio = 1.0}, *ex, back).ok());
+  ASSERT_EQ(plain.size(), fa.keypoints.size());
+  size_t want = 0;
+  for (const FeatureMatch& m : plain) want += back[m.index2].index2 == m.index1;
+  EXPECT_EQ(mutual.size(), want);
+  EXPECT_LT(mutual.size(), plain.size());
+}
+
 TEST(Registration, BadArguments) {
   auto ex = MakeEx(1);
   const Image<uint8_t> img = Texture(64, 64, 1);

@@ -1,6 +1,6 @@
 // The `homography` pipeline of `parvis run` (registered in pipeline.cc): frame-to-frame
 // registration of a sequence. Per frame: RgbToGrey, DetectFeatures (ORB-like, 2000 features),
-// matching against the previous frame's features (ratio 0.8, mutual) and P-RANSAC (3 px,
+// matching against the previous frame's features (ratio 0.8) and P-RANSAC (3 px,
 // confidence 0.995, seed 0); the features are kept for the next frame. Writes the last frame's
 // estimate (previous frame -> this frame) as homography.json.
 #include <filesystem>

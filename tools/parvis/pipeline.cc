@@ -121,7 +121,7 @@ const std::vector<PipelineInfo>& Pipelines() {
        "corners.csv",
        PipelineInput::kMono, MakeHarrisPipeline},
       {"homography",
-       "frame-to-frame registration (ORB-like features, ratio + mutual matching, P-RANSAC "
+       "frame-to-frame registration (ORB-like features, ratio-test matching, P-RANSAC "
        "3 px); writes homography.json (previous frame -> last frame)",
        PipelineInput::kMono, MakeHomographyPipeline},
   };

@@ -11,7 +11,8 @@
 //  - Pyramid: level 0 is the image; level l (l < levels) is level l-1 resampled bilinearly to
 //    round(width / scale_factor^l) x round(height / scale_factor^l) (pixel centres aligned:
 //    x_{l-1} = (x_l + 0.5) * w_{l-1} / w_l - 0.5); levels smaller than 2 * 16 + 1 are skipped.
-//  - Corners: HarrisCorners (HCD_5x5, k 0.04, NMS radius 2, relative threshold 1e-3) per level,
+//  - Corners: HarrisCorners (HCD_5x5, k 0.04, NMS radius 2, relative threshold 1e-3, subpixel)
+//    per level,
 //    the strongest ones at least 16 pixels from the level's border; level l gets a share
 //    max_features (1 - q) q^l / (1 - q^levels), q = 1 / scale_factor (ORB's distribution).
 //  - Orientation: the angle of the intensity centroid of the disc of radius 15 around the
@@ -20,9 +21,10 @@
 //    [1 6 15 20 15 6 1] / 64 (rows, then columns; clamped borders), the point pairs (p, q) of a
 //    fixed pattern rotated by the orientation and rounded. The pattern is drawn once from a
 //    seeded Gaussian (BRIEF's G II: sigma = 31 / 5, points clipped to the disc of radius 13).
-//  - Keypoint coordinates are in level-0 pixels: x_0 = (x_l + 0.5) * w_0 / w_l - 0.5.
+//  - Keypoint coordinates (the sub-pixel corner) are in level-0 pixels:
+//    x_0 = (x_l + 0.5) * w_0 / w_l - 0.5; orientation and descriptor use the nearest pixel.
 //  - Matching: for each feature of image 1 its nearest (Hamming) feature of image 2, kept when
-//    nearest < ratio * second nearest and (mutual) it is also the nearest of image 1 to that
+//    nearest < ratio * second nearest and (if mutual) it is also the nearest of image 1 to that
 //    feature. Ties: the lowest index.
 //  - Deterministic: identical for any worker count.
 #pragma once
@@ -65,7 +67,10 @@ PARVIS_API Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOp
 
 struct MatchOptions {
   double ratio = 0.8;   // Lowe's ratio test, in (0, 1]; 1 = off
-  bool mutual = true;   // keep only mutual nearest neighbours
+  // Keep only mutual nearest neighbours. Off by default: the ratio test alone is the rule of
+  // the OpenCV baseline (ORB + ratio 0.8), and on the Oxford pairs it keeps ~25 % more
+  // matches, most of them inliers (docs/homography.md).
+  bool mutual = false;
 };
 
 struct FeatureMatch {
