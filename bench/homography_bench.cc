@@ -14,6 +14,7 @@
 // ref::EstimateHomography (identical model).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -137,6 +138,34 @@ void CheckAgainstRef() {
   }
 }
 
+// Table 5 layout: medians over 201 estimates of the generation, verification and refit times.
+void Table5() {
+  std::printf("\nTable 5 layout, one stage: 1024 data, 192 models (paper, CSX700: generation "
+              "2.053 ms, verification 0.2286 ms, total 2.282 ms)\n");
+  std::printf("%-8s | %6s %10s %7s | %14s %16s %10s %9s\n", "threads", "stages", "hypotheses",
+              "inliers", "generation ms", "verification ms", "refit ms", "total ms");
+  for (int threads : {1, 2}) {
+    auto ex = Executor::Create({.num_workers = threads});
+    if (!ex.ok()) Die(ex.status());
+    std::vector<double> gen, ver, fin, tot;
+    HomographyEstimate est;
+    for (int i = 0; i < 201; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (Status st = EstimateHomography(Data().m, {.seed = 1}, **ex, est); !st.ok()) Die(st);
+      tot.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      gen.push_back(est.generation_ms), ver.push_back(est.verification_ms);
+      fin.push_back(est.refinement_ms);
+    }
+    auto med = [](std::vector<double> v) {
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      return v[v.size() / 2];
+    };
+    std::printf("%-8d | %6d %10lld %7d | %14.4f %16.4f %10.4f %9.4f\n", threads, est.stages,
+                static_cast<long long>(est.hypotheses), est.inliers, med(gen), med(ver), med(fin),
+                med(tot));
+  }
+}
+
 // Accuracy over 20 synthetic draws (seeds 1..20), the mean corner error of each method.
 void AccuracyOverDraws() {
   auto ex = Executor::Create({.num_workers = 2});
@@ -182,7 +211,8 @@ void Oxford() {
   if (!ex.ok()) Die(ex.status());
   cv::setNumThreads(2);
   std::printf("\nOxford pairs, mean corner error (px) against H1toNp; parvis RegisterImages "
-              "(defaults) vs OpenCV ORB 2000 + BF Hamming ratio 0.8 + findHomography RANSAC 3 px\n");
+              "(defaults: 2000 features, ratio 0.8, P-RANSAC 3 px) vs OpenCV ORB 2000 + BF Hamming ratio 0.8 + "
+              "findHomography RANSAC 3 px\n");
   std::printf("%-8s | %10s %8s %8s %9s | %10s %8s %8s\n", "pair", "parvis px", "matches",
               "inliers", "ms", "OpenCV px", "matches", "inliers");
   double sum_ours = 0, sum_cv = 0;
@@ -258,6 +288,7 @@ int main(int argc, char** argv) {
                 "parvis/RANSAC %.3f, parvis/USAC %.3f\n",
                 threads, ours * 1e3, ransac * 1e3, usac * 1e3, ours / ransac, ours / usac);
   }
+  parvis::Table5();
   parvis::AccuracyOverDraws();
   parvis::Oxford();
   return 0;
