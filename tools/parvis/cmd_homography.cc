@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <vector>
 
@@ -108,6 +109,13 @@ Result<PointCorrespondences> ReadMatchesCsv(const std::string& path) {
     if (!(fields >> v[0] >> v[1] >> v[2] >> v[3]) || (fields >> rest)) {
       return DataLossError(path + ": line " + std::to_string(lineno) +
                            " must hold 4 numbers x1,y1,x2,y2");
+    }
+    for (double x : v) {
+      if (!(std::abs(x) <= std::numeric_limits<float>::max())) {
+        return DataLossError(path + ": line " + std::to_string(lineno) +
+                             ": coordinates must be finite single-precision numbers, got " +
+                             std::to_string(x));
+      }
     }
     m.Add(float(v[0]), float(v[1]), float(v[2]), float(v[3]));
   }
