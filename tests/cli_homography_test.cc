@@ -1,6 +1,6 @@
 // End-to-end tests of `parvis homography` and `parvis eval homography`: the JSON keys, the
 // estimate from a CSV of synthetic correspondences (identical for 1, 2 and 4 threads), two
-// images and -o, a small sequence folder for eval, no consensus, and exit 2 with a clear
+// images and -o, a small sequence folder for eval, `parvis run homography`, no consensus, and exit 2 with a clear
 // message (and no output file) for every kind of bad input. Each run takes milliseconds.
 #include <gtest/gtest.h>
 
@@ -196,6 +196,22 @@ TEST(CliHomography, EvalOnASequenceFolder) {
   const auto none = RunParvis("eval homography " + dir.path().string());
   EXPECT_EQ(none.rc, 2);
   EXPECT_TRUE(Contains(none.err, "H1toNp")) << none.err;
+}
+
+TEST(CliHomography, RunPipelineRegistersFrameToFrame) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.File("frames"));
+  std::filesystem::create_directories(dir.File("out"));
+  WritePair(dir, "frames/f1.png", "frames/f2.png");
+  const auto r = RunParvis("run homography --input " + dir.File("frames") +
+                           " --target-fps 100 --policy performance --threads 2 --out " +
+                           dir.File("out"));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = nlohmann::json::parse(parvis::testing::ReadWholeFile(dir.File("out/homography.json")));
+  EXPECT_EQ(j["index"], 1);
+  ASSERT_TRUE(j["found"].get<bool>()) << j.dump();
+  EXPECT_LT(CornerError(j["H"], 240, 180), 1.0);
+  EXPECT_GE(j["stages"].get<int>(), 1);
 }
 
 TEST(CliHomography, BadInputExitsTwoWithAClearMessageAndWritesNothing) {
