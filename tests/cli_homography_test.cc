@@ -100,7 +100,8 @@ TEST(CliHomography, MatchesCsvGivesTheJsonKeysAndTheSameHForAnyThreadCount) {
     }
   }
   // Another seed: possibly another sample, the same consensus.
-  const auto r = RunParvis("homography --matches " + csv + " --json --seed 99 --threshold 2 --confidence 0.99");
+  const auto r = RunParvis("homography --matches " + csv +
+                           " --json --seed 99 --threshold 2 --confidence 0.99 --refine");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_LT(CornerError(nlohmann::json::parse(r.out)["H"], 400, 300), 0.5);
 }

@@ -12,6 +12,11 @@ namespace parvis::ref {
 
 int CountInliers(const PointCorrespondences& m, const Homography& H, double threshold_px,
                  std::vector<uint8_t>* mask) {
+  const size_t n = m.x1.size();
+  if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n ||
+      !(threshold_px > 0 && threshold_px <= 1e4)) {
+    return -1;
+  }
   const std::array<float, 9> h = homography_internal::ToFloatModel(H);
   const float t2 = static_cast<float>(threshold_px * threshold_px);
   if (mask) mask->assign(m.size(), 0);

@@ -65,7 +65,7 @@ void ExpectSame(const HomographyEstimate& a, const HomographyEstimate& b, const 
 TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
   const PointCorrespondences m = Synthetic(301, 0.6, 0.5, 7, TrueH());
   for (uint64_t seed : {0ull, 12345ull}) {
-    const RansacOptions o{.seed = seed};
+    const RansacOptions o{.seed = seed, .refine = seed != 0};
     HomographyEstimate want;
     ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
     ASSERT_TRUE(want.found);
@@ -81,6 +81,43 @@ TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
     }
     hwy::SetSupportedTargetsForTest(0);
   }
+}
+
+TEST(Homography, SeveralStagesAtALowInlierRatioStayIdentical) {
+  // 25 % inliers: log(0.005) / log(1 - 0.25^4) = 1354 hypotheses, 8 stages of 192.
+  const PointCorrespondences m = Synthetic(400, 0.75, 0.5, 21, TrueH());
+  const RansacOptions o{.seed = 5};
+  HomographyEstimate want;
+  ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
+  ASSERT_TRUE(want.found);
+  EXPECT_GE(want.stages, 5);
+  EXPECT_LE(want.stages, 12);
+  EXPECT_LT(*MeanCornerErrorPx(want.H, TrueH(), 640, 480), 0.5);
+  for (int workers : {1, 2, 4}) {
+    auto ex = MakeEx(workers);
+    HomographyEstimate got;
+    ASSERT_TRUE(EstimateHomography(m, o, *ex, got).ok());
+    ExpectSame(want, got, "workers " + std::to_string(workers));
+  }
+  // A smaller stage: the same sampling streams, more checks.
+  HomographyEstimate small;
+  auto ex = MakeEx(2);
+  ASSERT_TRUE(EstimateHomography(m, {.stage_hypotheses = 16, .seed = 5}, *ex, small).ok());
+  EXPECT_EQ(small.hypotheses, int64_t{small.stages} * 16);
+  EXPECT_TRUE(small.found);
+}
+
+TEST(Homography, CountInliersRejectsBadArguments) {
+  PointCorrespondences m = Synthetic(20, 0.0, 0.0, 1, TrueH());
+  std::vector<uint8_t> mask = {7};
+  EXPECT_EQ(ref::CountInliers(m, TrueH(), 1.0, &mask), 20);
+  EXPECT_EQ(mask.size(), 20u);
+  EXPECT_EQ(ref::CountInliers(m, TrueH(), 0.0), -1);
+  EXPECT_EQ(ref::CountInliers(m, TrueH(), std::nan("")), -1);
+  m.x2.pop_back();
+  mask = {7};
+  EXPECT_EQ(ref::CountInliers(m, TrueH(), 1.0, &mask), -1);
+  EXPECT_EQ(mask, std::vector<uint8_t>{7});
 }
 
 TEST(Homography, SimdScoringEqualsReferenceOverTails) {
@@ -189,6 +226,15 @@ TEST(Homography, FitIsExactOnNoiselessPoints) {
   std::vector<uint8_t> three(50, 0);
   three[0] = three[1] = three[2] = 1;
   EXPECT_FALSE(FitHomography(m, three).ok());  // fewer than 4 selected
+  PointCorrespondences bad = m;
+  bad.y1[4] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(FitHomography(bad).status().message().find("finite"), std::string::npos);
+  bad = m;
+  bad.x1.pop_back();
+  EXPECT_NE(FitHomography(bad).status().message().find("same length"), std::string::npos);
+  PointCorrespondences line;  // collinear in image 1: no homography
+  for (int i = 0; i < 10; ++i) line.Add(float(i), float(2 * i), float(i * i), float(i));
+  EXPECT_NE(FitHomography(line).status().message().find("degenerate"), std::string::npos);
 }
 
 TEST(Homography, MeanCornerError) {

@@ -1,5 +1,5 @@
 // parvis homography IMG1 IMG2 | --matches CSV [--threshold PX] [--confidence C] [--seed S]
-//                   [--threads T] [--repeat R] [--json] [-o warped.png]
+//                   [--refine] [--threads T] [--repeat R] [--json] [-o warped.png]
 // parvis eval homography SEQ_DIR [--threshold PX] [--confidence C] [--seed S] [--threads T]
 //                   [--json]
 // Contract: docs/homography.md.
@@ -30,6 +30,7 @@ struct RansacArgs {
   double threshold_px = 3.0;
   double confidence = 0.995;
   uint64_t seed = 0;
+  bool refine = false;
   int threads = 0;
 };
 
@@ -59,6 +60,9 @@ void AddRansacOptions(CLI::App* cmd, RansacArgs& r) {
   cmd->add_option("--seed", r.seed, "Seed of the hypothesis streams (same seed, same result for "
                                     "any --threads)")
       ->default_val(0);
+  cmd->add_flag("--refine", r.refine,
+                "Levenberg-Marquardt refinement of the transfer error after the least-squares "
+                "refit");
   cmd->add_option("--threads", r.threads, "Worker threads (0 = all CPUs)")->default_val(0);
 }
 
@@ -76,6 +80,7 @@ Result<RansacOptions> MakeOptions(const RansacArgs& a) {
   o.threshold_px = a.threshold_px;
   o.confidence = a.confidence;
   o.seed = a.seed;
+  o.refine = a.refine;
   return o;
 }
 

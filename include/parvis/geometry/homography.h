@@ -105,6 +105,8 @@ namespace ref {
 PARVIS_API Status EstimateHomography(const PointCorrespondences& matches,
                                      const RansacOptions& options, HomographyEstimate& estimate);
 // Inliers of H (the contract's test, scalar); mask (if not null) gets 1 per inlier.
+// -1 (and mask untouched) when x1, y1, x2, y2 differ in length or threshold_px is not in
+// (0, 10000].
 PARVIS_API int CountInliers(const PointCorrespondences& matches, const Homography& H,
                             double threshold_px, std::vector<uint8_t>* mask = nullptr);
 }  // namespace ref
