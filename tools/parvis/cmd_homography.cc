@@ -213,7 +213,7 @@ int RunHomography(const HomographyArgs& a) {
   const RegistrationOptions ropt{.ransac = *opt};
   HomographyEstimate est;
   RegistrationResult reg;
-  std::vector<double> ms, gen, ver;
+  std::vector<double> ms, gen, ver, fin;
   const int warmup = a.repeat > 1 ? 1 : 0;
   for (int i = 0; i < warmup + a.repeat; ++i) {
     const auto t0 = Clock::now();
@@ -222,7 +222,10 @@ int RunHomography(const HomographyArgs& a) {
     const double t = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     if (!st.ok()) return Fail(st);
     if (!from_csv) est = reg.estimate;
-    if (i >= warmup) ms.push_back(t), gen.push_back(est.generation_ms), ver.push_back(est.verification_ms);
+    if (i >= warmup) {
+      ms.push_back(t), gen.push_back(est.generation_ms), ver.push_back(est.verification_ms);
+      fin.push_back(est.refinement_ms);
+    }
   }
   if (!a.warped.empty() && est.found) {
     auto rgb1 = ReadRgb8(a.images[0]);
@@ -242,6 +245,7 @@ int RunHomography(const HomographyArgs& a) {
               {"median_ms", Median(ms)},
               {"generation_ms", Median(gen)},
               {"verification_ms", Median(ver)},
+              {"refinement_ms", Median(fin)},
               {"threshold_px", opt->threshold_px},
               {"confidence", opt->confidence},
               {"seed", opt->seed},
