@@ -78,6 +78,24 @@ parvis_module(features
 set_source_files_properties(src/features/harris.cc src/features/harris_ref.cc
                             PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
+# The INRIA people SVM (data/models/), embedded into the detect library so `parvis detect` works
+# without the source tree.
+set(PARVIS_HOG_MODEL_HEADER ${PROJECT_BINARY_DIR}/generated/parvis_hog_people_default.h)
+add_custom_command(OUTPUT ${PARVIS_HOG_MODEL_HEADER}
+  COMMAND ${CMAKE_COMMAND} -DIN=${PROJECT_SOURCE_DIR}/data/models/hog_people_default_64x128.txt
+          -DOUT=${PARVIS_HOG_MODEL_HEADER} -DNAME=kHogPeopleDefault -DNAMESPACE=parvis::hog_embedded
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/data/models/hog_people_default_64x128.txt
+          ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  COMMENT "Embedding data/models/hog_people_default_64x128.txt")
+
+parvis_module(detect
+  SOURCES src/detect/hog.cc src/detect/hog_ref.cc src/detect/detection_eval.cc
+          ${PARVIS_HOG_MODEL_HEADER}
+  DEPS parvis::core
+  PRIVATE_DEPS hwy::hwy)
+target_include_directories(parvis_detect PRIVATE ${PROJECT_BINARY_DIR}/generated)
+
 # Built-in simulated platforms, embedded into the runtime library.
 set(PARVIS_PLATFORM_HEADER ${PROJECT_BINARY_DIR}/generated/parvis_platform_xeon_phi.h)
 add_custom_command(OUTPUT ${PARVIS_PLATFORM_HEADER}
@@ -163,6 +181,8 @@ if(PARVIS_BUILD_TESTS)
             src/stereo/ssd_test.cc
     DEPS parvis::stereo)
   parvis_test(features_tests SOURCES src/features/harris_test.cc DEPS parvis::features hwy::hwy)
+  parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/detection_eval_test.cc
+    DEPS parvis::detect hwy::hwy)
   parvis_test(runtime_tests
     SOURCES src/runtime/cpufreq_test.cc src/runtime/power_sensor_test.cc
             src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc

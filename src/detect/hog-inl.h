@@ -1,0 +1,118 @@
+// Highway body of the HOG kernels, compiled once per SIMD target (hog.cc):
+//  - GradientRow: [-1 0 1] gradients of the gamma-corrected planar rows, the strongest channel,
+//    magnitude and unsigned orientation split between the two nearest of 9 bins;
+//  - ScoreWindowRow: the linear SVM over one row of windows, 7 contiguous dot products of
+//    15 x 36 = 540 floats per window (the block array is column-major, see hog.cc).
+// Every output value is computed by the same operations in the same order whichever stripe or
+// worker computes it, so results do not depend on the worker count.
+
+#if defined(PARVIS_DETECT_HOG_INL_H_) == defined(HWY_TARGET_TOGGLE)
+#ifdef PARVIS_DETECT_HOG_INL_H_
+#undef PARVIS_DETECT_HOG_INL_H_
+#else
+#define PARVIS_DETECT_HOG_INL_H_
+#endif
+
+#include <cstdint>
+#include <hwy/contrib/math/math-inl.h>
+#include <hwy/highway.h>
+
+HWY_BEFORE_NAMESPACE();
+namespace parvis::hog_internal::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+
+int LanesF32() { return static_cast<int>(hn::Lanes(DF())); }
+
+// rows[r][c]: row r in {0 = y-1, 1 = y, 2 = y+1} of channel c, pointing at column 0, with
+// columns -1 and width valid (reflected) and readable up to RoundUp(width, lanes) + 1.
+// Writes bin (first of the two bins, 0..8), w0 (vote into bin) and w1 (vote into bin + 1 mod 9)
+// for columns [0, RoundUp(width, lanes)); columns >= width are garbage the caller ignores.
+void GradientRow(const float* const* rows, int channels, int width, int32_t* bin, float* w0,
+                 float* w1) {
+  const DF d;
+  const DI di;
+  const int n = static_cast<int>(hn::Lanes(d));
+  const auto kZero = hn::Zero(d);
+  const auto kOne = hn::Set(d, 1.0f);
+  const auto kHalfPi = hn::Set(d, 1.57079632679489662f);
+  const auto kPi = hn::Set(d, 3.14159265358979324f);
+  const auto kBinsPerRad = hn::Set(d, 9.0f / 3.14159265358979324f);
+  const auto kHalf = hn::Set(d, 0.5f);
+  const auto kNine = hn::Set(di, 9);
+  for (int x = 0; x < width; x += n) {
+    auto gx = hn::Sub(hn::LoadU(d, rows[3 * 0 + 1] + x + 1), hn::LoadU(d, rows[3 * 0 + 1] + x - 1));
+    auto gy = hn::Sub(hn::LoadU(d, rows[3 * 0 + 2] + x), hn::LoadU(d, rows[3 * 0 + 0] + x));
+    auto best = hn::MulAdd(gx, gx, hn::Mul(gy, gy));
+    for (int c = 1; c < channels; ++c) {
+      const auto cx = hn::Sub(hn::LoadU(d, rows[3 * c + 1] + x + 1),
+                              hn::LoadU(d, rows[3 * c + 1] + x - 1));
+      const auto cy = hn::Sub(hn::LoadU(d, rows[3 * c + 2] + x), hn::LoadU(d, rows[3 * c + 0] + x));
+      const auto m2 = hn::MulAdd(cx, cx, hn::Mul(cy, cy));
+      const auto take = hn::Gt(m2, best);  // strictly larger: ties keep the earlier channel
+      gx = hn::IfThenElse(take, cx, gx);
+      gy = hn::IfThenElse(take, cy, gy);
+      best = hn::IfThenElse(take, m2, best);
+    }
+    const auto mag = hn::Sqrt(best);
+    // Unsigned orientation in [0, pi]: flip the vector into the upper half plane.
+    const auto flip = hn::Lt(gy, kZero);
+    gx = hn::IfThenElse(flip, hn::Neg(gx), gx);
+    gy = hn::Abs(gy);
+    const auto ax = hn::Abs(gx);
+    const auto hi = hn::Max(ax, gy);
+    const auto lo = hn::Min(ax, gy);
+    const auto safe = hn::Gt(hi, kZero);
+    const auto ratio = hn::IfThenElseZero(safe, hn::Div(lo, hn::IfThenElse(safe, hi, kOne)));
+    auto a = hn::Atan(d, ratio);                                   // [0, pi/4]
+    a = hn::IfThenElse(hn::Gt(gy, ax), hn::Sub(kHalfPi, a), a);    // [0, pi/2]
+    a = hn::IfThenElse(hn::Lt(gx, kZero), hn::Sub(kPi, a), a);     // [0, pi]
+    const auto t = hn::Sub(hn::Mul(a, kBinsPerRad), kHalf);        // [-0.5, 8.5]
+    const auto fl = hn::Floor(t);
+    const auto frac = hn::Sub(t, fl);
+    auto b = hn::ConvertTo(di, fl);
+    b = hn::IfThenElse(hn::Lt(b, hn::Zero(di)), hn::Add(b, kNine), b);
+    hn::StoreU(b, di, bin + x);
+    hn::StoreU(hn::Mul(mag, hn::Sub(kOne, frac)), d, w0 + x);
+    hn::StoreU(hn::Mul(mag, frac), d, w1 + x);
+  }
+}
+
+namespace {
+HWY_INLINE float Dot(const float* HWY_RESTRICT a, const float* HWY_RESTRICT b, int len) {
+  const DF d;
+  const int n = static_cast<int>(hn::Lanes(d));
+  auto s0 = hn::Zero(d), s1 = hn::Zero(d);
+  int i = 0;
+  for (; i + 2 * n <= len; i += 2 * n) {
+    s0 = hn::MulAdd(hn::LoadU(d, a + i), hn::LoadU(d, b + i), s0);
+    s1 = hn::MulAdd(hn::LoadU(d, a + i + n), hn::LoadU(d, b + i + n), s1);
+  }
+  for (; i + n <= len; i += n) s0 = hn::MulAdd(hn::LoadU(d, a + i), hn::LoadU(d, b + i), s0);
+  float s = hn::GetLane(hn::SumOfLanes(d, hn::Add(s0, s1)));
+  for (; i < len; ++i) s += a[i] * b[i];
+  return s;
+}
+}  // namespace
+
+// Scores of windows wx in [0, nwx) of window row wy: blocks is the column-major block array of
+// the level (block (bx, by) at 36 (bx * nby + by)), weights the 3780 model weights.
+void ScoreWindowRow(const float* blocks, int nby, const float* weights, float bias, int wy,
+                    int nwx, float* scores) {
+  constexpr int kColumn = 15 * 36;  // one block column of a window, contiguous in both arrays
+  for (int wx = 0; wx < nwx; ++wx) {
+    float s = 0.0f;
+    for (int bx = 0; bx < 7; ++bx) {
+      s += Dot(blocks + (static_cast<size_t>(wx + bx) * nby + wy) * 36, weights + bx * kColumn,
+               kColumn);
+    }
+    scores[wx] = s + bias;
+  }
+}
+
+}  // namespace parvis::hog_internal::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#endif  // include guard

@@ -1,0 +1,335 @@
+// HOG: the fast path against the double-precision reference and against OpenCV's descriptors
+// of the two crops in ../shared/data/models/hog_reference, worker-count determinism, the
+// grouping, the model file and argument checks.
+//
+// Tolerances (also in docs/hog.md): fast vs ref descriptor 1e-4 per value, window score 1e-3;
+// either vs OpenCV 4.6 descriptor 1e-3 per value, SVM score 1e-2.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "parvis/core/image_io.h"
+#include "parvis/detect/hog.h"
+
+namespace parvis {
+namespace {
+
+constexpr double kFastVsRefDescriptor = 1e-4;
+constexpr double kFastVsRefScore = 1e-3;
+constexpr double kVsOpenCvDescriptor = 1e-3;
+constexpr double kVsOpenCvScore = 1e-2;
+
+const std::string kShared = PARVIS_SHARED_DATA_DIR;
+
+std::unique_ptr<Executor> MakeEx(int n) { return std::move(Executor::Create({.num_workers = n}).value()); }
+
+std::vector<double> ReadNumbers(const std::string& path) {
+  std::ifstream f(path);
+  std::vector<double> v;
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    double x;
+    while (ss >> x) v.push_back(x);
+  }
+  return v;
+}
+
+Image<Rgb8> RandomRgb(int w, int h, uint32_t seed) {
+  auto img = std::move(Image<Rgb8>::Create(w, h).value());
+  std::mt19937 rng(seed);
+  // Smooth blobs plus noise so gradients have every orientation and a range of magnitudes.
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const double base = 128 + 60 * std::sin(x * 0.21 + y * 0.07) * std::cos(y * 0.13);
+      auto ch = [&](int k) {
+        const int v = static_cast<int>(base + 25 * k + static_cast<int>(rng() % 41) - 20);
+        return static_cast<uint8_t>(std::clamp(v, 0, 255));
+      };
+      img(x, y) = {ch(0), ch(1), ch(2)};
+    }
+  }
+  return img;
+}
+
+TEST(HogModel, EmbeddedEqualsCommittedFileAndSharedCopy) {
+  const HogModel& m = DefaultPeopleHogModel();
+  ASSERT_EQ(m.weights.size(), size_t(kHogDescriptorSize));
+  EXPECT_FLOAT_EQ(m.weights[0], 0.0535938591f);
+  EXPECT_FLOAT_EQ(m.bias, -6.66579151f);
+  auto f = LoadHogModel(std::string(PARVIS_SOURCE_DIR) + "/data/models/hog_people_default_64x128.txt");
+  ASSERT_TRUE(f.ok()) << f.status().message();
+  EXPECT_EQ(f->weights, m.weights);
+  EXPECT_EQ(f->bias, m.bias);
+}
+
+TEST(HogModel, ParseErrors) {
+  auto bad = ParseHogModel("# header\n1.0\nabc\n", "m");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(bad.status().message().find("'abc' is not a finite number"), std::string::npos);
+  auto nan = ParseHogModel("nan\n", "m");
+  EXPECT_EQ(nan.status().code(), StatusCode::kDataLoss);
+  std::string text;
+  for (int i = 0; i < 100; ++i) text += "0.5\n";
+  auto short_model = ParseHogModel(text, "m");
+  ASSERT_FALSE(short_model.ok());
+  EXPECT_NE(short_model.status().message().find("3781 numbers"), std::string::npos);
+  EXPECT_NE(short_model.status().message().find("got 100"), std::string::npos);
+  EXPECT_EQ(LoadHogModel("/nonexistent/model.txt").status().code(), StatusCode::kNotFound);
+  for (int i = 100; i < kHogDescriptorSize + 1; ++i) text += "0.25 ";
+  auto ok = ParseHogModel(text, "m");
+  ASSERT_TRUE(ok.ok()) << ok.status().message();
+  EXPECT_EQ(ok->bias, 0.25f);
+}
+
+// The two crops and OpenCV 4.6's descriptors of them (HOGDescriptor().compute, padding 0).
+TEST(HogDescriptor, MatchesOpenCvOnReferenceCrops) {
+  const HogModel& model = DefaultPeopleHogModel();
+  struct Case {
+    const char* name;
+    double score;
+  } cases[] = {{"pos", 2.554457}, {"neg", -4.899996}};
+  for (const Case& c : cases) {
+    const std::string dir = kShared + "/models/hog_reference/";
+    auto img = ReadGrey8(dir + c.name + "_crop_64x128.png");
+    if (!img.ok()) GTEST_SKIP() << img.status().message();
+    const std::vector<double> cv = ReadNumbers(dir + c.name + "_descriptor_opencv.txt");
+    ASSERT_EQ(cv.size(), size_t(kHogDescriptorSize));
+    std::vector<float> fast;
+    std::vector<double> ref;
+    ASSERT_TRUE(HogDescriptor(img->cview(), 0, 0, fast).ok());
+    ASSERT_TRUE(ref::HogDescriptor(img->cview(), 0, 0, ref).ok());
+    double max_fast = 0, max_ref = 0, max_fr = 0;
+    for (int i = 0; i < kHogDescriptorSize; ++i) {
+      max_fast = std::max(max_fast, std::abs(fast[i] - cv[i]));
+      max_ref = std::max(max_ref, std::abs(ref[i] - cv[i]));
+      max_fr = std::max(max_fr, std::abs(fast[i] - ref[i]));
+    }
+    std::printf("%s crop: max |fast - OpenCV| %.3g, |ref - OpenCV| %.3g, |fast - ref| %.3g\n",
+                c.name, max_fast, max_ref, max_fr);
+    EXPECT_LE(max_fast, kVsOpenCvDescriptor) << c.name;
+    EXPECT_LE(max_ref, kVsOpenCvDescriptor) << c.name;
+    EXPECT_LE(max_fr, kFastVsRefDescriptor) << c.name;
+    const double ref_score = ref::HogScore(model, ref).value();
+    std::vector<double> fast_d(fast.begin(), fast.end());
+    const double fast_score = ref::HogScore(model, fast_d).value();
+    std::printf("%s crop: score ref %.6f fast %.6f OpenCV %.6f\n", c.name, ref_score,
+                fast_score, c.score);
+    EXPECT_NEAR(ref_score, c.score, kVsOpenCvScore) << c.name;
+    EXPECT_NEAR(fast_score, c.score, kVsOpenCvScore) << c.name;
+    // The single-window score map of the crop is the same score.
+    auto ex = MakeEx(1);
+    auto scores = std::move(Image<float>::Create(1, 1).value());
+    ASSERT_TRUE(HogWindowScores(img->cview(), model, *ex, scores.view()).ok());
+    EXPECT_NEAR(scores(0, 0), c.score, kVsOpenCvScore) << c.name;
+  }
+}
+
+TEST(HogDescriptor, FastMatchesReferenceOnRgbAtOddOffsets) {
+  const Image<Rgb8> img = RandomRgb(83, 141, 7);
+  for (auto [x, y] : {std::pair{0, 0}, std::pair{19, 13}, std::pair{5, 7}}) {
+    std::vector<float> fast;
+    std::vector<double> ref;
+    ASSERT_TRUE(HogDescriptor(img.cview(), x, y, fast).ok());
+    ASSERT_TRUE(ref::HogDescriptor(img.cview(), x, y, ref).ok());
+    double worst = 0;
+    for (int i = 0; i < kHogDescriptorSize; ++i) worst = std::max(worst, std::abs(fast[i] - ref[i]));
+    EXPECT_LE(worst, kFastVsRefDescriptor) << x << "," << y;
+  }
+}
+
+TEST(HogDescriptor, ConstantImageIsZeroAndStepEdgeIsNot) {
+  auto img = std::move(Image<uint8_t>::Create(64, 128).value());
+  for (int y = 0; y < 128; ++y)
+    for (int x = 0; x < 64; ++x) img(x, y) = 77;
+  std::vector<float> d;
+  ASSERT_TRUE(HogDescriptor(img.cview(), 0, 0, d).ok());
+  for (float v : d) ASSERT_EQ(v, 0.0f);
+  // A vertical step edge: horizontal gradient (orientation 0), bins 8 and 0 share it equally.
+  for (int y = 0; y < 128; ++y)
+    for (int x = 32; x < 64; ++x) img(x, y) = 200;
+  std::vector<double> ref;
+  ASSERT_TRUE(HogDescriptor(img.cview(), 0, 0, d).ok());
+  ASSERT_TRUE(ref::HogDescriptor(img.cview(), 0, 0, ref).ok());
+  // Block bx = 3 (pixels 24..39) holds the edge in both cell columns.
+  const int b = (3 * kHogBlocksY + 7) * kHogBlockValues;
+  EXPECT_GT(d[b + 0], 0.1f);
+  EXPECT_NEAR(d[b + 0], d[b + 8], 1e-6);
+  for (int k = 1; k < 8; ++k) EXPECT_EQ(d[b + k], 0.0f);
+  for (int i = 0; i < kHogDescriptorSize; ++i) ASSERT_NEAR(d[i], ref[i], kFastVsRefDescriptor);
+}
+
+TEST(HogWindowScores, FastMatchesReferenceAndIsWorkerIndependent) {
+  const Image<Rgb8> img = RandomRgb(97, 170, 11);  // 5 x 6 windows, ragged edges
+  const HogModel& model = DefaultPeopleHogModel();
+  auto ref_scores = std::move(Image<double>::Create(5, 6).value());
+  ASSERT_TRUE(ref::HogWindowScores(img.cview(), model, ref_scores.view()).ok());
+  std::vector<float> first;
+  for (int workers : {1, 2, 4}) {
+    auto ex = MakeEx(workers);
+    auto s = std::move(Image<float>::Create(5, 6).value());
+    ASSERT_TRUE(HogWindowScores(img.cview(), model, *ex, s.view()).ok());
+    std::vector<float> flat;
+    for (int j = 0; j < 6; ++j)
+      for (int i = 0; i < 5; ++i) {
+        flat.push_back(s(i, j));
+        EXPECT_NEAR(s(i, j), ref_scores(i, j), kFastVsRefScore) << i << "," << j;
+      }
+    if (first.empty()) first = flat;
+    EXPECT_EQ(flat, first) << workers << " workers";
+  }
+}
+
+TEST(HogWindowScores, BadArguments) {
+  const HogModel& model = DefaultPeopleHogModel();
+  auto ex = MakeEx(1);
+  const Image<Rgb8> img = RandomRgb(80, 130, 1);
+  auto s = std::move(Image<float>::Create(2, 1).value());  // 80x130 has 3x1 windows
+  Status st = HogWindowScores(img.cview(), model, *ex, s.view());
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("scores must be 3x1"), std::string::npos) << st.message();
+  const Image<Rgb8> small = RandomRgb(63, 130, 1);
+  st = HogWindowScores(small.cview(), model, *ex, s.view());
+  EXPECT_NE(st.message().find("at least the 64x128 window, got 63x130"), std::string::npos);
+  HogModel wrong = model;
+  wrong.weights.pop_back();
+  st = HogWindowScores(img.cview(), wrong, *ex, s.view());
+  EXPECT_NE(st.message().find("3780 weights"), std::string::npos) << st.message();
+  std::vector<float> d;
+  st = HogDescriptor(img.cview(), 17, 0, d);
+  EXPECT_NE(st.message().find("must lie inside the 80x130 image"), std::string::npos);
+  std::vector<double> dd;
+  EXPECT_FALSE(ref::HogDescriptor(img.cview(), 0, 3, dd).ok());
+  EXPECT_FALSE(ref::HogScore(model, dd).ok());
+  auto rs = std::move(Image<double>::Create(2, 2).value());
+  EXPECT_FALSE(ref::HogWindowScores(img.cview(), model, rs.view()).ok());
+}
+
+TEST(HogGroup, ClustersNeedMoreThanThresholdHits) {
+  std::vector<HogDetection> hits = {
+      {100, 100, 64, 128, 0.5}, {104, 100, 64, 128, 1.5}, {100, 104, 64, 128, 0.7},  // cluster
+      {300, 50, 64, 128, 3.0},                                                         // alone
+  };
+  std::vector<HogDetection> g;
+  ASSERT_TRUE(GroupHogHits(hits, 2, 0.2, g).ok());
+  ASSERT_EQ(g.size(), 1u);
+  EXPECT_NEAR(g[0].x, 304.0 / 3, 1e-12);
+  EXPECT_NEAR(g[0].y, 304.0 / 3, 1e-12);
+  EXPECT_EQ(g[0].score, 1.5);
+  ASSERT_TRUE(GroupHogHits(hits, 0, 0.2, g).ok());  // 0: every hit, sorted by score
+  ASSERT_EQ(g.size(), 4u);
+  EXPECT_EQ(g[0].score, 3.0);
+  EXPECT_FALSE(GroupHogHits(hits, -1, 0.2, g).ok());
+  EXPECT_FALSE(GroupHogHits(hits, 2, 1.5, g).ok());
+  hits.push_back({NAN, 0, 1, 1, 0});
+  EXPECT_FALSE(GroupHogHits(hits, 2, 0.2, g).ok());
+}
+
+TEST(HogResize, IdentityAndConstant) {
+  const Image<Rgb8> img = RandomRgb(37, 23, 3);
+  auto same = std::move(Image<Rgb8>::Create(37, 23).value());
+  ASSERT_TRUE(ResizeBilinear(img.cview(), same.view()).ok());
+  for (int y = 0; y < 23; ++y)
+    for (int x = 0; x < 37; ++x) ASSERT_EQ(same(x, y), img(x, y));
+  auto flat = std::move(Image<Rgb8>::Create(20, 20).value());
+  for (int y = 0; y < 20; ++y)
+    for (int x = 0; x < 20; ++x) flat(x, y) = {10, 200, 255};
+  auto down = std::move(Image<Rgb8>::Create(7, 13).value());
+  ASSERT_TRUE(ResizeBilinear(flat.cview(), down.view()).ok());
+  for (int y = 0; y < 13; ++y)
+    for (int x = 0; x < 7; ++x) ASSERT_EQ(down(x, y), (Rgb8{10, 200, 255}));
+  EXPECT_FALSE(ResizeBilinear(img.cview(), ImageView<Rgb8>()).ok());
+}
+
+TEST(HogDetect, BadArguments) {
+  const HogModel& model = DefaultPeopleHogModel();
+  auto ex = MakeEx(1);
+  HogWorkspace ws;
+  std::vector<HogDetection> det;
+  const Image<Rgb8> small = RandomRgb(60, 120, 2);
+  Status st = HogDetect(small.cview(), model, {}, *ex, det, ws);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("image 60x120"), std::string::npos) << st.message();
+  EXPECT_TRUE(HogDetect(small.cview(), model, {.upscale = 1.1}, *ex, det, ws).ok());
+  const Image<Rgb8> img = RandomRgb(64, 128, 2);
+  struct Bad {
+    HogDetectOptions o;
+    const char* text;
+  } bad[] = {
+      {{.scale_step = 1.0}, "scale_step must be in (1, 4], got 1"},
+      {{.upscale = 0.5}, "upscale must be in [1, 8], got 0.5"},
+      {{.hit_threshold = INFINITY}, "hit_threshold must be finite"},
+      {{.max_levels = 0}, "max_levels must be in [1, 256], got 0"},
+      {{.group_threshold = -1}, "group_threshold must be >= 0, got -1"},
+      {{.group_eps = 2}, "group_eps must be in [0, 1], got 2"},
+      {{.schedule = static_cast<HogSchedule>(7)}, "schedule must be"},
+  };
+  for (const Bad& b : bad) {
+    st = HogDetect(img.cview(), model, b.o, *ex, det, ws);
+    ASSERT_FALSE(st.ok()) << b.text;
+    EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(st.message().find(b.text), std::string::npos) << st.message();
+  }
+  HogModel wrong = model;
+  wrong.weights.resize(100);
+  st = HogDetect(img.cview(), wrong, {}, *ex, det, ws);
+  EXPECT_NE(st.message().find("3780 weights (64x128 window), got 100"), std::string::npos);
+  EXPECT_FALSE(HogDetect(ImageView<const Rgb8>(), model, {}, *ex, det, ws).ok());
+}
+
+// A real frame: the same detections (bit for bit) for 1, 2 and 4 workers and both schedules,
+// and the people in it found.
+TEST(HogDetect, WorkerCountAndScheduleIndependent) {
+  auto img = ReadRgb8(kShared + "/people/tud_campus_000008.jpg");
+  if (!img.ok()) GTEST_SKIP() << img.status().message();
+  const HogModel& model = DefaultPeopleHogModel();
+  std::vector<HogDetection> first;
+  HogStats first_stats;
+  for (HogSchedule sched : {HogSchedule::kScaleByScale, HogSchedule::kBfdh}) {
+    for (int workers : {1, 2, 4}) {
+      auto ex = MakeEx(workers);
+      HogWorkspace ws;
+      std::vector<HogDetection> det;
+      HogStats stats;
+      ASSERT_TRUE(HogDetect(img->cview(), model, {.schedule = sched}, *ex, det, ws, &stats).ok());
+      if (first.empty()) {
+        first = det, first_stats = stats;
+        ASSERT_GE(det.size(), 1u);
+        EXPECT_EQ(stats.levels, 28);  // 1.05^27 = 3.73 <= 480 / 128 = 3.75 < 1.05^28
+        continue;
+      }
+      ASSERT_EQ(det.size(), first.size()) << workers;
+      for (size_t i = 0; i < det.size(); ++i) {
+        EXPECT_EQ(det[i].x, first[i].x);
+        EXPECT_EQ(det[i].y, first[i].y);
+        EXPECT_EQ(det[i].w, first[i].w);
+        EXPECT_EQ(det[i].score, first[i].score);
+      }
+      EXPECT_EQ(stats.hits, first_stats.hits);
+      EXPECT_EQ(stats.windows, first_stats.windows);
+    }
+  }
+  // A reused workspace gives the same result; the window box is the person box undone.
+  auto ex = MakeEx(2);
+  HogWorkspace ws;
+  std::vector<HogDetection> a, b;
+  ASSERT_TRUE(HogDetect(img->cview(), model, {.person_box = false}, *ex, a, ws).ok());
+  ASSERT_TRUE(HogDetect(img->cview(), model, {.person_box = false}, *ex, b, ws).ok());
+  ASSERT_EQ(a.size(), first.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].score, b[i].score);
+    EXPECT_NEAR(first[i].x, a[i].x + 0.1 * a[i].w, 1e-9);
+    EXPECT_NEAR(first[i].h, 0.8 * a[i].h, 1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace parvis
