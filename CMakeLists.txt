@@ -133,7 +133,7 @@ add_executable(parvis_cli tools/parvis/main.cc tools/parvis/cli_common.cc
                tools/parvis/cmd_eval.cc tools/parvis/stereo_methods.cc
                tools/parvis/cmd_stereo.cc tools/parvis/cmd_rtm.cc
                tools/parvis/cmd_rtm_platform.cc tools/parvis/cmd_run.cc tools/parvis/cmd_demo.cc
-               tools/parvis/cmd_harris.cc)
+               tools/parvis/cmd_harris.cc tools/parvis/cmd_detect.cc)
 target_compile_definitions(parvis_cli PRIVATE PARVIS_VERSION="${PROJECT_VERSION}"
                            PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(parvis_cli PROPERTIES OUTPUT_NAME parvis)

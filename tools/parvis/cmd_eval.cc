@@ -126,6 +126,7 @@ void AddEvalCommands(CLI::App& app, std::vector<Command>& commands) {
   stereo->add_flag("--json", args->json, "Print JSON instead of a table");
   commands.push_back({stereo, [args] { return RunEvalStereo(*args); }});
   AddEvalHarrisCommand(*eval, commands);
+  AddEvalDetectCommand(*eval, commands);
 }
 
 }  // namespace parvis::cli

@@ -20,5 +20,8 @@ void AddDemoCommand(CLI::App& app, std::vector<Command>& commands);
 // `parvis harris` and `parvis eval harris` (cmd_harris.cc).
 void AddHarrisCommand(CLI::App& app, std::vector<Command>& commands);
 void AddEvalHarrisCommand(CLI::App& eval, std::vector<Command>& commands);
+// `parvis detect` and `parvis eval detect` (cmd_detect.cc).
+void AddDetectCommand(CLI::App& app, std::vector<Command>& commands);
+void AddEvalDetectCommand(CLI::App& eval, std::vector<Command>& commands);
 
 }  // namespace parvis::cli

@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   AddRunCommand(app, commands);
   AddDemoCommand(app, commands);
   AddHarrisCommand(app, commands);
+  AddDetectCommand(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {
