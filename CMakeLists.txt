@@ -124,7 +124,7 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/colormap.cc
             tools/parvis/plot.cc tools/parvis/run/frame_source.cc tools/parvis/run/target.cc
             tools/parvis/run/run_loop.cc tools/parvis/harris_pipeline.cc
-            tools/parvis/ssd_pipeline.cc)
+            tools/parvis/ssd_pipeline.cc tools/parvis/hog_pipeline.cc)
 target_include_directories(parvis_cli_run PUBLIC ${PROJECT_SOURCE_DIR}/tools/parvis)
 target_link_libraries(parvis_cli_run PUBLIC parvis::parvis nlohmann_json::nlohmann_json
                       PRIVATE parvis_warnings)
@@ -191,6 +191,8 @@ if(PARVIS_BUILD_TESTS)
   add_dependencies(cli_tests parvis_cli)
   parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_harris_tests parvis_cli)
+  parvis_test(cli_detect_tests SOURCES tests/cli_detect_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  add_dependencies(cli_detect_tests parvis_cli)
   parvis_test(cli_run_tests SOURCES tests/cli_run_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_run_tests parvis_cli)
   parvis_test(run_unit_tests
@@ -225,4 +227,6 @@ if(PARVIS_BUILD_BENCHMARKS)
   parvis_bench(bench_stereo_cvf bench/stereo_cvf_bench.cc)
   parvis_bench(bench_stereo_ssd bench/stereo_ssd_bench.cc)
   parvis_bench(bench_harris bench/harris_bench.cc)
+  parvis_bench(bench_hog bench/hog_bench.cc)
+  parvis_bench(bench_hog_oracle bench/hog_opencv_oracle.cc)
 endif()

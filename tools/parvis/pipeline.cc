@@ -95,6 +95,8 @@ Status CheckMaxDisp(const PipelineConfig& c) {
 // harris_pipeline.cc, ssd_pipeline.cc
 Result<std::unique_ptr<Pipeline>> MakeHarrisPipeline(const PipelineConfig& c);
 Result<std::unique_ptr<Pipeline>> MakeStereoSsdPipeline(const PipelineConfig& c);
+// hog_pipeline.cc
+Result<std::unique_ptr<Pipeline>> MakeHogPipeline(const PipelineConfig& c);
 
 const std::vector<PipelineInfo>& Pipelines() {
   static const std::vector<PipelineInfo> pipelines = {
@@ -118,6 +120,10 @@ const std::vector<PipelineInfo>& Pipelines() {
        "Harris corners (HCD_3x3, relative threshold 0.01, 3x3 NMS); writes corners.png and "
        "corners.csv",
        PipelineInput::kMono, MakeHarrisPipeline},
+      {"hog",
+       "HOG pedestrian detection (people SVM, scale step 1.05, BFDH schedule); writes "
+       "people.png and people.csv",
+       PipelineInput::kMono, MakeHogPipeline},
   };
   return pipelines;
 }
