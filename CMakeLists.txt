@@ -95,6 +95,8 @@ parvis_module(detect
   DEPS parvis::core
   PRIVATE_DEPS hwy::hwy)
 target_include_directories(parvis_detect PRIVATE ${PROJECT_BINARY_DIR}/generated)
+# -O3 vectorises the per-block vertical sums and the resize rows (bench_hog: see docs/hog.md).
+set_source_files_properties(src/detect/hog.cc PROPERTIES COMPILE_OPTIONS $<$<CONFIG:Release>:-O3>)
 
 # Built-in simulated platforms, embedded into the runtime library.
 set(PARVIS_PLATFORM_HEADER ${PROJECT_BINARY_DIR}/generated/parvis_platform_xeon_phi.h)

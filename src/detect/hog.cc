@@ -105,7 +105,7 @@ struct Level {
   int ox = 0, oy = 0;    // top-left pixel of the block grid
   int nbx = 0, nby = 0, nwx = 0, nwy = 0;
   double factor = 1;     // level size / source size
-  std::vector<int32_t> x0, xw, y0, yw;
+  std::vector<int32_t> x0, x1, xw, y0, yw;
   hwy::AlignedFreeUniquePtr<float[]> blocks;  // column-major: block (bx, by) at 36 (bx nby + by)
   size_t blocks_capacity = 0;
   std::vector<float> scores;  // row-major nwy x nwx
@@ -117,6 +117,8 @@ struct Level {
     if (!identity) {
       ResizeAxis(src_w, lw, x0, xw);
       ResizeAxis(src_h, lh, y0, yw);
+      x1.resize(lw);
+      for (int i = 0; i < lw; ++i) x1[i] = std::min(x0[i] + 1, src_w - 1);
     }
     const size_t need = static_cast<size_t>(nbx) * nby * kHogBlockValues;
     if (need > blocks_capacity) {
@@ -132,15 +134,26 @@ struct Level {
 // Per-worker scratch: resize rows, a ring of 3 gamma-corrected planar rows, one gradient row
 // and the horizontally accumulated cell rows of one block stripe.
 struct Scratch {
-  std::vector<int32_t> hrow0, hrow1;
+  std::vector<int32_t> hrow[2];  // horizontal resize passes of two source rows
+  int hrow_tag[2] = {-1, -1};    // their source rows (-1: none; reset per level and stripe)
   std::vector<uint8_t> u8;
   hwy::AlignedFreeUniquePtr<float[]> planar;  // 3 ring slots x 3 channels x plane_stride
   size_t plane_stride = 0;
   int tag[3] = {-1, -1, -1};
   hwy::AlignedFreeUniquePtr<int32_t[]> bin;
   hwy::AlignedFreeUniquePtr<float[]> w0, w1;
-  hwy::AlignedFreeUniquePtr<float[]> cells;  // rows x (nbx + 2) x 18
-  size_t width_capacity = 0, cells_capacity = 0;
+  hwy::AlignedFreeUniquePtr<float[]> cells;  // rows x 2 x (nbx + 2) x 18
+  hwy::AlignedFreeUniquePtr<float[]> blocks;  // a self-contained chunk's block histograms
+  size_t width_capacity = 0, cells_capacity = 0, blocks_capacity = 0;
+
+  Status PrepareBlocks(size_t n) {
+    if (n > blocks_capacity) {
+      blocks = hwy::AllocateAligned<float>(n);
+      if (!blocks) return InternalError("HOG: out of memory for chunk block histograms");
+      blocks_capacity = n;
+    }
+    return Status::Ok();
+  }
 
   Status Prepare(int max_w, size_t cells_needed, int lanes) {
     if (static_cast<size_t>(max_w) > width_capacity) {
@@ -152,8 +165,8 @@ struct Scratch {
       w1 = hwy::AllocateAligned<float>(n);
       if (!planar || !bin || !w0 || !w1) return InternalError("HOG: out of memory for row buffers");
       std::memset(planar.get(), 0, 9 * n * sizeof(float));
-      hrow0.assign(3 * n, 0);
-      hrow1.assign(3 * n, 0);
+      hrow[0].assign(3 * n, 0);
+      hrow[1].assign(3 * n, 0);
       u8.assign(3 * n, 0);
       width_capacity = max_w;
     }
@@ -181,23 +194,39 @@ const uint8_t* LevelRow(ImageView<const P> src, const Level& L, int y, Scratch& 
   const int sy0 = L.y0[y];
   const int sy1 = std::min(sy0 + 1, src.height() - 1);
   const int wy1 = L.yw[y];
-  auto hpass = [&](int sy, int32_t* out) {
+  // The horizontal pass of a source row is kept for the next level row (consecutive level
+  // rows share a source row when downscaling by less than 2).
+  auto hpass = [&](int sy) -> const int32_t* {
+    for (int k = 0; k < 2; ++k)
+      if (s.hrow_tag[k] == sy) return s.hrow[k].data();
+    const int k = s.hrow_tag[0] == sy0 || s.hrow_tag[0] == sy1 ? 1 : 0;
+    int32_t* out = s.hrow[k].data();
     const uint8_t* row = reinterpret_cast<const uint8_t*>(src.Row(sy));
-    const int sw = src.width();
+    const int32_t* x0 = L.x0.data();
+    const int32_t* x1 = L.x1.data();
+    const int32_t* xw = L.xw.data();
     for (int x = 0; x < L.w; ++x) {
-      const int a = L.x0[x], b = std::min(a + 1, sw - 1), w1 = L.xw[x], w0 = kResizeOne - w1;
-      for (int c = 0; c < C; ++c) out[x * C + c] = row[a * C + c] * w0 + row[b * C + c] * w1;
+      const int a = x0[x] * C, b = x1[x] * C, w1 = xw[x], w0 = kResizeOne - w1;
+      for (int c = 0; c < C; ++c) out[x * C + c] = row[a + c] * w0 + row[b + c] * w1;
     }
+    s.hrow_tag[k] = sy;
+    return out;
   };
-  hpass(sy0, s.hrow0.data());
-  if (wy1 != 0) hpass(sy1, s.hrow1.data());
-  const int wy0 = kResizeOne - wy1;
+  const int32_t* h0 = hpass(sy0);
   constexpr int kShift = 2 * kResizeBits;
-  for (int i = 0; i < L.w * C; ++i) {
-    const int32_t v = wy1 == 0 ? s.hrow0[i] * wy0 : s.hrow0[i] * wy0 + s.hrow1[i] * wy1;
-    s.u8[i] = static_cast<uint8_t>((v + (1 << (kShift - 1))) >> kShift);
+  constexpr int32_t kRound = 1 << (kShift - 1);
+  uint8_t* out = s.u8.data();
+  const int n = L.w * C;
+  if (wy1 == 0) {
+    for (int i = 0; i < n; ++i) out[i] = static_cast<uint8_t>((h0[i] * kResizeOne + kRound) >> kShift);
+  } else {
+    const int32_t* h1 = hpass(sy1);
+    const int32_t wy0 = kResizeOne - wy1;
+    for (int i = 0; i < n; ++i) {
+      out[i] = static_cast<uint8_t>((h0[i] * wy0 + h1[i] * wy1 + kRound) >> kShift);
+    }
   }
-  return s.u8.data();
+  return out;
 }
 
 // Gamma-corrected planar row y (reflected index) in its ring slot; columns [ox - 1, ox + ncols]
@@ -219,16 +248,22 @@ int PlanarRow(ImageView<const P> src, const Level& L, int y, Scratch& s) {
   return slot;
 }
 
-// Phase A: block histograms of block rows [b0, b1) of the level (all block columns), written
-// into L.blocks.
+// Block histograms of block rows [b0, b1) of the level (all block columns): block (bx, by)
+// goes to out + 36 (bx * out_nby + by - b0). The cell rows hold, per pixel row, the horizontal
+// votes of each block column (18 = 2 cell columns x 9 bins); two copies (even and odd pixels)
+// keep consecutive read-modify-writes of the same bin off one dependency chain; they are added
+// in a fixed order.
 template <class P>
-void BlockStripe(ImageView<const P> src, Level& L, int b0, int b1, Scratch& s, int lanes) {
+void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch& s, float* out,
+                 int out_nby) {
   constexpr int C = Channels<P>();
   const int wu = kHogCellPixels * (L.nbx + 1);  // pixel columns the blocks cover
-  const int cell_stride = (L.nbx + 2) * 18;     // slot 0 and nbx + 1 catch the edge votes
+  const int slots = (L.nbx + 2) * 18;           // slot 0 and nbx + 1 catch the edge votes
+  const int cell_stride = 2 * slots;
   const int y_begin = L.oy + kHogCellPixels * b0, y_end = L.oy + kHogCellPixels * b1 + 8;
   const AxisTable& ax = Axis();
-  s.tag[0] = s.tag[1] = s.tag[2] = -1;  // the ring is per level and stripe
+  s.tag[0] = s.tag[1] = s.tag[2] = -1;  // the rings are per level and stripe
+  s.hrow_tag[0] = s.hrow_tag[1] = -1;
   for (int y = y_begin; y < y_end; ++y) {
     const int sl[3] = {PlanarRow(src, L, Reflect101(y - 1, L.h), s), PlanarRow(src, L, y, s),
                        PlanarRow(src, L, Reflect101(y + 1, L.h), s)};
@@ -246,29 +281,32 @@ void BlockStripe(ImageView<const P> src, Level& L, int b0, int b1, Scratch& s, i
       const int q = x >> 3, j = x & 7;
       const int k0 = bin[x], k1 = k0 == kHogBins - 1 ? 0 : k0 + 1;
       const float v0 = w0[x], v1 = w1[x];
+      float* acc = cells + (x & 1) * slots;
       // Left half of block q (slot q + 1) and right half of block q - 1 (slot q).
-      float* a = cells + (q + 1) * 18;
-      float* b = cells + q * 18;
+      float* a = acc + (q + 1) * 18;
+      float* b = acc + q * 18;
       const float a0 = ax.w[0][j], a1 = ax.w[1][j], c0 = ax.w[0][j + 8], c1 = ax.w[1][j + 8];
       a[k0] += v0 * a0, a[k1] += v1 * a0, a[9 + k0] += v0 * a1, a[9 + k1] += v1 * a1;
       b[k0] += v0 * c0, b[k1] += v1 * c0, b[9 + k0] += v0 * c1, b[9 + k1] += v1 * c1;
     }
+    for (int i = 0; i < slots; ++i) cells[i] += cells[slots + i];
   }
-  (void)lanes;
   for (int by = b0; by < b1; ++by) {
-    const float* base = s.cells.get() + static_cast<size_t>(kHogCellPixels * (by - b0)) * cell_stride;
+    const float* base =
+        s.cells.get() + static_cast<size_t>(kHogCellPixels * (by - b0)) * cell_stride;
     for (int bx = 0; bx < L.nbx; ++bx) {
-      float hist[kHogBlockValues] = {};
+      // t[cy][cx * 9 + k]: vertical sums with the weights of cell row cy.
+      float t[2][18] = {};
       for (int i = 0; i < 16; ++i) {
         const float* h = base + static_cast<size_t>(i) * cell_stride + (bx + 1) * 18;
         const float v0 = ax.w[0][i], v1 = ax.w[1][i];
-        for (int cx = 0; cx < 2; ++cx) {
-          for (int k = 0; k < kHogBins; ++k) {
-            hist[cx * 18 + k] += v0 * h[cx * 9 + k];
-            hist[cx * 18 + 9 + k] += v1 * h[cx * 9 + k];
-          }
-        }
+        for (int k = 0; k < 18; ++k) t[0][k] += v0 * h[k];
+        for (int k = 0; k < 18; ++k) t[1][k] += v1 * h[k];
       }
+      float hist[kHogBlockValues];
+      for (int cx = 0; cx < 2; ++cx)
+        for (int cy = 0; cy < 2; ++cy)
+          for (int k = 0; k < kHogBins; ++k) hist[(cx * 2 + cy) * 9 + k] = t[cy][cx * 9 + k];
       // L2-Hys (OpenCV normalizeBlockHistogram).
       float sum = 0;
       for (float v : hist) sum += v * v;
@@ -280,23 +318,44 @@ void BlockStripe(ImageView<const P> src, Level& L, int b0, int b1, Scratch& s, i
         sum += v * v;
       }
       scale = 1.0f / (std::sqrt(sum) + static_cast<float>(hog_internal::kL2HysEps2));
-      float* out = L.blocks.get() + (static_cast<size_t>(bx) * L.nby + by) * kHogBlockValues;
-      for (int i = 0; i < kHogBlockValues; ++i) out[i] = hist[i] * scale;
+      float* o = out + (static_cast<size_t>(bx) * out_nby + (by - b0)) * kHogBlockValues;
+      for (int i = 0; i < kHogBlockValues; ++i) o[i] = hist[i] * scale;
     }
   }
 }
 
-// Phase B: scores of window rows [r0, r1) of the level.
-void WindowStripe(Level& L, const HogModel& m, int r0, int r1) {
+// Scores of window rows [r0, r1) of the level from block histograms stored as BlockStripe
+// writes them (first block row b0, out_nby rows per block column).
+void ScoreWindows(const Level& L, const float* blocks, int b0, int out_nby, const HogModel& m,
+                  int r0, int r1, float* scores) {
   for (int wy = r0; wy < r1; ++wy) {
-    HWY_DYNAMIC_DISPATCH(hog_internal::ScoreWindowRow)(L.blocks.get(), L.nby, m.weights.data(),
-                                                       m.bias, wy, L.nwx,
-                                                       L.scores.data() + size_t(wy) * L.nwx);
+    HWY_DYNAMIC_DISPATCH(hog_internal::ScoreWindowRow)(blocks, out_nby, m.weights.data(), m.bias,
+                                                       wy - b0, L.nwx,
+                                                       scores + size_t(wy) * L.nwx);
   }
 }
 
+// Phase A and B of scale-by-scale parallelism: the level's shared block array.
+template <class P>
+void LevelBlockStripe(ImageView<const P> src, Level& L, int b0, int b1, Scratch& s) {
+  BlockStripe(src, L, b0, b1, s, L.blocks.get() + static_cast<size_t>(b0) * kHogBlockValues,
+              L.nby);
+}
+void WindowStripe(Level& L, const HogModel& m, int r0, int r1) {
+  ScoreWindows(L, L.blocks.get(), 0, L.nby, m, r0, r1, L.scores.data());
+}
+
+// A self-contained chunk: window rows [r0, r1) from its own block rows [r0, r1 + 14) in the
+// worker's scratch (no other task reads them).
+template <class P>
+void LevelChunk(ImageView<const P> src, Level& L, const HogModel& m, int r0, int r1, Scratch& s) {
+  const int b1 = r1 + kHogBlocksY - 1;
+  BlockStripe(src, L, r0, b1, s, s.blocks.get(), b1 - r0);
+  ScoreWindows(L, s.blocks.get(), r0, b1 - r0, m, r0, r1, L.scores.data());
+}
+
 size_t CellsNeeded(const Level& L, int block_rows) {
-  return static_cast<size_t>(kHogCellPixels * block_rows + 8) * (L.nbx + 2) * 18;
+  return static_cast<size_t>(kHogCellPixels * block_rows + 8) * 2 * (L.nbx + 2) * 18;
 }
 
 Status CheckModel(const std::string& fn, const HogModel& m) {
@@ -419,7 +478,7 @@ Status LevelBlocks(ImageView<const P> image, Level& L, Executor& ex, HogWorkspac
   PARVIS_RETURN_IF_ERROR(
       W.PrepareScratch(ex.ActiveWorkers(), L.w, CellsNeeded(L, kBlockRowsPerTask)));
   ex.ParallelForStripes(L.nby, kBlockRowsPerTask, [&](int b0, int b1, int worker) {
-    BlockStripe(image, L, b0, b1, W.scratch[worker], W.lanes);
+    LevelBlockStripe(image, L, b0, b1, W.scratch[worker]);
   });
   return Status::Ok();
 }
@@ -440,7 +499,7 @@ Status DescriptorImpl(ImageView<const P> image, int x, int y, std::vector<float>
   SetGrid(L, x, y, kHogWindowWidth, kHogWindowHeight);
   PARVIS_RETURN_IF_ERROR(L.Prepare(image.width(), image.height(), image.width(), image.height()));
   PARVIS_RETURN_IF_ERROR(W.PrepareScratch(1, L.w, CellsNeeded(L, L.nby)));
-  BlockStripe(image, L, 0, L.nby, W.scratch[0], W.lanes);
+  LevelBlockStripe(image, L, 0, L.nby, W.scratch[0]);
   descriptor.assign(L.blocks.get(), L.blocks.get() + kHogDescriptorSize);
   return Status::Ok();
 }
@@ -495,30 +554,29 @@ struct Round {
   std::vector<std::pair<int, int>> items;
 };
 
-std::vector<Round> PlanRounds(const std::vector<Level>& levels, int n, int workers,
-                              HogSchedule schedule) {
-  std::vector<Round> rounds;
-  if (schedule == HogSchedule::kScaleByScale || workers <= 1) {
-    for (int i = 0; i < n; ++i) rounds.push_back({{{i, workers}}});
-    return rounds;
-  }
-  // BFDH (paper, Fig. 4): rectangle width = workers in proportion to the level's pixel count
-  // relative to the largest level (at least 1), height = pixels / width (its time on them).
-  double max_px = 0;
-  for (int i = 0; i < n; ++i) max_px = std::max(max_px, double(levels[i].w) * levels[i].h);
+// BFDH (paper, Fig. 4): level i is a rectangle of width w_i (workers) and height t_i / w_i,
+// t_i = its pixel count (its time, up to a constant). w_i = ceil(2 P t_i / sum t), clipped to
+// [1, P]: the fewest workers that bring the level's height down to half of a worker's fair
+// share of the frame (a longer item would leave the other workers idle at the end). The
+// rectangles, by decreasing height, go to the shelf with the least free width that holds them
+// (best fit), or open a new shelf.
+std::vector<Round> PackBfdh(const std::vector<Level>& levels, int n, int workers) {
+  double total = 0;
+  for (int i = 0; i < n; ++i) total += double(levels[i].w) * levels[i].h;
   struct Item {
     int level, width;
     double height;
   };
   std::vector<Item> items;
   for (int i = 0; i < n; ++i) {
-    const double px = double(levels[i].w) * levels[i].h;
-    int width = static_cast<int>(std::ceil(workers * px / max_px - 1e-9));
-    width = std::clamp(width, 1, workers);
-    items.push_back({i, width, px / width});
+    const double t = double(levels[i].w) * levels[i].h;
+    int width = static_cast<int>(std::ceil(2.0 * workers * t / total - 1e-9));
+    width = std::clamp(width, 1, std::min(workers, levels[i].nwy));
+    items.push_back({i, width, t / width});
   }
   std::stable_sort(items.begin(), items.end(),
                    [](const Item& a, const Item& b) { return a.height > b.height; });
+  std::vector<Round> rounds;
   std::vector<int> free_width;
   for (const Item& it : items) {
     int best = -1;
@@ -565,20 +623,48 @@ Status DetectImpl(ImageView<const P> image, const HogModel& model, const HogDete
   }
   const int workers = ex.ActiveWorkers();
   PARVIS_RETURN_IF_ERROR(W.PrepareScratch(workers, max_w, max_cells));
-  const std::vector<Round> rounds = PlanRounds(W.levels, n, workers, o.schedule);
+  int num_rounds = 0;
   std::vector<Task> tasks;
-  for (const Round& round : rounds) {
+  if (o.schedule == HogSchedule::kScaleByScale) {
+    // Each level split over all workers: block rows, barrier, window rows, barrier.
+    for (int i = 0; i < n; ++i) {
+      Level& L = W.levels[i];
+      tasks.clear();
+      Split(i, L.nby, workers, tasks);
+      ex.ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t t, int worker) {
+        LevelBlockStripe(image, L, tasks[t].r0, tasks[t].r1, W.scratch[worker]);
+      });
+      tasks.clear();
+      Split(i, L.nwy, workers, tasks);
+      ex.ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t t, int) {
+        WindowStripe(L, model, tasks[t].r0, tasks[t].r1);
+      });
+    }
+    num_rounds = n;
+  } else {
+    // The shelves in order, each item split into `width` self-contained chunks of window rows
+    // (each computes the 14 block rows below its last window row too). The chunks are issued
+    // shelf by shelf through one parallel loop: no barrier between shelves, a worker that
+    // finishes its part of a shelf early starts on the next one.
+    const std::vector<Round> rounds = PackBfdh(W.levels, n, workers);
+    num_rounds = static_cast<int>(rounds.size());
     tasks.clear();
-    for (auto [level, width] : round.items) Split(level, W.levels[level].nby, width, tasks);
+    size_t max_blocks = 0;
+    for (const Round& round : rounds) {
+      for (auto [level, width] : round.items) {
+        const size_t first = tasks.size();
+        Split(level, W.levels[level].nwy, width, tasks);
+        for (size_t t = first; t < tasks.size(); ++t) {
+          const int rows = tasks[t].r1 - tasks[t].r0 + kHogBlocksY - 1;
+          max_blocks = std::max(max_blocks, static_cast<size_t>(W.levels[level].nbx) * rows *
+                                                kHogBlockValues);
+        }
+      }
+    }
+    for (int i = 0; i < workers; ++i) PARVIS_RETURN_IF_ERROR(W.scratch[i].PrepareBlocks(max_blocks));
     ex.ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t t, int worker) {
       const Task& k = tasks[t];
-      BlockStripe(image, W.levels[k.level], k.r0, k.r1, W.scratch[worker], W.lanes);
-    });
-    tasks.clear();
-    for (auto [level, width] : round.items) Split(level, W.levels[level].nwy, width, tasks);
-    ex.ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t t, int) {
-      const Task& k = tasks[t];
-      WindowStripe(W.levels[k.level], model, k.r0, k.r1);
+      LevelChunk(image, W.levels[k.level], model, k.r0, k.r1, W.scratch[worker]);
     });
   }
   // Hits in a fixed order (level, row, column) as window boxes in image coordinates.
@@ -608,7 +694,7 @@ Status DetectImpl(ImageView<const P> image, const HogModel& model, const HogDete
     stats->levels = n;
     stats->windows = windows;
     stats->hits = static_cast<int64_t>(hits.size());
-    stats->rounds = static_cast<int>(rounds.size());
+    stats->rounds = num_rounds;
   }
   return Status::Ok();
 }
@@ -781,6 +867,8 @@ Status ResizeBilinear(ImageView<const Rgb8> src, ImageView<Rgb8> dst) {
   L.identity = false;
   ResizeAxis(src.width(), dst.width(), L.x0, L.xw);
   ResizeAxis(src.height(), dst.height(), L.y0, L.yw);
+  L.x1.resize(L.w);
+  for (int i = 0; i < L.w; ++i) L.x1[i] = std::min(L.x0[i] + 1, src.width() - 1);
   Scratch s;
   PARVIS_RETURN_IF_ERROR(s.Prepare(dst.width(), 0, 1));
   for (int y = 0; y < dst.height(); ++y) {
