@@ -185,64 +185,84 @@ constexpr int Channels() {
   return PixelTraits<P>::kChannels;
 }
 
-// Row y of the level as interleaved 8-bit samples (OpenCV's INTER_LINEAR_EXACT scheme: 11-bit
-// weights per axis, horizontal then vertical, rounded once).
+constexpr int kResizeShift = 2 * kResizeBits;
+constexpr int32_t kResizeRound = 1 << (kResizeShift - 1);
+
+// The horizontal resize pass of source row sy (11-bit weights), cached in one of two slots:
+// consecutive level rows share a source row when downscaling by less than 2.
 template <class P>
-const uint8_t* LevelRow(ImageView<const P> src, const Level& L, int y, Scratch& s) {
+const int32_t* HorizontalPass(ImageView<const P> src, const Level& L, int sy, int keep,
+                              Scratch& s) {
   constexpr int C = Channels<P>();
-  if (L.identity) return reinterpret_cast<const uint8_t*>(src.Row(y));
-  const int sy0 = L.y0[y];
-  const int sy1 = std::min(sy0 + 1, src.height() - 1);
-  const int wy1 = L.yw[y];
-  // The horizontal pass of a source row is kept for the next level row (consecutive level
-  // rows share a source row when downscaling by less than 2).
-  auto hpass = [&](int sy) -> const int32_t* {
-    for (int k = 0; k < 2; ++k)
-      if (s.hrow_tag[k] == sy) return s.hrow[k].data();
-    const int k = s.hrow_tag[0] == sy0 || s.hrow_tag[0] == sy1 ? 1 : 0;
-    int32_t* out = s.hrow[k].data();
-    const uint8_t* row = reinterpret_cast<const uint8_t*>(src.Row(sy));
-    const int32_t* x0 = L.x0.data();
-    const int32_t* x1 = L.x1.data();
-    const int32_t* xw = L.xw.data();
-    for (int x = 0; x < L.w; ++x) {
-      const int a = x0[x] * C, b = x1[x] * C, w1 = xw[x], w0 = kResizeOne - w1;
-      for (int c = 0; c < C; ++c) out[x * C + c] = row[a + c] * w0 + row[b + c] * w1;
-    }
-    s.hrow_tag[k] = sy;
-    return out;
-  };
-  const int32_t* h0 = hpass(sy0);
-  constexpr int kShift = 2 * kResizeBits;
-  constexpr int32_t kRound = 1 << (kShift - 1);
-  uint8_t* out = s.u8.data();
-  const int n = L.w * C;
-  if (wy1 == 0) {
-    for (int i = 0; i < n; ++i) out[i] = static_cast<uint8_t>((h0[i] * kResizeOne + kRound) >> kShift);
-  } else {
-    const int32_t* h1 = hpass(sy1);
-    const int32_t wy0 = kResizeOne - wy1;
-    for (int i = 0; i < n; ++i) {
-      out[i] = static_cast<uint8_t>((h0[i] * wy0 + h1[i] * wy1 + kRound) >> kShift);
-    }
+  for (int k = 0; k < 2; ++k)
+    if (s.hrow_tag[k] == sy) return s.hrow[k].data();
+  const int k = s.hrow_tag[0] == keep ? 1 : 0;  // never evict the other row in use
+  int32_t* out = s.hrow[k].data();
+  const uint8_t* row = reinterpret_cast<const uint8_t*>(src.Row(sy));
+  const int32_t* x0 = L.x0.data();
+  const int32_t* x1 = L.x1.data();
+  const int32_t* xw = L.xw.data();
+  for (int x = 0; x < L.w; ++x) {
+    const int a = x0[x] * C, b = x1[x] * C, w1 = xw[x], w0 = kResizeOne - w1;
+    for (int c = 0; c < C; ++c) out[x * C + c] = row[a + c] * w0 + row[b + c] * w1;
   }
+  s.hrow_tag[k] = sy;
   return out;
 }
 
-// Gamma-corrected planar row y (reflected index) in its ring slot; columns [ox - 1, ox + ncols]
-// are what the gradient reads, the full row is converted (reflection at the image border).
+// Row y of a resized level: f(i, value) for every interleaved sample i of the row, value the
+// 8-bit result (OpenCV's INTER_LINEAR_EXACT scheme: 11-bit weights per axis, horizontal then
+// vertical, rounded once).
+template <class P, class F>
+void ResizedRow(ImageView<const P> src, const Level& L, int y, Scratch& s, F&& f) {
+  constexpr int C = Channels<P>();
+  const int sy0 = L.y0[y];
+  const int sy1 = std::min(sy0 + 1, src.height() - 1);
+  const int wy1 = L.yw[y];
+  const int32_t* h0 = HorizontalPass(src, L, sy0, sy1, s);
+  const int n = L.w * C;
+  if (wy1 == 0) {
+    for (int i = 0; i < n; ++i) f(i, (h0[i] * kResizeOne + kResizeRound) >> kResizeShift);
+  } else {
+    const int32_t* h1 = HorizontalPass(src, L, sy1, sy0, s);
+    const int32_t wy0 = kResizeOne - wy1;
+    for (int i = 0; i < n; ++i) f(i, (h0[i] * wy0 + h1[i] * wy1 + kResizeRound) >> kResizeShift);
+  }
+}
+
+// Gamma-corrected planar row y (reflected index) in its ring slot (reflection at the image
+// border in columns -1 and w).
 template <class P>
 int PlanarRow(ImageView<const P> src, const Level& L, int y, Scratch& s) {
   constexpr int C = Channels<P>();
   const int slot = y % 3;
   if (s.tag[slot] == y) return slot;
-  const uint8_t* row = LevelRow(src, L, y, s);
   const auto& lut = SqrtLut();
+  float* p[3];
+  for (int c = 0; c < 3; ++c) p[c] = s.Plane(slot, c < C ? c : 0);
+  if (L.identity) {
+    const uint8_t* row = reinterpret_cast<const uint8_t*>(src.Row(y));
+    for (int x = 0; x < L.w; ++x)
+      for (int c = 0; c < C; ++c) p[c][x] = lut[row[x * C + c]];
+  } else if constexpr (C == 1) {
+    ResizedRow(src, L, y, s, [&](int i, int32_t v) { p[0][i] = lut[v]; });
+  } else {
+    // Inline ResizedRow for 3 channels: the samples go straight to the planes.
+    const int sy0 = L.y0[y];
+    const int sy1 = std::min(sy0 + 1, src.height() - 1);
+    const int32_t wy1 = L.yw[y], wy0 = kResizeOne - wy1;
+    const int32_t* h0 = HorizontalPass(src, L, sy0, sy1, s);
+    const int32_t* h1 = wy1 == 0 ? h0 : HorizontalPass(src, L, sy1, sy0, s);
+    for (int x = 0; x < L.w; ++x) {
+      for (int c = 0; c < 3; ++c) {
+        const int i = 3 * x + c;
+        p[c][x] = lut[(h0[i] * wy0 + h1[i] * wy1 + kResizeRound) >> kResizeShift];
+      }
+    }
+  }
   for (int c = 0; c < C; ++c) {
-    float* p = s.Plane(slot, c);
-    for (int x = 0; x < L.w; ++x) p[x] = lut[row[x * C + c]];
-    p[-1] = p[1];
-    p[L.w] = p[L.w - 2];
+    p[c][-1] = p[c][1];
+    p[c][L.w] = p[c][L.w - 2];
   }
   s.tag[slot] = y;
   return slot;
@@ -277,17 +297,21 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
     const int32_t* bin = s.bin.get();
     const float* w0 = s.w0.get();
     const float* w1 = s.w1.get();
-    for (int x = 0; x < wu; ++x) {
-      const int q = x >> 3, j = x & 7;
-      const int k0 = bin[x], k1 = k0 == kHogBins - 1 ? 0 : k0 + 1;
-      const float v0 = w0[x], v1 = w1[x];
-      float* acc = cells + (x & 1) * slots;
-      // Left half of block q (slot q + 1) and right half of block q - 1 (slot q).
-      float* a = acc + (q + 1) * 18;
-      float* b = acc + q * 18;
-      const float a0 = ax.w[0][j], a1 = ax.w[1][j], c0 = ax.w[0][j + 8], c1 = ax.w[1][j + 8];
-      a[k0] += v0 * a0, a[k1] += v1 * a0, a[9 + k0] += v0 * a1, a[9 + k1] += v1 * a1;
-      b[k0] += v0 * c0, b[k1] += v1 * c0, b[9 + k0] += v0 * c1, b[9 + k1] += v1 * c1;
+    // Quadrant by quadrant (8 pixels): pixel j votes into the left half of block q (slot
+    // q + 1) and the right half of block q - 1 (slot q).
+    for (int q = 0; q * 8 < wu; ++q) {
+#pragma GCC unroll 8
+      for (int j = 0; j < 8; ++j) {
+        const int x = 8 * q + j;
+        const int k0 = bin[x], k1 = k0 == kHogBins - 1 ? 0 : k0 + 1;
+        const float v0 = w0[x], v1 = w1[x];
+        float* acc = cells + (j & 1) * slots;
+        float* a = acc + (q + 1) * 18;
+        float* b = acc + q * 18;
+        const float a0 = ax.w[0][j], a1 = ax.w[1][j], c0 = ax.w[0][j + 8], c1 = ax.w[1][j + 8];
+        a[k0] += v0 * a0, a[k1] += v1 * a0, a[9 + k0] += v0 * a1, a[9 + k1] += v1 * a1;
+        b[k0] += v0 * c0, b[k1] += v1 * c0, b[9 + k0] += v0 * c1, b[9 + k1] += v1 * c1;
+      }
     }
     for (int i = 0; i < slots; ++i) cells[i] += cells[slots + i];
   }
@@ -872,8 +896,8 @@ Status ResizeBilinear(ImageView<const Rgb8> src, ImageView<Rgb8> dst) {
   Scratch s;
   PARVIS_RETURN_IF_ERROR(s.Prepare(dst.width(), 0, 1));
   for (int y = 0; y < dst.height(); ++y) {
-    const uint8_t* row = LevelRow(src, L, y, s);
-    std::memcpy(dst.Row(y), row, static_cast<size_t>(dst.width()) * 3);
+    uint8_t* row = reinterpret_cast<uint8_t*>(dst.Row(y));
+    ResizedRow(src, L, y, s, [&](int i, int32_t v) { row[i] = static_cast<uint8_t>(v); });
   }
   return Status::Ok();
 }
