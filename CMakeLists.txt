@@ -200,6 +200,7 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(run_unit_tests
     SOURCES tools/parvis/run/target_test.cc tools/parvis/run/frame_source_test.cc
             tools/parvis/run/run_loop_test.cc tools/parvis/pipeline_test.cc
+            tools/parvis/hog_pipeline_test.cc
     DEPS parvis_cli_run)
   if(PARVIS_OPENCV_ORACLE)
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)

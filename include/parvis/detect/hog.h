@@ -82,10 +82,11 @@ PARVIS_API Status HogWindowScores(ImageView<const Rgb8> image, const HogModel& m
 enum class HogSchedule {
   // One scale after the other, each split over all workers (two barriers per scale).
   kScaleByScale,
-  // The paper's schedule: each scale is a rectangle (width = the workers it gets, 1 .. P, in
-  // proportion to its pixel count relative to the largest scale; height = its pixel count /
-  // width), packed onto P workers by best-fit decreasing height; each level (shelf) of the
-  // packing is one round in which its scales run side by side (two barriers per round).
+  // The paper's schedule: each scale is a rectangle (height = its pixel count / its width,
+  // width = the workers it gets: ceil(2 P pixels / all pixels), clipped to 1 .. P), packed onto
+  // P workers by best-fit decreasing height; a scale of width w is cut into w self-contained
+  // chunks of window rows, issued shelf by shelf through one parallel loop (no barrier between
+  // shelves).
   kBfdh,
 };
 
