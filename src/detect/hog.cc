@@ -309,8 +309,13 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
         float* a = acc + (q + 1) * 18;
         float* b = acc + q * 18;
         const float a0 = ax.w[0][j], a1 = ax.w[1][j], c0 = ax.w[0][j + 8], c1 = ax.w[1][j + 8];
-        a[k0] += v0 * a0, a[k1] += v1 * a0, a[9 + k0] += v0 * a1, a[9 + k1] += v1 * a1;
-        b[k0] += v0 * c0, b[k1] += v1 * c0, b[9 + k0] += v0 * c1, b[9 + k1] += v1 * c1;
+        // Pixels 0-3 of a quadrant lie left of the centre of the block's cell 1 (weight 0 for
+        // it), pixels 4-7 right of the centre of block q - 1's cell 0: 3 of the 4 weights are
+        // non-zero, 6 votes instead of 8 (the votes are >= 0, so skipping + 0 changes nothing).
+        a[k0] += v0 * a0, a[k1] += v1 * a0;
+        if (j >= 4) a[9 + k0] += v0 * a1, a[9 + k1] += v1 * a1;
+        if (j < 4) b[k0] += v0 * c0, b[k1] += v1 * c0;
+        b[9 + k0] += v0 * c1, b[9 + k1] += v1 * c1;
       }
     }
     for (int i = 0; i < slots; ++i) cells[i] += cells[slots + i];
