@@ -188,6 +188,35 @@ TEST(HogWindowScores, FastMatchesReferenceAndIsWorkerIndependent) {
   }
 }
 
+// A grey image and the same image replicated to RGB give the same scores (the strongest channel
+// of equal channels is the first) and the same detections; the grey overloads check too.
+TEST(HogGrey, EqualsReplicatedRgb) {
+  const Image<Rgb8> rgb0 = RandomRgb(90, 150, 5);
+  auto grey = std::move(Image<uint8_t>::Create(90, 150).value());
+  auto rgb = std::move(Image<Rgb8>::Create(90, 150).value());
+  for (int y = 0; y < 150; ++y)
+    for (int x = 0; x < 90; ++x) grey(x, y) = rgb0(x, y).g, rgb(x, y) = {rgb0(x, y).g, rgb0(x, y).g, rgb0(x, y).g};
+  const HogModel& model = DefaultPeopleHogModel();
+  auto ex = MakeEx(2);
+  auto sg = std::move(Image<float>::Create(4, 3).value());
+  auto sc = std::move(Image<float>::Create(4, 3).value());
+  ASSERT_TRUE(HogWindowScores(grey.cview(), model, *ex, sg.view()).ok());
+  ASSERT_TRUE(HogWindowScores(rgb.cview(), model, *ex, sc.view()).ok());
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 4; ++i) EXPECT_EQ(sg(i, j), sc(i, j));
+  HogWorkspace ws;
+  std::vector<HogDetection> dg, dc;
+  const HogDetectOptions o{.hit_threshold = -3.0, .group_threshold = 0};  // every window
+  ASSERT_TRUE(HogDetect(grey.cview(), model, o, *ex, dg, ws).ok());
+  ASSERT_TRUE(HogDetect(rgb.cview(), model, o, *ex, dc, ws).ok());
+  ASSERT_EQ(dg.size(), dc.size());
+  for (size_t i = 0; i < dg.size(); ++i) EXPECT_EQ(dg[i].score, dc[i].score);
+  std::vector<float> d;
+  EXPECT_FALSE(HogDescriptor(grey.cview(), 0, 23, d).ok());
+  EXPECT_FALSE(HogWindowScores(grey.cview(), model, *ex, ImageView<float>()).ok());
+  EXPECT_FALSE(HogDetect(grey.cview(), model, {.upscale = 9}, *ex, dg, ws).ok());
+}
+
 TEST(HogWindowScores, BadArguments) {
   const HogModel& model = DefaultPeopleHogModel();
   auto ex = MakeEx(1);
