@@ -66,8 +66,8 @@ void Check() {
       auto ex = MakeEx(workers);
       HogWorkspace ws;
       std::vector<HogDetection> d;
-      if (Status st = HogDetect(Frame().cview(), DefaultPeopleHogModel(), {.schedule = s}, *ex,
-                                d, ws);
+      if (Status st =
+              HogDetect(Frame().cview(), DefaultPeopleHogModel(), {.schedule = s}, *ex, d, ws);
           !st.ok()) {
         Die(st);
       }
@@ -92,8 +92,7 @@ void BM_ParvisHog(benchmark::State& state, HogSchedule schedule) {
   std::vector<HogDetection> d;
   const HogDetectOptions o{.scale_step = 1.05, .schedule = schedule};
   for (auto _ : state) {
-    if (Status st = HogDetect(Frame().cview(), DefaultPeopleHogModel(), o, *ex, d, ws);
-        !st.ok()) {
+    if (Status st = HogDetect(Frame().cview(), DefaultPeopleHogModel(), o, *ex, d, ws); !st.ok()) {
       state.SkipWithError(st.message().c_str());
       return;
     }
@@ -126,12 +125,21 @@ void Register() {
   for (int threads : {1, 2}) {
     benchmark::RegisterBenchmark("BM_ParvisHog/640x480/step1.05/bfdh", BM_ParvisHog,
                                  HogSchedule::kBfdh)
-        ->Arg(threads)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond);
+        ->Arg(threads)
+        ->ArgName("threads")
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark("BM_ParvisHog/640x480/step1.05/scale", BM_ParvisHog,
                                  HogSchedule::kScaleByScale)
-        ->Arg(threads)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond);
+        ->Arg(threads)
+        ->ArgName("threads")
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark("BM_OpenCvHog/640x480/step1.05", BM_OpenCvHog)
-        ->Arg(threads)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond);
+        ->Arg(threads)
+        ->ArgName("threads")
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
   }
 }
 
@@ -152,9 +160,10 @@ int main(int argc, char** argv) {
     const auto it = t.find(key);
     return it == t.end() ? -1.0 : it->second;
   };
-  std::printf("\nHOG people detection, %s 640x480, scale 1.05, stride 8 (real-time medians with "
-              "--benchmark_repetitions)\n",
-              parvis::kFrame);
+  std::printf(
+      "\nHOG people detection, %s 640x480, scale 1.05, stride 8 (real-time medians with "
+      "--benchmark_repetitions)\n",
+      parvis::kFrame);
   std::printf("%-8s | %12s %7s | %12s %7s | %12s %7s | %s | %s\n", "threads", "parvis bfdh ms",
               "fps", "parvis scale ms", "fps", "OpenCV ms", "fps", "OpenCV / parvis (default)",
               "scale-by-scale / bfdh");

@@ -83,12 +83,13 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::sort(ms.begin(), ms.end());
-  std::printf("OpenCV %s detectMultiScale on %s (upscale %g, ranked by %s): %d images, %d people, "
-              "%d detections, %d TP: precision %.3f recall %.3f AP %.3f (IoU 0.5), "
-              "%.1f ms median per image (2 threads)\n",
-              CV_VERSION, dir.c_str(), upscale,
-              weights_returned ? "returned weights" : "nothing (weights missing)", m->images,
-              m->gt_boxes, m->detections, m->true_positives, m->precision, m->recall,
-              m->average_precision, ms.empty() ? 0.0 : ms[ms.size() / 2]);
+  std::printf(
+      "OpenCV %s detectMultiScale on %s (upscale %g, ranked by %s): %d images, %d people, "
+      "%d detections, %d TP: precision %.3f recall %.3f AP %.3f (IoU 0.5), "
+      "%.1f ms median per image (2 threads)\n",
+      CV_VERSION, dir.c_str(), upscale,
+      weights_returned ? "returned weights" : "nothing (weights missing)", m->images, m->gt_boxes,
+      m->detections, m->true_positives, m->precision, m->recall, m->average_precision,
+      ms.empty() ? 0.0 : ms[ms.size() / 2]);
   return 0;
 }

@@ -1,10 +1,11 @@
 // Detection evaluation: IoU, greedy matching by score, AP on hand-made cases, annotations.
+#include "parvis/detect/detection_eval.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
 
-#include "parvis/detect/detection_eval.h"
 #include "test_util.h"
 
 namespace parvis {
@@ -53,7 +54,8 @@ TEST(EvaluateDetections, EmptyAndBadArguments) {
 
 TEST(ReadBoxAnnotations, GroupsByFileAndRejectsMalformedRows) {
   parvis::testing::TempDir dir;
-  parvis::testing::WriteText(dir.File("a.csv"), "file,x,y,w,h\na.jpg,1,2,3,4\nb.jpg,0,0,5,5\na.jpg,9,9,1,1\n");
+  parvis::testing::WriteText(dir.File("a.csv"),
+                             "file,x,y,w,h\na.jpg,1,2,3,4\nb.jpg,0,0,5,5\na.jpg,9,9,1,1\n");
   auto a = ReadBoxAnnotations(dir.File("a.csv"));
   ASSERT_TRUE(a.ok()) << a.status().message();
   ASSERT_EQ(a->size(), 2u);

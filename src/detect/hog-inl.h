@@ -13,9 +13,10 @@
 #define PARVIS_DETECT_HOG_INL_H_
 #endif
 
-#include <cstdint>
 #include <hwy/contrib/math/math-inl.h>
 #include <hwy/highway.h>
+
+#include <cstdint>
 
 HWY_BEFORE_NAMESPACE();
 namespace parvis::hog_internal::HWY_NAMESPACE {
@@ -47,8 +48,8 @@ void GradientRow(const float* const* rows, int channels, int width, int32_t* bin
     auto gy = hn::Sub(hn::LoadU(d, rows[3 * 0 + 2] + x), hn::LoadU(d, rows[3 * 0 + 0] + x));
     auto best = hn::MulAdd(gx, gx, hn::Mul(gy, gy));
     for (int c = 1; c < channels; ++c) {
-      const auto cx = hn::Sub(hn::LoadU(d, rows[3 * c + 1] + x + 1),
-                              hn::LoadU(d, rows[3 * c + 1] + x - 1));
+      const auto cx =
+          hn::Sub(hn::LoadU(d, rows[3 * c + 1] + x + 1), hn::LoadU(d, rows[3 * c + 1] + x - 1));
       const auto cy = hn::Sub(hn::LoadU(d, rows[3 * c + 2] + x), hn::LoadU(d, rows[3 * c + 0] + x));
       const auto m2 = hn::MulAdd(cx, cx, hn::Mul(cy, cy));
       const auto take = hn::Gt(m2, best);  // strictly larger: ties keep the earlier channel
@@ -66,10 +67,10 @@ void GradientRow(const float* const* rows, int channels, int width, int32_t* bin
     const auto lo = hn::Min(ax, gy);
     const auto safe = hn::Gt(hi, kZero);
     const auto ratio = hn::IfThenElseZero(safe, hn::Div(lo, hn::IfThenElse(safe, hi, kOne)));
-    auto a = hn::Atan(d, ratio);                                   // [0, pi/4]
-    a = hn::IfThenElse(hn::Gt(gy, ax), hn::Sub(kHalfPi, a), a);    // [0, pi/2]
-    a = hn::IfThenElse(hn::Lt(gx, kZero), hn::Sub(kPi, a), a);     // [0, pi]
-    const auto t = hn::Sub(hn::Mul(a, kBinsPerRad), kHalf);        // [-0.5, 8.5]
+    auto a = hn::Atan(d, ratio);                                 // [0, pi/4]
+    a = hn::IfThenElse(hn::Gt(gy, ax), hn::Sub(kHalfPi, a), a);  // [0, pi/2]
+    a = hn::IfThenElse(hn::Lt(gx, kZero), hn::Sub(kPi, a), a);   // [0, pi]
+    const auto t = hn::Sub(hn::Mul(a, kBinsPerRad), kHalf);      // [-0.5, 8.5]
     const auto fl = hn::Floor(t);
     const auto frac = hn::Sub(t, fl);
     auto b = hn::ConvertTo(di, fl);
@@ -99,8 +100,8 @@ HWY_INLINE float Dot(const float* HWY_RESTRICT a, const float* HWY_RESTRICT b, i
 
 // Scores of windows wx in [0, nwx) of window row wy: blocks is the column-major block array of
 // the level (block (bx, by) at 36 (bx * nby + by)), weights the 3780 model weights.
-void ScoreWindowRow(const float* blocks, int nby, const float* weights, float bias, int wy,
-                    int nwx, float* scores) {
+void ScoreWindowRow(const float* blocks, int nby, const float* weights, float bias, int wy, int nwx,
+                    float* scores) {
   constexpr int kColumn = 15 * 36;  // one block column of a window, contiguous in both arrays
   for (int wx = 0; wx < nwx; ++wx) {
     float s = 0.0f;

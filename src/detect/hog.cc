@@ -5,6 +5,8 @@
 // hog_ref.cc, the contract in include/parvis/detect/hog.h and docs/hog.md.
 #include "parvis/detect/hog.h"
 
+#include <hwy/aligned_allocator.h>
+
 #include <algorithm>
 #include <array>
 #include <cerrno>
@@ -21,10 +23,8 @@
 #include "detect/hog_internal.h"
 #include "parvis_hog_people_default.h"
 
-#include <hwy/aligned_allocator.h>
-
 #undef HWY_TARGET_INCLUDE
-#define HWY_TARGET_INCLUDE "detect/hog.cc"
+#define HWY_TARGET_INCLUDE "detect/hog-inl.h"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
 
@@ -104,7 +104,7 @@ struct Level {
   bool identity = true;  // level == source: rows are read directly
   int ox = 0, oy = 0;    // top-left pixel of the block grid
   int nbx = 0, nby = 0, nwx = 0, nwy = 0;
-  double factor = 1;     // level size / source size
+  double factor = 1;  // level size / source size
   std::vector<int32_t> x0, x1, xw, y0, yw;
   hwy::AlignedFreeUniquePtr<float[]> blocks;  // column-major: block (bx, by) at 36 (bx nby + by)
   size_t blocks_capacity = 0;
@@ -123,8 +123,9 @@ struct Level {
     const size_t need = static_cast<size_t>(nbx) * nby * kHogBlockValues;
     if (need > blocks_capacity) {
       blocks = hwy::AllocateAligned<float>(need);
-      if (!blocks) return InternalError("HOG: out of memory for " + std::to_string(need * 4) +
-                                        " bytes of block histograms");
+      if (!blocks)
+        return InternalError("HOG: out of memory for " + std::to_string(need * 4) +
+                             " bytes of block histograms");
       blocks_capacity = need;
     }
     return Status::Ok();
@@ -142,7 +143,7 @@ struct Scratch {
   int tag[3] = {-1, -1, -1};
   hwy::AlignedFreeUniquePtr<int32_t[]> bin;
   hwy::AlignedFreeUniquePtr<float[]> w0, w1;
-  hwy::AlignedFreeUniquePtr<float[]> cells;  // rows x 2 x (nbx + 2) x 18
+  hwy::AlignedFreeUniquePtr<float[]> cells;   // rows x 2 x (nbx + 2) x 18
   hwy::AlignedFreeUniquePtr<float[]> blocks;  // a self-contained chunk's block histograms
   size_t width_capacity = 0, cells_capacity = 0, blocks_capacity = 0;
 
@@ -290,8 +291,8 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
     const float* rows[9];
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) rows[3 * c + r] = s.Plane(sl[r], c < C ? c : 0) + L.ox;
-    HWY_DYNAMIC_DISPATCH(hog_internal::GradientRow)(rows, C, wu, s.bin.get(), s.w0.get(),
-                                                    s.w1.get());
+    HWY_DYNAMIC_DISPATCH(hog_internal::GradientRow)
+    (rows, C, wu, s.bin.get(), s.w0.get(), s.w1.get());
     float* cells = s.cells.get() + static_cast<size_t>(y - y_begin) * cell_stride;
     std::fill(cells, cells + cell_stride, 0.0f);
     const int32_t* bin = s.bin.get();
@@ -358,17 +359,15 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
 void ScoreWindows(const Level& L, const float* blocks, int b0, int out_nby, const HogModel& m,
                   int r0, int r1, float* scores) {
   for (int wy = r0; wy < r1; ++wy) {
-    HWY_DYNAMIC_DISPATCH(hog_internal::ScoreWindowRow)(blocks, out_nby, m.weights.data(), m.bias,
-                                                       wy - b0, L.nwx,
-                                                       scores + size_t(wy) * L.nwx);
+    HWY_DYNAMIC_DISPATCH(hog_internal::ScoreWindowRow)
+    (blocks, out_nby, m.weights.data(), m.bias, wy - b0, L.nwx, scores + size_t(wy) * L.nwx);
   }
 }
 
 // Phase A and B of scale-by-scale parallelism: the level's shared block array.
 template <class P>
 void LevelBlockStripe(ImageView<const P> src, Level& L, int b0, int b1, Scratch& s) {
-  BlockStripe(src, L, b0, b1, s, L.blocks.get() + static_cast<size_t>(b0) * kHogBlockValues,
-              L.nby);
+  BlockStripe(src, L, b0, b1, s, L.blocks.get() + static_cast<size_t>(b0) * kHogBlockValues, L.nby);
 }
 void WindowStripe(Level& L, const HogModel& m, int r0, int r1) {
   ScoreWindows(L, L.blocks.get(), 0, L.nby, m, r0, r1, L.scores.data());
@@ -518,8 +517,8 @@ Status DescriptorImpl(ImageView<const P> image, int x, int y, std::vector<float>
   PARVIS_RETURN_IF_ERROR(CheckImage(fn, image, "image"));
   if (x < 0 || y < 0 || int64_t{x} + kHogWindowWidth > image.width() ||
       int64_t{y} + kHogWindowHeight > image.height()) {
-    return InvalidArgumentError(fn + "the 64x128 window at x=" + std::to_string(x) + " y=" +
-                                std::to_string(y) + " must lie inside the " +
+    return InvalidArgumentError(fn + "the 64x128 window at x=" + std::to_string(x) +
+                                " y=" + std::to_string(y) + " must lie inside the " +
                                 Size(image.width(), image.height()) + " image");
   }
   HogWorkspace ws;
@@ -665,9 +664,8 @@ Status DetectImpl(ImageView<const P> image, const HogModel& model, const HogDete
       });
       tasks.clear();
       Split(i, L.nwy, workers, tasks);
-      ex.ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t t, int) {
-        WindowStripe(L, model, tasks[t].r0, tasks[t].r1);
-      });
+      ex.ParallelFor(0, static_cast<int64_t>(tasks.size()),
+                     [&](int64_t t, int) { WindowStripe(L, model, tasks[t].r0, tasks[t].r1); });
     }
     num_rounds = n;
   } else {
@@ -685,12 +683,13 @@ Status DetectImpl(ImageView<const P> image, const HogModel& model, const HogDete
         Split(level, W.levels[level].nwy, width, tasks);
         for (size_t t = first; t < tasks.size(); ++t) {
           const int rows = tasks[t].r1 - tasks[t].r0 + kHogBlocksY - 1;
-          max_blocks = std::max(max_blocks, static_cast<size_t>(W.levels[level].nbx) * rows *
-                                                kHogBlockValues);
+          max_blocks = std::max(max_blocks,
+                                static_cast<size_t>(W.levels[level].nbx) * rows * kHogBlockValues);
         }
       }
     }
-    for (int i = 0; i < workers; ++i) PARVIS_RETURN_IF_ERROR(W.scratch[i].PrepareBlocks(max_blocks));
+    for (int i = 0; i < workers; ++i)
+      PARVIS_RETURN_IF_ERROR(W.scratch[i].PrepareBlocks(max_blocks));
     ex.ParallelFor(0, static_cast<int64_t>(tasks.size()), [&](int64_t t, int worker) {
       const Task& k = tasks[t];
       LevelChunk(image, W.levels[k.level], model, k.r0, k.r1, W.scratch[worker]);
@@ -781,8 +780,7 @@ Status CheckHogDetectOptions(const HogDetectOptions& o, int width, int height) {
   }
   if (lw * lh > kMaxImagePixels) {
     return InvalidArgumentError(fn + "image " + Size(width, height) + " x" + Num(o.upscale) +
-                                " upscale exceeds " + std::to_string(kMaxImagePixels) +
-                                " pixels");
+                                " upscale exceeds " + std::to_string(kMaxImagePixels) + " pixels");
   }
   return Status::Ok();
 }
@@ -808,10 +806,11 @@ Status GroupHogHits(const std::vector<HogDetection>& hits, int group_threshold, 
     return InvalidArgumentError("GroupHogHits: group_eps must be in [0, 1], got " + Num(eps));
   }
   for (const HogDetection& h : hits) {
-    if (!(std::isfinite(h.x) && std::isfinite(h.y) && h.w >= 0 && h.h >= 0 &&
-          std::isfinite(h.w) && std::isfinite(h.h) && std::isfinite(h.score))) {
-      return InvalidArgumentError("GroupHogHits: hits must have finite coordinates and scores "
-                                  "and sizes >= 0");
+    if (!(std::isfinite(h.x) && std::isfinite(h.y) && h.w >= 0 && h.h >= 0 && std::isfinite(h.w) &&
+          std::isfinite(h.h) && std::isfinite(h.score))) {
+      return InvalidArgumentError(
+          "GroupHogHits: hits must have finite coordinates and scores "
+          "and sizes >= 0");
     }
   }
   groups.clear();

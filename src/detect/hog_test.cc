@@ -4,6 +4,8 @@
 //
 // Tolerances (also in docs/hog.md): fast vs ref descriptor 1e-4 per value, window score 1e-3;
 // either vs OpenCV 4.6 descriptor 1e-3 per value, SVM score 1e-2.
+#include "parvis/detect/hog.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -15,7 +17,6 @@
 #include <vector>
 
 #include "parvis/core/image_io.h"
-#include "parvis/detect/hog.h"
 
 namespace parvis {
 namespace {
@@ -27,7 +28,9 @@ constexpr double kVsOpenCvScore = 1e-2;
 
 const std::string kShared = PARVIS_SHARED_DATA_DIR;
 
-std::unique_ptr<Executor> MakeEx(int n) { return std::move(Executor::Create({.num_workers = n}).value()); }
+std::unique_ptr<Executor> MakeEx(int n) {
+  return std::move(Executor::Create({.num_workers = n}).value());
+}
 
 std::vector<double> ReadNumbers(const std::string& path) {
   std::ifstream f(path);
@@ -64,7 +67,8 @@ TEST(HogModel, EmbeddedEqualsCommittedFileAndSharedCopy) {
   ASSERT_EQ(m.weights.size(), size_t(kHogDescriptorSize));
   EXPECT_FLOAT_EQ(m.weights[0], 0.0535938591f);
   EXPECT_FLOAT_EQ(m.bias, -6.66579151f);
-  auto f = LoadHogModel(std::string(PARVIS_SOURCE_DIR) + "/data/models/hog_people_default_64x128.txt");
+  auto f =
+      LoadHogModel(std::string(PARVIS_SOURCE_DIR) + "/data/models/hog_people_default_64x128.txt");
   ASSERT_TRUE(f.ok()) << f.status().message();
   EXPECT_EQ(f->weights, m.weights);
   EXPECT_EQ(f->bias, m.bias);
@@ -121,8 +125,8 @@ TEST(HogDescriptor, MatchesOpenCvOnReferenceCrops) {
     const double ref_score = ref::HogScore(model, ref).value();
     std::vector<double> fast_d(fast.begin(), fast.end());
     const double fast_score = ref::HogScore(model, fast_d).value();
-    std::printf("%s crop: score ref %.6f fast %.6f OpenCV %.6f\n", c.name, ref_score,
-                fast_score, c.score);
+    std::printf("%s crop: score ref %.6f fast %.6f OpenCV %.6f\n", c.name, ref_score, fast_score,
+                c.score);
     EXPECT_NEAR(ref_score, c.score, kVsOpenCvScore) << c.name;
     EXPECT_NEAR(fast_score, c.score, kVsOpenCvScore) << c.name;
     // The single-window score map of the crop is the same score.
@@ -141,7 +145,8 @@ TEST(HogDescriptor, FastMatchesReferenceOnRgbAtOddOffsets) {
     ASSERT_TRUE(HogDescriptor(img.cview(), x, y, fast).ok());
     ASSERT_TRUE(ref::HogDescriptor(img.cview(), x, y, ref).ok());
     double worst = 0;
-    for (int i = 0; i < kHogDescriptorSize; ++i) worst = std::max(worst, std::abs(fast[i] - ref[i]));
+    for (int i = 0; i < kHogDescriptorSize; ++i)
+      worst = std::max(worst, std::abs(fast[i] - ref[i]));
     EXPECT_LE(worst, kFastVsRefDescriptor) << x << "," << y;
   }
 }
@@ -195,7 +200,8 @@ TEST(HogGrey, EqualsReplicatedRgb) {
   auto grey = std::move(Image<uint8_t>::Create(90, 150).value());
   auto rgb = std::move(Image<Rgb8>::Create(90, 150).value());
   for (int y = 0; y < 150; ++y)
-    for (int x = 0; x < 90; ++x) grey(x, y) = rgb0(x, y).g, rgb(x, y) = {rgb0(x, y).g, rgb0(x, y).g, rgb0(x, y).g};
+    for (int x = 0; x < 90; ++x)
+      grey(x, y) = rgb0(x, y).g, rgb(x, y) = {rgb0(x, y).g, rgb0(x, y).g, rgb0(x, y).g};
   const HogModel& model = DefaultPeopleHogModel();
   auto ex = MakeEx(2);
   auto sg = std::move(Image<float>::Create(4, 3).value());
@@ -244,8 +250,10 @@ TEST(HogWindowScores, BadArguments) {
 
 TEST(HogGroup, ClustersNeedMoreThanThresholdHits) {
   std::vector<HogDetection> hits = {
-      {100, 100, 64, 128, 0.5}, {104, 100, 64, 128, 1.5}, {100, 104, 64, 128, 0.7},  // cluster
-      {300, 50, 64, 128, 3.0},                                                         // alone
+      {100, 100, 64, 128, 0.5},
+      {104, 100, 64, 128, 1.5},
+      {100, 104, 64, 128, 0.7},  // cluster
+      {300, 50, 64, 128, 3.0},   // alone
   };
   std::vector<HogDetection> g;
   ASSERT_TRUE(GroupHogHits(hits, 2, 0.2, g).ok());

@@ -50,8 +50,7 @@ void AddDetectorOptions(CLI::App* cmd, DetectorArgs& d) {
   cmd->add_option("--model", d.model,
                   "Linear SVM file (3780 weights of a 64x128 window, then the bias; default: "
                   "the embedded INRIA people model)");
-  cmd->add_option("--scale-step", d.scale_step, "Pyramid scale step, in (1, 4]")
-      ->default_val(1.05);
+  cmd->add_option("--scale-step", d.scale_step, "Pyramid scale step, in (1, 4]")->default_val(1.05);
   cmd->add_option("--upscale", d.upscale,
                   "Resize the image by U in [1, 8] first (people smaller than 64x128)")
       ->default_val(1.0);
@@ -115,7 +114,8 @@ Result<AnyFrame> ReadFrame(const std::string& path) {
 
 Status Detect(const AnyFrame& f, const HogModel& m, const HogDetectOptions& o, Executor& ex,
               std::vector<HogDetection>& det, HogWorkspace& ws, HogStats* stats) {
-  if (auto* rgb = std::get_if<Image<Rgb8>>(&f)) return HogDetect(rgb->cview(), m, o, ex, det, ws, stats);
+  if (auto* rgb = std::get_if<Image<Rgb8>>(&f))
+    return HogDetect(rgb->cview(), m, o, ex, det, ws, stats);
   return HogDetect(std::get<Image<uint8_t>>(f).cview(), m, o, ex, det, ws, stats);
 }
 
@@ -223,12 +223,12 @@ int RunDetect(const DetectArgs& a) {
                {"detections", DetectionsJson(det)}});
     return kExitOk;
   }
-  std::printf("%s %dx%d, %d levels (step %g, upscale %g), %d threads, SIMD %s, %s schedule: "
-              "%zu people (%lld hits), %.3f ms median of %d\n",
-              a.image.c_str(), FrameWidth(*frame), FrameHeight(*frame), stats.levels,
-              opt->scale_step, opt->upscale, (*ex)->NumWorkers(), SimdTargetName(),
-              a.d.schedule.c_str(), det.size(), static_cast<long long>(stats.hits), median_ms,
-              a.repeat);
+  std::printf(
+      "%s %dx%d, %d levels (step %g, upscale %g), %d threads, SIMD %s, %s schedule: "
+      "%zu people (%lld hits), %.3f ms median of %d\n",
+      a.image.c_str(), FrameWidth(*frame), FrameHeight(*frame), stats.levels, opt->scale_step,
+      opt->upscale, (*ex)->NumWorkers(), SimdTargetName(), a.d.schedule.c_str(), det.size(),
+      static_cast<long long>(stats.hits), median_ms, a.repeat);
   for (const HogDetection& d : det) {
     std::printf("  x %.1f y %.1f w %.1f h %.1f score %.3f\n", d.x, d.y, d.w, d.h, d.score);
   }
@@ -309,10 +309,11 @@ int RunEvalDetect(const EvalArgs& a) {
                {"median_ms", median_ms}});
     return kExitOk;
   }
-  std::printf("%s: %d images, %d people, %d detections: precision %.3f recall %.3f AP %.3f "
-              "(IoU 0.5), %.1f ms median per image\n",
-              a.dir.c_str(), m->images, m->gt_boxes, m->detections, m->precision, m->recall,
-              m->average_precision, median_ms);
+  std::printf(
+      "%s: %d images, %d people, %d detections: precision %.3f recall %.3f AP %.3f "
+      "(IoU 0.5), %.1f ms median per image\n",
+      a.dir.c_str(), m->images, m->gt_boxes, m->detections, m->precision, m->recall,
+      m->average_precision, median_ms);
   return kExitOk;
 }
 
@@ -322,8 +323,7 @@ void AddDetectCommand(CLI::App& app, std::vector<Command>& commands) {
   auto args = std::make_shared<DetectArgs>();
   CLI::App* cmd =
       app.add_subcommand("detect", "HOG pedestrian detection in one image (docs/hog.md)");
-  cmd->add_option("IMAGE", args->image, "8-bit grey or RGB image (PNG, JPEG, PGM/PPM)")
-      ->required();
+  cmd->add_option("IMAGE", args->image, "8-bit grey or RGB image (PNG, JPEG, PGM/PPM)")->required();
   AddDetectorOptions(cmd, args->d);
   cmd->add_option("--repeat", args->repeat,
                   "Run R timed frames (after one untimed warm-up when R > 1); median_ms is "

@@ -27,10 +27,9 @@ class HogPipeline final : public Pipeline {
 
   Status Process(const Frame& frame, Executor& executor) override {
     if (frame.left.width() != width_ || frame.left.height() != height_) {
-      return InvalidArgumentError("hog: frame " + frame.name + " is " +
-                                  std::to_string(frame.left.width()) + "x" +
-                                  std::to_string(frame.left.height()) +
-                                  ", not the size given to Prepare");
+      return InvalidArgumentError(
+          "hog: frame " + frame.name + " is " + std::to_string(frame.left.width()) + "x" +
+          std::to_string(frame.left.height()) + ", not the size given to Prepare");
     }
     PARVIS_RETURN_IF_ERROR(HogDetect(frame.left.cview(), DefaultPeopleHogModel(), options_,
                                      executor, detections_, workspace_));

@@ -40,9 +40,9 @@ namespace parvis {
 
 inline constexpr int kHogWindowWidth = 64;
 inline constexpr int kHogWindowHeight = 128;
-inline constexpr int kHogCellPixels = 8;       // cell side = block stride = window stride
+inline constexpr int kHogCellPixels = 8;  // cell side = block stride = window stride
 inline constexpr int kHogBins = 9;
-inline constexpr int kHogBlockValues = 36;     // 2 x 2 cells x 9 bins
+inline constexpr int kHogBlockValues = 36;  // 2 x 2 cells x 9 bins
 inline constexpr int kHogBlocksX = 7, kHogBlocksY = 15;
 inline constexpr int kHogDescriptorSize = kHogBlocksX * kHogBlocksY * kHogBlockValues;  // 3780
 
@@ -123,10 +123,10 @@ struct HogDetection {
 };
 
 struct HogStats {
-  int levels = 0;           // pyramid levels computed
-  int64_t windows = 0;      // windows scored over all levels
-  int64_t hits = 0;         // windows with score >= hit_threshold, before grouping
-  int rounds = 0;           // parallel rounds (scales or BFDH shelves)
+  int levels = 0;       // pyramid levels computed
+  int64_t windows = 0;  // windows scored over all levels
+  int64_t hits = 0;     // windows with score >= hit_threshold, before grouping
+  int rounds = 0;       // parallel rounds (scales or BFDH shelves)
 };
 
 // Per-level images, gradients, block histograms and scores, reused from frame to frame.
