@@ -217,6 +217,14 @@ TEST(HogGrey, EqualsReplicatedRgb) {
   ASSERT_TRUE(HogDetect(rgb.cview(), model, o, *ex, dc, ws).ok());
   ASSERT_EQ(dg.size(), dc.size());
   for (size_t i = 0; i < dg.size(); ++i) EXPECT_EQ(dg[i].score, dc[i].score);
+  // The workspace grows for a larger image and gives what a fresh one gives.
+  const Image<Rgb8> big = RandomRgb(203, 301, 9);
+  HogWorkspace fresh;
+  std::vector<HogDetection> reused_det, fresh_det;
+  ASSERT_TRUE(HogDetect(big.cview(), model, o, *ex, reused_det, ws).ok());
+  ASSERT_TRUE(HogDetect(big.cview(), model, o, *ex, fresh_det, fresh).ok());
+  ASSERT_EQ(reused_det.size(), fresh_det.size());
+  for (size_t i = 0; i < fresh_det.size(); ++i) EXPECT_EQ(reused_det[i].score, fresh_det[i].score);
   std::vector<float> d;
   EXPECT_FALSE(HogDescriptor(grey.cview(), 0, 23, d).ok());
   EXPECT_FALSE(HogWindowScores(grey.cview(), model, *ex, ImageView<float>()).ok());
