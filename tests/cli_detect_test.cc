@@ -30,7 +30,7 @@ TEST(CliDetect, FrameGivesPeopleWithTheJsonKeysAndOverlay) {
   if (!std::filesystem::exists(frame)) GTEST_SKIP() << frame << " missing";
   TempDir dir;
   const auto r =
-      RunParvis("detect " + frame + " --json --threads 2 --repeat 2 -o " + dir.File("boxes.png"));
+      RunParvis("detect " + frame + " --json --threads 2 -o " + dir.File("boxes.png"));
   ASSERT_EQ(r.rc, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* key : {"detections", "median_ms", "levels", "windows", "threads"}) {
