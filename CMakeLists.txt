@@ -87,6 +87,26 @@ parvis_module(geometry
 set_source_files_properties(src/geometry/homography.cc src/geometry/homography_ref.cc
                             PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
+# The INRIA people SVM (data/models/), embedded into the detect library so `parvis detect` works
+# without the source tree.
+set(PARVIS_HOG_MODEL_HEADER ${PROJECT_BINARY_DIR}/generated/parvis_hog_people_default.h)
+add_custom_command(OUTPUT ${PARVIS_HOG_MODEL_HEADER}
+  COMMAND ${CMAKE_COMMAND} -DIN=${PROJECT_SOURCE_DIR}/data/models/hog_people_default_64x128.txt
+          -DOUT=${PARVIS_HOG_MODEL_HEADER} -DNAME=kHogPeopleDefault -DNAMESPACE=parvis::hog_embedded
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/data/models/hog_people_default_64x128.txt
+          ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  COMMENT "Embedding data/models/hog_people_default_64x128.txt")
+
+parvis_module(detect
+  SOURCES src/detect/hog.cc src/detect/hog_ref.cc src/detect/detection_eval.cc
+          ${PARVIS_HOG_MODEL_HEADER}
+  DEPS parvis::core
+  PRIVATE_DEPS hwy::hwy)
+target_include_directories(parvis_detect PRIVATE ${PROJECT_BINARY_DIR}/generated)
+# -O3 vectorises the per-block vertical sums and the resize rows (bench_hog: see docs/hog.md).
+set_source_files_properties(src/detect/hog.cc PROPERTIES COMPILE_OPTIONS $<$<CONFIG:Release>:-O3>)
+
 # Built-in simulated platforms, embedded into the runtime library.
 set(PARVIS_PLATFORM_HEADER ${PROJECT_BINARY_DIR}/generated/parvis_platform_xeon_phi.h)
 add_custom_command(OUTPUT ${PARVIS_PLATFORM_HEADER}
@@ -115,7 +135,8 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/colormap.cc
             tools/parvis/plot.cc tools/parvis/run/frame_source.cc tools/parvis/run/target.cc
             tools/parvis/run/run_loop.cc tools/parvis/harris_pipeline.cc
-            tools/parvis/ssd_pipeline.cc tools/parvis/homography_pipeline.cc)
+            tools/parvis/ssd_pipeline.cc tools/parvis/homography_pipeline.cc
+            tools/parvis/hog_pipeline.cc)
 target_include_directories(parvis_cli_run PUBLIC ${PROJECT_SOURCE_DIR}/tools/parvis)
 target_link_libraries(parvis_cli_run PUBLIC parvis::parvis nlohmann_json::nlohmann_json
                       PRIVATE parvis_warnings)
@@ -124,7 +145,8 @@ add_executable(parvis_cli tools/parvis/main.cc tools/parvis/cli_common.cc
                tools/parvis/cmd_eval.cc tools/parvis/stereo_methods.cc
                tools/parvis/cmd_stereo.cc tools/parvis/cmd_rtm.cc
                tools/parvis/cmd_rtm_platform.cc tools/parvis/cmd_run.cc tools/parvis/cmd_demo.cc
-               tools/parvis/cmd_harris.cc tools/parvis/cmd_homography.cc)
+               tools/parvis/cmd_harris.cc tools/parvis/cmd_homography.cc
+               tools/parvis/cmd_detect.cc)
 target_compile_definitions(parvis_cli PRIVATE PARVIS_VERSION="${PROJECT_VERSION}"
                            PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(parvis_cli PROPERTIES OUTPUT_NAME parvis)
@@ -175,6 +197,8 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(geometry_tests
     SOURCES src/geometry/homography_test.cc src/geometry/registration_test.cc
     DEPS parvis::geometry hwy::hwy)
+  parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/detection_eval_test.cc
+    DEPS parvis::detect hwy::hwy)
   parvis_test(runtime_tests
     SOURCES src/runtime/cpufreq_test.cc src/runtime/power_sensor_test.cc
             src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc
@@ -185,11 +209,14 @@ if(PARVIS_BUILD_TESTS)
   add_dependencies(cli_harris_tests parvis_cli)
   parvis_test(cli_homography_tests SOURCES tests/cli_homography_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_homography_tests parvis_cli)
+  parvis_test(cli_detect_tests SOURCES tests/cli_detect_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  add_dependencies(cli_detect_tests parvis_cli)
   parvis_test(cli_run_tests SOURCES tests/cli_run_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_run_tests parvis_cli)
   parvis_test(run_unit_tests
     SOURCES tools/parvis/run/target_test.cc tools/parvis/run/frame_source_test.cc
             tools/parvis/run/run_loop_test.cc tools/parvis/pipeline_test.cc
+            tools/parvis/hog_pipeline_test.cc
     DEPS parvis_cli_run)
   if(PARVIS_OPENCV_ORACLE)
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
@@ -220,4 +247,6 @@ if(PARVIS_BUILD_BENCHMARKS)
   parvis_bench(bench_stereo_ssd bench/stereo_ssd_bench.cc)
   parvis_bench(bench_harris bench/harris_bench.cc)
   parvis_bench(bench_homography bench/homography_bench.cc)
+  parvis_bench(bench_hog bench/hog_bench.cc)
+  parvis_bench(bench_hog_oracle bench/hog_opencv_oracle.cc)
 endif()

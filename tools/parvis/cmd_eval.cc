@@ -127,6 +127,7 @@ void AddEvalCommands(CLI::App& app, std::vector<Command>& commands) {
   commands.push_back({stereo, [args] { return RunEvalStereo(*args); }});
   AddEvalHarrisCommand(*eval, commands);
   AddEvalHomographyCommand(*eval, commands);
+  AddEvalDetectCommand(*eval, commands);
 }
 
 }  // namespace parvis::cli

@@ -23,5 +23,8 @@ void AddEvalHarrisCommand(CLI::App& eval, std::vector<Command>& commands);
 // `parvis homography` and `parvis eval homography` (cmd_homography.cc).
 void AddHomographyCommand(CLI::App& app, std::vector<Command>& commands);
 void AddEvalHomographyCommand(CLI::App& eval, std::vector<Command>& commands);
+// `parvis detect` and `parvis eval detect` (cmd_detect.cc).
+void AddDetectCommand(CLI::App& app, std::vector<Command>& commands);
+void AddEvalDetectCommand(CLI::App& eval, std::vector<Command>& commands);
 
 }  // namespace parvis::cli

@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   AddDemoCommand(app, commands);
   AddHarrisCommand(app, commands);
   AddHomographyCommand(app, commands);
+  AddDetectCommand(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {

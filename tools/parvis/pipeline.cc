@@ -97,6 +97,8 @@ Result<std::unique_ptr<Pipeline>> MakeHarrisPipeline(const PipelineConfig& c);
 Result<std::unique_ptr<Pipeline>> MakeStereoSsdPipeline(const PipelineConfig& c);
 // homography_pipeline.cc
 Result<std::unique_ptr<Pipeline>> MakeHomographyPipeline(const PipelineConfig& c);
+// hog_pipeline.cc
+Result<std::unique_ptr<Pipeline>> MakeHogPipeline(const PipelineConfig& c);
 
 const std::vector<PipelineInfo>& Pipelines() {
   static const std::vector<PipelineInfo> pipelines = {
@@ -124,6 +126,10 @@ const std::vector<PipelineInfo>& Pipelines() {
        "frame-to-frame registration (ORB-like features, ratio-test matching, P-RANSAC "
        "3 px); writes homography.json (previous frame -> last frame)",
        PipelineInput::kMono, MakeHomographyPipeline},
+      {"hog",
+       "HOG pedestrian detection (people SVM, scale step 1.05, BFDH schedule); writes "
+       "people.png and people.csv",
+       PipelineInput::kMono, MakeHogPipeline},
   };
   return pipelines;
 }
