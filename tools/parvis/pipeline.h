@@ -7,8 +7,8 @@
 //
 // A pipeline is the kernel side of the run-time manager's rtm::Workload ("run one frame with
 // these knobs"): the run loop (tools/parvis/run/) applies the knobs to the Executor and the
-// cpufreq knob, then calls Process; the manager never sees the kernel. Adding a kernel (later:
-// homography, hog; stereo-ssd and harris are in) is one Pipeline subclass and one PipelineInfo entry in
+// cpufreq knob, then calls Process; the manager never sees the kernel. Adding a kernel (stereo-cvf,
+// stereo-ssd, harris, homography and hog are in) is one Pipeline subclass and one PipelineInfo entry in
 // pipeline.cc; any parameter it needs goes into PipelineConfig.
 //
 // Thread-safety: one Pipeline per frame loop; Process is not reentrant (it owns its scratch).
