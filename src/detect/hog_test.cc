@@ -7,6 +7,7 @@
 #include "parvis/detect/hog.h"
 
 #include <gtest/gtest.h>
+#include <hwy/targets.h>
 
 #include <cmath>
 #include <cstdio>
@@ -137,18 +138,22 @@ TEST(HogDescriptor, MatchesOpenCvOnReferenceCrops) {
   }
 }
 
-TEST(HogDescriptor, FastMatchesReferenceOnRgbAtOddOffsets) {
+TEST(HogDescriptor, FastMatchesReferenceOnRgbAtOddOffsetsOnEveryTarget) {
   const Image<Rgb8> img = RandomRgb(83, 141, 7);
-  for (auto [x, y] : {std::pair{0, 0}, std::pair{19, 13}, std::pair{5, 7}}) {
-    std::vector<float> fast;
-    std::vector<double> ref;
-    ASSERT_TRUE(HogDescriptor(img.cview(), x, y, fast).ok());
-    ASSERT_TRUE(ref::HogDescriptor(img.cview(), x, y, ref).ok());
-    double worst = 0;
-    for (int i = 0; i < kHogDescriptorSize; ++i)
-      worst = std::max(worst, std::abs(fast[i] - ref[i]));
-    EXPECT_LE(worst, kFastVsRefDescriptor) << x << "," << y;
+  for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    hwy::SetSupportedTargetsForTest(target);
+    for (auto [x, y] : {std::pair{0, 0}, std::pair{19, 13}, std::pair{5, 7}}) {
+      std::vector<float> fast;
+      std::vector<double> ref;
+      ASSERT_TRUE(HogDescriptor(img.cview(), x, y, fast).ok());
+      ASSERT_TRUE(ref::HogDescriptor(img.cview(), x, y, ref).ok());
+      double worst = 0;
+      for (int i = 0; i < kHogDescriptorSize; ++i)
+        worst = std::max(worst, std::abs(fast[i] - ref[i]));
+      EXPECT_LE(worst, kFastVsRefDescriptor) << hwy::TargetName(target) << " " << x << "," << y;
+    }
   }
+  hwy::SetSupportedTargetsForTest(0);
 }
 
 TEST(HogDescriptor, ConstantImageIsZeroAndStepEdgeIsNot) {
@@ -172,25 +177,30 @@ TEST(HogDescriptor, ConstantImageIsZeroAndStepEdgeIsNot) {
   for (int i = 0; i < kHogDescriptorSize; ++i) ASSERT_NEAR(d[i], ref[i], kFastVsRefDescriptor);
 }
 
-TEST(HogWindowScores, FastMatchesReferenceAndIsWorkerIndependent) {
+TEST(HogWindowScores, FastMatchesReferenceAndIsWorkerIndependentOnEveryTarget) {
   const Image<Rgb8> img = RandomRgb(97, 170, 11);  // 5 x 6 windows, ragged edges
   const HogModel& model = DefaultPeopleHogModel();
   auto ref_scores = std::move(Image<double>::Create(5, 6).value());
   ASSERT_TRUE(ref::HogWindowScores(img.cview(), model, ref_scores.view()).ok());
-  std::vector<float> first;
-  for (int workers : {1, 2, 4}) {
-    auto ex = MakeEx(workers);
-    auto s = std::move(Image<float>::Create(5, 6).value());
-    ASSERT_TRUE(HogWindowScores(img.cview(), model, *ex, s.view()).ok());
-    std::vector<float> flat;
-    for (int j = 0; j < 6; ++j)
-      for (int i = 0; i < 5; ++i) {
-        flat.push_back(s(i, j));
-        EXPECT_NEAR(s(i, j), ref_scores(i, j), kFastVsRefScore) << i << "," << j;
-      }
-    if (first.empty()) first = flat;
-    EXPECT_EQ(flat, first) << workers << " workers";
+  for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    hwy::SetSupportedTargetsForTest(target);
+    std::vector<float> first;
+    for (int workers : {1, 2, 4}) {
+      auto ex = MakeEx(workers);
+      auto s = std::move(Image<float>::Create(5, 6).value());
+      ASSERT_TRUE(HogWindowScores(img.cview(), model, *ex, s.view()).ok());
+      std::vector<float> flat;
+      for (int j = 0; j < 6; ++j)
+        for (int i = 0; i < 5; ++i) {
+          flat.push_back(s(i, j));
+          EXPECT_NEAR(s(i, j), ref_scores(i, j), kFastVsRefScore)
+              << hwy::TargetName(target) << " " << i << "," << j;
+        }
+      if (first.empty()) first = flat;
+      EXPECT_EQ(flat, first) << hwy::TargetName(target) << " " << workers << " workers";
+    }
   }
+  hwy::SetSupportedTargetsForTest(0);
 }
 
 // A grey image and the same image replicated to RGB give the same scores (the strongest channel
