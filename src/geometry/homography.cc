@@ -105,7 +105,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       const auto a = Clock::now();
       for (int j = begin; j < end; ++j) {
         std::array<int, 4> idx;
-        valid[j] = DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
+        valid[j] = DrawSample(matches, o.seed, k0 + j, o.threshold_px, idx) && SolveMinimal(matches, idx, models[j]);
       }
       const auto b = Clock::now();
       std::vector<uint8_t> unused;

@@ -38,11 +38,19 @@ SplitMix64 HypothesisStream(uint64_t seed, int64_t k);
 // hypothesis is counted and has no model; no redraw, so the confidence formula counts draws).
 // Redrawing up to 16 times cost ~300 ns per hypothesis with 50 % outliers (most rejected draws
 // are orientation-inconsistent outlier samples) and found the same models.
-bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::array<int, 4>& idx);
+bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, double min_height_px,
+                std::array<int, 4>& idx);
 
 // Degenerate: a collinear (or repeated) triple in either image, or a triple whose orientation
 // differs between the images (a homography of a plane seen from its front side keeps it).
-bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx);
+// Collinear: the sine of the angle at the first vertex below 1e-3 (the DLT is near-singular),
+// or a triangle height (a vertex's distance from the line through the other two, over the
+// longest side) below min_height_px: points closer to a line than the inlier threshold cannot
+// tell a homography from its neighbours within the noise the threshold allows. That also
+// rejects samples of near-coincident points (e.g. one corner found at two pyramid levels and
+// matched twice), whose "homography" fits nothing but them.
+bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx,
+                      double min_height_px);
 
 // The homography of 4 correspondences (exact; the basis-map construction, which is the 4-point
 // DLT solved in closed form). False when the result is not finite or zero.

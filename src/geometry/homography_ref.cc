@@ -47,7 +47,7 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
     for (int j = 0; j < o.stage_hypotheses; ++j) {
       std::array<int, 4> idx;
       Homography H;
-      if (!DrawSample(m, o.seed, est.hypotheses + j, idx) || !SolveMinimal(m, idx, H)) {
+      if (!DrawSample(m, o.seed, est.hypotheses + j, o.threshold_px, idx) || !SolveMinimal(m, idx, H)) {
         ++est.degenerate;
         continue;
       }

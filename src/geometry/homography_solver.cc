@@ -143,10 +143,11 @@ SplitMix64 HypothesisStream(uint64_t seed, int64_t k) {
   return b;
 }
 
-bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx) {
+bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx,
+                      double min_height_px) {
   // Triples (0,1,2), (0,1,3), (0,2,3), (1,2,3). A triple is "collinear" when the sine of the
   // angle at its first vertex is below 1e-3 (0.06 degrees): the 4-point DLT is singular or
-  // close to it there.
+  // close to it there; or when the triangle is lower than min_height_px (see the header).
   constexpr int kTriples[4][3] = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
   constexpr double kMinSine = 1e-3;
   for (const auto& t : kTriples) {
@@ -162,13 +163,18 @@ bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& i
       const double lab2 = (bx - ax) * (bx - ax) + (by - ay) * (by - ay);
       const double lac2 = (cx - ax) * (cx - ax) + (cy - ay) * (cy - ay);
       if (!(c[img] * c[img] > kMinSine * kMinSine * lab2 * lac2)) return true;
+      // Height over the longest side: |cross| / |longest| >= min_height_px, squared.
+      const double lbc2 = (cx - bx) * (cx - bx) + (cy - by) * (cy - by);
+      const double longest2 = std::max({lab2, lac2, lbc2});
+      if (!(c[img] * c[img] >= min_height_px * min_height_px * longest2)) return true;
     }
     if ((c[0] > 0) != (c[1] > 0)) return true;  // orientation not kept
   }
   return false;
 }
 
-bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::array<int, 4>& idx) {
+bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, double min_height_px,
+                std::array<int, 4>& idx) {
   SplitMix64 rng = HypothesisStream(seed, k);
   const uint32_t n = static_cast<uint32_t>(m.size());
   for (int j = 0; j < 4; ++j) {
@@ -179,7 +185,7 @@ bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::ar
       for (int i = 0; i < j; ++i) again = again || idx[i] == idx[j];
     }
   }
-  return !DegenerateSample(m, idx);
+  return !DegenerateSample(m, idx, min_height_px);
 }
 
 bool NormaliseH(Homography& H) {

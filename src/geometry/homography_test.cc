@@ -207,11 +207,22 @@ TEST(Homography, DegeneracyChecksRejectCollinearAndFlippedSamples) {
   m.Add(0, 0, 0, 0), m.Add(10, 0, 10, 0), m.Add(10, 10, 10, 10), m.Add(0, 10, 0, 10);
   m.Add(5, 0, 5, 0);                         // on the edge 0-1
   m.Add(0, 0, 10, 10);                       // image 2 order flipped below
-  EXPECT_FALSE(DegenerateSample(m, {0, 1, 2, 3}));
-  EXPECT_TRUE(DegenerateSample(m, {0, 1, 4, 2}));
+  EXPECT_FALSE(DegenerateSample(m, {0, 1, 2, 3}, 3.0));
+  EXPECT_TRUE(DegenerateSample(m, {0, 1, 4, 2}, 3.0));
   PointCorrespondences mirror;  // x -> -x: orientation reversed
   for (int i = 0; i < 4; ++i) mirror.Add(m.x1[i], m.y1[i], -m.x2[i], m.y2[i]);
-  EXPECT_TRUE(DegenerateSample(mirror, {0, 1, 2, 3}));
+  EXPECT_TRUE(DegenerateSample(mirror, {0, 1, 2, 3}, 3.0));
+  // A square of side 2 px is not collinear by angle, but lower than a 3 px threshold: points that
+  // close cannot pin down a homography within the noise a 3 px threshold allows.
+  PointCorrespondences tiny;
+  tiny.Add(0, 0, 0, 0), tiny.Add(2, 0, 2, 0), tiny.Add(2, 2, 2, 2), tiny.Add(0, 2, 0, 2);
+  EXPECT_TRUE(DegenerateSample(tiny, {0, 1, 2, 3}, 3.0));
+  EXPECT_FALSE(DegenerateSample(tiny, {0, 1, 2, 3}, 1.0));
+  // A triangle 4 px high over a 100 px base: 4 px is above a 3 px threshold, not below it.
+  PointCorrespondences thin;
+  thin.Add(0, 0, 0, 0), thin.Add(100, 0, 100, 0), thin.Add(50, 4, 50, 4), thin.Add(50, 60, 50, 60);
+  EXPECT_FALSE(DegenerateSample(thin, {0, 1, 3, 2}, 3.0));
+  EXPECT_TRUE(DegenerateSample(thin, {0, 1, 2, 3}, 5.0));
 }
 
 TEST(Homography, FitIsExactOnNoiselessPoints) {
