@@ -150,6 +150,14 @@ add_executable(parvis_cli tools/parvis/main.cc tools/parvis/cli_common.cc
 target_compile_definitions(parvis_cli PRIVATE PARVIS_VERSION="${PROJECT_VERSION}"
                            PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(parvis_cli PROPERTIES OUTPUT_NAME parvis)
+# The command files parse arguments and print; the work they start is in the libraries, which
+# keep their own flags. With CLI11 and nlohmann/json (header-only) in every one they were the
+# longest compile steps of CI: cmd_harris.cc 14.5 s at -O3, 9.8 s at -O1; 28 s / 17 s in the
+# ASan build at -O1 / -O0 (GCC 12, this 2-vCPU VM; a precompiled header of the two did not
+# help: 160 s against 144 s for the target). So the CLI and its tests build at -O1 in Release
+# and -O0 in the sanitizer build (RelWithDebInfo).
+set(PARVIS_CLI_OPT $<$<CONFIG:Release>:-O1> $<$<CONFIG:RelWithDebInfo>:-O0>)
+target_compile_options(parvis_cli PRIVATE ${PARVIS_CLI_OPT})
 target_include_directories(parvis_cli PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 target_link_libraries(parvis_cli PRIVATE parvis_cli_run parvis::parvis CLI11::CLI11
                       nlohmann_json::nlohmann_json parvis_warnings)
@@ -205,14 +213,19 @@ if(PARVIS_BUILD_TESTS)
     DEPS parvis::runtime)
   parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_tests parvis_cli)
+  target_compile_options(cli_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_harris_tests parvis_cli)
+  target_compile_options(cli_harris_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(cli_homography_tests SOURCES tests/cli_homography_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_homography_tests parvis_cli)
+  target_compile_options(cli_homography_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(cli_detect_tests SOURCES tests/cli_detect_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_detect_tests parvis_cli)
+  target_compile_options(cli_detect_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(cli_run_tests SOURCES tests/cli_run_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_run_tests parvis_cli)
+  target_compile_options(cli_run_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(run_unit_tests
     SOURCES tools/parvis/run/target_test.cc tools/parvis/run/frame_source_test.cc
             tools/parvis/run/run_loop_test.cc tools/parvis/pipeline_test.cc
