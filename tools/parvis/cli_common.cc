@@ -1,9 +1,47 @@
 #include "cli_common.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <system_error>
+#include <utility>
+#include <variant>
+
+#include "parvis/core/convert.h"
+#include "parvis/core/image_io.h"
 
 namespace parvis::cli {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+Result<Image<uint8_t>> ReadGreyImage(const std::string& path) {
+  auto any = ReadImage(path);
+  if (!any.ok()) return any.status();
+  if (auto* g = std::get_if<Image<uint8_t>>(&any->image)) return std::move(*g);
+  if (auto* rgb = std::get_if<Image<Rgb8>>(&any->image)) {
+    auto grey = Image<uint8_t>::Create(rgb->width(), rgb->height());
+    if (!grey.ok()) return grey.status();
+    PARVIS_RETURN_IF_ERROR(RgbToGrey(rgb->cview(), grey->view()));
+    return grey;
+  }
+  return InvalidArgumentError(path + ": expected an 8-bit grey or RGB image, got " +
+                              std::to_string(any->bit_depth()) + "-bit with " +
+                              std::to_string(any->channels()) + " channel(s)");
+}
+
+std::string FindImage(const std::filesystem::path& dir, int n) {
+  for (const char* ext : {".png", ".ppm", ".pgm", ".jpg"}) {
+    const std::filesystem::path p = dir / ("img" + std::to_string(n) + ext);
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(p, ec)) return p.string();
+  }
+  return "";
+}
 
 int ExitCodeFor(const Status& status) {
   switch (status.code()) {

@@ -1,12 +1,17 @@
-// Shared pieces of the parvis CLI: exit codes, error printing, executor creation.
+// Shared pieces of the parvis CLI: exit codes, error printing, executor creation, and the small
+// helpers several commands use (median of timings, grey image input, Oxford-style image names).
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "parvis/core/executor.h"
+#include "parvis/core/image.h"
 #include "parvis/core/status.h"
 
 namespace parvis::cli {
@@ -30,6 +35,16 @@ Result<std::unique_ptr<Executor>> MakeExecutor(int threads);
 
 // Prints JSON (2-space indent) to stdout.
 void PrintJson(const Json& j);
+
+// Median of the values (mean of the two middle ones for an even count); 0 when empty.
+double Median(std::vector<double> values);
+
+// Reads an 8-bit grey image, converting 8-bit RGB with RgbToGrey; other formats are
+// InvalidArgument naming the file, its bit depth and channels.
+Result<Image<uint8_t>> ReadGreyImage(const std::string& path);
+
+// dir/img<n> with the first of the extensions .png, .ppm, .pgm, .jpg that exists ("" if none).
+std::string FindImage(const std::filesystem::path& dir, int n);
 
 // A subcommand: its CLI11 node and the function to run once parsing succeeded.
 struct Command {

@@ -156,13 +156,6 @@ Status WriteBoxes(const std::string& path, const AnyFrame& f,
   return WritePng(path, rgb->cview());
 }
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 Json DetectionsJson(const std::vector<HogDetection>& det) {
   Json list = Json::array();
   for (const HogDetection& d : det) {

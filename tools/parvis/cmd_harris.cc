@@ -104,22 +104,6 @@ Result<HarrisOptions> MakeOptions(const DetectorArgs& d, double default_rel) {
   return o;
 }
 
-// 8-bit grey or RGB files; RGB is converted with RgbToGrey.
-Result<Image<uint8_t>> ReadGreyImage(const std::string& path) {
-  auto any = ReadImage(path);
-  if (!any.ok()) return any.status();
-  if (auto* g = std::get_if<Image<uint8_t>>(&any->image)) return std::move(*g);
-  if (auto* rgb = std::get_if<Image<Rgb8>>(&any->image)) {
-    auto grey = Image<uint8_t>::Create(rgb->width(), rgb->height());
-    if (!grey.ok()) return grey.status();
-    PARVIS_RETURN_IF_ERROR(RgbToGrey(rgb->cview(), grey->view()));
-    return grey;
-  }
-  return InvalidArgumentError(path + ": expected an 8-bit grey or RGB image, got " +
-                              std::to_string(any->bit_depth()) + "-bit with " +
-                              std::to_string(any->channels()) + " channel(s)");
-}
-
 Status WriteOverlay(const std::string& path, const Image<uint8_t>& grey,
                     const std::vector<HarrisCorner>& corners) {
   auto rgb = Image<Rgb8>::Create(grey.width(), grey.height());
@@ -134,12 +118,6 @@ Status WriteOverlay(const std::string& path, const Image<uint8_t>& grey,
     }
   }
   return WritePng(path, rgb->cview());
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 int RunHarris(const HarrisArgs& a) {
@@ -196,16 +174,6 @@ int RunHarris(const HarrisArgs& a) {
               (*ex)->NumWorkers(), SimdTargetName(), corners.size(),
               static_cast<long long>(stats.above_threshold), stats.threshold, median_ms, a.repeat);
   return kExitOk;
-}
-
-// img1.* and the imgN.* with an H1toNp beside them, N = 2..99.
-std::string FindImage(const fs::path& dir, int n) {
-  for (const char* ext : {".png", ".ppm", ".pgm", ".jpg"}) {
-    const fs::path p = dir / ("img" + std::to_string(n) + ext);
-    std::error_code ec;
-    if (fs::is_regular_file(p, ec)) return p.string();
-  }
-  return "";
 }
 
 int RunEvalHarris(const EvalArgs& a) {

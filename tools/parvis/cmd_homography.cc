@@ -84,15 +84,6 @@ Result<RansacOptions> MakeOptions(const RansacArgs& a) {
   return o;
 }
 
-Result<Image<uint8_t>> ReadGreyImage(const std::string& path) {
-  auto rgb = ReadRgb8(path);
-  if (!rgb.ok()) return rgb.status();
-  auto grey = Image<uint8_t>::Create(rgb->width(), rgb->height());
-  if (!grey.ok()) return grey.status();
-  PARVIS_RETURN_IF_ERROR(RgbToGrey(rgb->cview(), grey->view()));
-  return grey;
-}
-
 // CSV with the header x1,y1,x2,y2 and one correspondence per line.
 Result<PointCorrespondences> ReadMatchesCsv(const std::string& path) {
   std::ifstream in(path);
@@ -162,12 +153,6 @@ Result<Image<Rgb8>> WarpToImage2(const Image<Rgb8>& img1, const Homography& H, i
                       mix([](const Rgb8& p) { return p.b; })};
     }
   return out;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 Json HJson(const HomographyEstimate& e) {
@@ -278,15 +263,6 @@ int RunHomography(const HomographyArgs& a) {
     return Fail(UnavailableError("no consensus: -o " + a.warped + " not written"));
   }
   return kExitOk;
-}
-
-std::string FindImage(const fs::path& dir, int n) {
-  for (const char* ext : {".png", ".ppm", ".pgm", ".jpg"}) {
-    const fs::path p = dir / ("img" + std::to_string(n) + ext);
-    std::error_code ec;
-    if (fs::is_regular_file(p, ec)) return p.string();
-  }
-  return "";
 }
 
 int RunEvalHomography(const EvalArgs& a) {

@@ -14,12 +14,6 @@
 namespace parvis::cli {
 namespace {
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 struct SimulateArgs {
   std::string scenario = "paper-fig9";
   uint64_t seed = 1;

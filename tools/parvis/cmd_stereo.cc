@@ -217,12 +217,6 @@ Status CheckStereoArgs(const StereoArgs& a, const StereoOptions& o) {
   return Status::Ok();
 }
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 int RunStereo(const StereoArgs& args, const StereoOptions& opts) {
   const std::string method_name = args.method.empty() ? StereoMethods().front().name : args.method;
   auto method = FindStereoMethod(method_name);
