@@ -244,6 +244,7 @@ TEST(CliHomography, BadInputExitsTwoWithAClearMessageAndWritesNothing) {
       {"homography --matches " + good + " --confidence 1", "--confidence"},
       {"homography --matches " + good + " --repeat 0", "--repeat"},
       {"homography --matches " + good + " --threads -1", "--threads"},
+      {"homography --matches " + good + " --seed -1", "--seed: must be an integer in [0, 2^64)"},
       {"homography " + a + " --matches " + good, "not both"},
       {"homography " + a, "two images"},
       {"homography", "two images"},

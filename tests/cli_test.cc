@@ -57,6 +57,11 @@ TEST(Cli, BadUsageExitsTwo) {
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("--method"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("nope"), std::string::npos) << r.err;
+  // An unsigned seed: CLI11 alone would wrap -1 into 2^64 - 1.
+  r = RunCli("rtm simulate --scenario paper-fig9 --seed -1");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--seed: must be an integer in [0, 2^64), got -1"), std::string::npos)
+      << r.err;
 }
 
 TEST(Cli, EvalStereoJsonOnBundledScene) {

@@ -12,6 +12,18 @@
 
 namespace parvis::cli {
 
+CLI::Validator UnsignedInteger() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        const bool digits = !value.empty() && value.size() <= 20 &&
+                            std::all_of(value.begin(), value.end(),
+                                        [](char c) { return c >= '0' && c <= '9'; });
+        if (digits && (value.size() < 20 || value <= "18446744073709551615")) return "";
+        return "must be an integer in [0, 2^64), got " + value;
+      },
+      "UINT");
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());

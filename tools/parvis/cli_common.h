@@ -46,6 +46,10 @@ Result<Image<uint8_t>> ReadGreyImage(const std::string& path);
 // dir/img<n> with the first of the extensions .png, .ppm, .pgm, .jpg that exists ("" if none).
 std::string FindImage(const std::filesystem::path& dir, int n);
 
+// CLI11 check for an unsigned option (a seed): digits only. CLI11 itself would wrap "-1" into
+// 2^64 - 1 for a uint64_t.
+CLI::Validator UnsignedInteger();
+
 // A subcommand: its CLI11 node and the function to run once parsing succeeded.
 struct Command {
   CLI::App* app = nullptr;

@@ -59,7 +59,8 @@ void AddRansacOptions(CLI::App* cmd, RansacArgs& r) {
       ->default_val(0.995);
   cmd->add_option("--seed", r.seed, "Seed of the hypothesis streams (same seed, same result for "
                                     "any --threads)")
-      ->default_val(0);
+      ->default_val(0)
+      ->check(UnsignedInteger());
   cmd->add_flag("--refine", r.refine,
                 "Levenberg-Marquardt refinement of the transfer error after the least-squares "
                 "refit");

@@ -207,7 +207,8 @@ void AddRtmCommands(CLI::App& app, std::vector<Command>& commands) {
                   "platform");
   sim->add_option("--scenario", args->scenario, "Scenario (paper-fig9)")->default_val("paper-fig9");
   sim->add_option("--seed", args->seed, "Seed of the schedule and of the measurement noise")
-      ->default_val(1);
+      ->default_val(1)
+      ->check(UnsignedInteger());
   auto* builtin = sim->add_option("--simulated", args->simulated, "Built-in platform (xeon-phi)")
                       ->default_val("xeon-phi");
   auto* file = sim->add_option("--platform", args->platform_file, "Platform JSON file");
