@@ -1,6 +1,7 @@
 #include "cli_common.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <system_error>
@@ -22,6 +23,26 @@ CLI::Validator UnsignedInteger() {
         return "must be an integer in [0, 2^64), got " + value;
       },
       "UINT");
+}
+
+Status CheckRepeat(int repeat) {
+  if (repeat < 1) {
+    return InvalidArgumentError("--repeat must be >= 1, got " + std::to_string(repeat));
+  }
+  return Status::Ok();
+}
+
+Result<std::vector<double>> TimedRuns(int repeat, const std::function<Status(bool timed)>& run) {
+  std::vector<double> ms;
+  ms.reserve(repeat > 0 ? repeat : 0);
+  const int warmup = repeat > 1 ? 1 : 0;
+  for (int i = 0; i < warmup + repeat; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    PARVIS_RETURN_IF_ERROR(run(i >= warmup));
+    const auto t1 = std::chrono::steady_clock::now();
+    if (i >= warmup) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+  }
+  return ms;
 }
 
 double Median(std::vector<double> v) {

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -35,6 +36,14 @@ Result<std::unique_ptr<Executor>> MakeExecutor(int threads);
 
 // Prints JSON (2-space indent) to stdout.
 void PrintJson(const Json& j);
+
+// --repeat R of the commands that time their kernel: R >= 1, InvalidArgument naming it otherwise.
+Status CheckRepeat(int repeat);
+
+// Calls run(false) once when repeat > 1 (an untimed warm-up: it sizes the workspaces and faults
+// their pages in), then run(true) `repeat` times; returns the wall-clock ms of the timed calls,
+// or the first error.
+Result<std::vector<double>> TimedRuns(int repeat, const std::function<Status(bool timed)>& run);
 
 // Median of the values (mean of the two middle ones for an even count); 0 when empty.
 double Median(std::vector<double> values);

@@ -167,9 +167,7 @@ Json DetectionsJson(const std::vector<HogDetection>& det) {
 int RunDetect(const DetectArgs& a) {
   auto opt = MakeOptions(a.d);
   if (!opt.ok()) return Fail(opt.status());
-  if (a.repeat < 1) {
-    return Fail(InvalidArgumentError("--repeat must be >= 1, got " + std::to_string(a.repeat)));
-  }
+  if (Status st = CheckRepeat(a.repeat); !st.ok()) return Fail(st);
   auto ex = MakeExecutor(a.d.threads);
   if (!ex.ok()) return Fail(ex.status());
   auto model = GetModel(a.d);
@@ -182,17 +180,10 @@ int RunDetect(const DetectArgs& a) {
   HogWorkspace ws;
   std::vector<HogDetection> det;
   HogStats stats;
-  std::vector<double> ms;
-  const int warmup = a.repeat > 1 ? 1 : 0;
-  for (int i = 0; i < warmup + a.repeat; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    Status st = Detect(*frame, *model, *opt, **ex, det, ws, &stats);
-    const double t =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (!st.ok()) return Fail(st.WithContext(a.image));
-    if (i >= warmup) ms.push_back(t);
-  }
-  const double median_ms = Median(ms);
+  auto ms = TimedRuns(a.repeat,
+                      [&](bool) { return Detect(*frame, *model, *opt, **ex, det, ws, &stats); });
+  if (!ms.ok()) return Fail(ms.status().WithContext(a.image));
+  const double median_ms = Median(*ms);
   if (!a.overlay.empty()) {
     if (Status st = WriteBoxes(a.overlay, *frame, det); !st.ok()) return Fail(st);
   }

@@ -4,7 +4,6 @@
 // parvis eval harris SEQ_DIR [same detector options] [--json]
 // Contract: docs/harris.md.
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -123,9 +122,7 @@ Status WriteOverlay(const std::string& path, const Image<uint8_t>& grey,
 int RunHarris(const HarrisArgs& a) {
   auto opt = MakeOptions(a.d, 0.01);
   if (!opt.ok()) return Fail(opt.status());
-  if (a.repeat < 1) {
-    return Fail(InvalidArgumentError("--repeat must be >= 1, got " + std::to_string(a.repeat)));
-  }
+  if (Status st = CheckRepeat(a.repeat); !st.ok()) return Fail(st);
   auto ex = MakeExecutor(a.d.threads);
   if (!ex.ok()) return Fail(ex.status());
   auto img = ReadGreyImage(a.image);
@@ -133,17 +130,11 @@ int RunHarris(const HarrisArgs& a) {
   HarrisWorkspace ws;
   std::vector<HarrisCorner> corners;
   HarrisStats stats;
-  std::vector<double> ms;
-  const int warmup = a.repeat > 1 ? 1 : 0;
-  for (int i = 0; i < warmup + a.repeat; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    Status st = HarrisCorners(img->cview(), *opt, **ex, corners, ws, &stats);
-    const double t =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (!st.ok()) return Fail(st.WithContext(a.image));
-    if (i >= warmup) ms.push_back(t);
-  }
-  const double median_ms = Median(ms);
+  auto ms = TimedRuns(a.repeat, [&](bool) {
+    return HarrisCorners(img->cview(), *opt, **ex, corners, ws, &stats);
+  });
+  if (!ms.ok()) return Fail(ms.status().WithContext(a.image));
+  const double median_ms = Median(*ms);
   if (!a.overlay.empty()) {
     if (Status st = WriteOverlay(a.overlay, *img, corners); !st.ok()) return Fail(st);
   }

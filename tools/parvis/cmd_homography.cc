@@ -165,9 +165,7 @@ Json HJson(const HomographyEstimate& e) {
 int RunHomography(const HomographyArgs& a) {
   auto opt = MakeOptions(a.r);
   if (!opt.ok()) return Fail(opt.status());
-  if (a.repeat < 1) {
-    return Fail(InvalidArgumentError("--repeat must be >= 1, got " + std::to_string(a.repeat)));
-  }
+  if (Status st = CheckRepeat(a.repeat); !st.ok()) return Fail(st);
   const bool from_csv = !a.matches.empty();
   if (from_csv && !a.images.empty()) {
     return Fail(InvalidArgumentError("give either IMG1 IMG2 or --matches CSV, not both"));
@@ -199,20 +197,20 @@ int RunHomography(const HomographyArgs& a) {
   const RegistrationOptions ropt{.ransac = *opt};
   HomographyEstimate est;
   RegistrationResult reg;
-  std::vector<double> ms, gen, ver, fin;
-  const int warmup = a.repeat > 1 ? 1 : 0;
-  for (int i = 0; i < warmup + a.repeat; ++i) {
-    const auto t0 = Clock::now();
+  std::vector<double> gen, ver, fin;
+  auto timed_ms = TimedRuns(a.repeat, [&](bool timed) {
     Status st = from_csv ? EstimateHomography(m, *opt, **ex, est)
                          : RegisterImages(g1.cview(), g2.cview(), ropt, **ex, reg);
-    const double t = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-    if (!st.ok()) return Fail(st);
-    if (!from_csv) est = reg.estimate;
-    if (i >= warmup) {
-      ms.push_back(t), gen.push_back(est.generation_ms), ver.push_back(est.verification_ms);
-      fin.push_back(est.refinement_ms);
+    const HomographyEstimate& e = from_csv ? est : reg.estimate;
+    if (st.ok() && timed) {
+      gen.push_back(e.generation_ms), ver.push_back(e.verification_ms);
+      fin.push_back(e.refinement_ms);
     }
-  }
+    return st;
+  });
+  if (!timed_ms.ok()) return Fail(timed_ms.status());
+  const std::vector<double>& ms = *timed_ms;
+  if (!from_csv) est = reg.estimate;
   if (!a.warped.empty() && est.found) {
     auto rgb1 = ReadRgb8(a.images[0]);
     if (!rgb1.ok()) return Fail(rgb1.status());

@@ -4,7 +4,6 @@
 //               [--focal-px F --baseline-m B --depth-pfm F]
 // Contract and examples: docs/stereo-cli.md.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -167,9 +166,7 @@ Status CheckStereoArgs(const StereoArgs& a, const StereoOptions& o) {
     return InvalidArgumentError("--threads must be >= 0 (0 = all CPUs), got " +
                                 std::to_string(a.threads));
   }
-  if (a.repeat < 1) {
-    return InvalidArgumentError("--repeat must be >= 1, got " + std::to_string(a.repeat));
-  }
+  PARVIS_RETURN_IF_ERROR(CheckRepeat(a.repeat));
   if (a.disp_scale && !(std::isfinite(*a.disp_scale) && *a.disp_scale > 0.0)) {
     return InvalidArgumentError("--disp-scale must be finite and > 0, got " + Num(*a.disp_scale));
   }
@@ -265,22 +262,16 @@ int RunStereo(const StereoArgs& args, const StereoOptions& opts) {
   auto disparity = Image<float>::Create(width, height);
   if (!disparity.ok()) return Fail(disparity.status());
   const StereoFn run = (*method)->MakeRunner();
-  const int warmup = args.repeat > 1 ? 1 : 0;
-  std::vector<double> frame_ms;
-  frame_ms.reserve(args.repeat);
-  for (int i = 0; i < warmup + args.repeat; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const Status st = run(left->cview(), right->cview(),
-                          {.num_disparities = args.max_disp,
-                           .subpixel = args.subpixel,
-                           .window = window,
-                           .fill = args.fill},
-                          **ex, disparity->view());
-    const auto t1 = std::chrono::steady_clock::now();
-    if (!st.ok()) return Fail(st);
-    if (i >= warmup) frame_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-  }
-  const double median_ms = Median(frame_ms);
+  auto frame_ms = TimedRuns(args.repeat, [&](bool) {
+    return run(left->cview(), right->cview(),
+               {.num_disparities = args.max_disp,
+                .subpixel = args.subpixel,
+                .window = window,
+                .fill = args.fill},
+               **ex, disparity->view());
+  });
+  if (!frame_ms.ok()) return Fail(frame_ms.status());
+  const double median_ms = Median(*frame_ms);
   const double seconds = std::max(median_ms, 1e-9) / 1000.0;
   const double fps = 1.0 / seconds;
   const double mpds = double{1} * width * height * args.max_disp / seconds / 1e6;
