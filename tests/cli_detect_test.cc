@@ -21,9 +21,7 @@ using parvis::testing::WriteText;
 
 const std::string kPeople = std::string(PARVIS_SHARED_DATA_DIR) + "/people";
 
-bool Contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
-}
+using parvis::testing::Contains;
 
 TEST(CliDetect, FrameGivesPeopleWithTheJsonKeysAndOverlay) {
   const std::string frame = kPeople + "/tud_campus_000008.jpg";

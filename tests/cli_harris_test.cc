@@ -20,9 +20,7 @@ using parvis::testing::RunParvis;
 using parvis::testing::TempDir;
 using parvis::testing::WriteText;
 
-bool Contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
-}
+using parvis::testing::Contains;
 
 // A 60x40 dark image with a bright 30x20 square at (15, 10).
 std::string WriteSquare(const TempDir& dir) {

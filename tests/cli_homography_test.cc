@@ -22,9 +22,7 @@ using parvis::testing::RunParvis;
 using parvis::testing::TempDir;
 using parvis::testing::WriteText;
 
-bool Contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
-}
+using parvis::testing::Contains;
 
 using H9 = std::array<double, 9>;
 

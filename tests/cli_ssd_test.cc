@@ -22,9 +22,7 @@ using parvis::testing::CliResult;
 using parvis::testing::RunParvis;
 using parvis::testing::TempDir;
 
-bool Contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
-}
+using parvis::testing::Contains;
 
 // left.png, right.png in dir: random texture, right(x) = left(x + shift). Returns "LEFT RIGHT".
 std::string WritePair(const TempDir& dir, int w, int h, int shift) {

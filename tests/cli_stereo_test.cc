@@ -40,9 +40,7 @@ const std::string kTsukubaDir = std::string(PARVIS_SOURCE_DIR) + "/data/middlebu
 const std::string kTsukubaLeft = kTsukubaDir + "/left.png";
 const std::string kTsukubaPair = kTsukubaLeft + " " + kTsukubaDir + "/right.png";
 
-bool Contains(const std::string& haystack, const std::string& needle) {
-  return haystack.find(needle) != std::string::npos;
-}
+using parvis::testing::Contains;
 
 // The documented jet map (docs/stereo-cli.md), written out independently of tools/parvis.
 Rgb8 JetOracle(double t) {
