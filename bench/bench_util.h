@@ -39,6 +39,11 @@ class RecordingReporter : public benchmark::ConsoleReporter {
   }
   // Real seconds per iteration by "function/args", e.g. "BM_CvfParvis/teddy/d60/threads:2".
   const std::map<std::string, double>& real_time_s() const { return real_time_s_; }
+  // One of them; -1 when that benchmark did not run (filtered out or failed).
+  double RealTimeS(const std::string& key) const {
+    const auto it = real_time_s_.find(key);
+    return it == real_time_s_.end() ? -1.0 : it->second;
+  }
 
  private:
   std::map<std::string, double> real_time_s_;

@@ -277,11 +277,7 @@ int main(int argc, char** argv) {
 
   using parvis::GetInput;
   parvis::bench::PrintMachine();
-  const auto& t = reporter.real_time_s();
-  auto find = [&](const std::string& key) {
-    const auto it = t.find(key);
-    return it == t.end() ? -1.0 : it->second;
-  };
+  auto find = [&](const std::string& key) { return reporter.RealTimeS(key); };
   std::printf("\nTable 1 layout: parvis HCD vs OpenCV cornerHarris + 3x3 dilate NMS + threshold "
               "(real-time medians with --benchmark_repetitions); GFLOPS = ops/px (w3 46, w5 64) "
               "x W x H x fps\n");

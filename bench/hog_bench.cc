@@ -155,11 +155,7 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
   parvis::bench::PrintMachine();
-  const auto& t = reporter.real_time_s();
-  auto find = [&](const std::string& key) {
-    const auto it = t.find(key);
-    return it == t.end() ? -1.0 : it->second;
-  };
+  auto find = [&](const std::string& key) { return reporter.RealTimeS(key); };
   std::printf(
       "\nHOG people detection, %s 640x480, scale 1.05, stride 8 (real-time medians with "
       "--benchmark_repetitions)\n",

@@ -272,11 +272,7 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
   parvis::bench::PrintMachine();
-  const auto& t = reporter.real_time_s();
-  auto find = [&](const std::string& key) {
-    const auto it = t.find(key);
-    return it == t.end() ? -1.0 : it->second;
-  };
+  auto find = [&](const std::string& key) { return reporter.RealTimeS(key); };
   std::printf("\nTable 5 layout (real-time medians), 1024 correspondences, 50 %% outliers, "
               "0.5 px noise, 3 px, confidence 0.995\n");
   for (int threads : {1, 2}) {

@@ -233,11 +233,7 @@ int main(int argc, char** argv) {
 
   using parvis::GetPair;
   parvis::bench::PrintMachine();
-  const auto& t = reporter.real_time_s();
-  auto find = [&](const std::string& key) {
-    const auto it = t.find(key);
-    return it == t.end() ? -1.0 : it->second;
-  };
+  auto find = [&](const std::string& key) { return reporter.RealTimeS(key); };
   auto mpds = [](int which, int D, double s) {
     return double(GetPair(which).left.width()) * GetPair(which).left.height() * D / s / 1e6;
   };
