@@ -157,7 +157,7 @@ Result<PowerModel> PowerModel::Fit(std::span<const TrainingSample> samples,
       f_knob && std::any_of(samples.begin(), samples.end(), [&](const TrainingSample& t) {
         return t.volt != samples.front().volt;
       });
-  const int cols = f_knob ? (v_term ? 3 : 2) : 2;
+  const int cols = v_term ? 3 : 2;
   PARVIS_RETURN_IF_ERROR(CheckSamples(samples, space, cols, "PowerModel::Fit"));
   Eigen::MatrixXd x(samples.size(), cols);
   Eigen::VectorXd y(samples.size());
@@ -184,13 +184,8 @@ Result<PowerModel> PowerModel::Fit(std::span<const TrainingSample> samples,
   if (!theta.ok()) return theta.status();
   PowerModel m;
   m.has_freq_ = f_knob;
-  if (v_term) {
-    m.b_ = {(*theta)(0), (*theta)(1), (*theta)(2)};
-  } else if (f_knob) {
-    m.b_ = {(*theta)(0), 0.0, (*theta)(1)};
-  } else {
-    m.b_ = {(*theta)(0), 0.0, (*theta)(1)};
-  }
+  m.b_ = v_term ? std::array<double, 3>{(*theta)(0), (*theta)(1), (*theta)(2)}
+                : std::array<double, 3>{(*theta)(0), 0.0, (*theta)(1)};
   return m;
 }
 
