@@ -34,6 +34,8 @@ void Manager::StartTraining() {
   plan_index_ = 0;
   samples_.clear();
   observed_.clear();
+  pooled_rel_var_ = 0, pooled_dof_ = 0, pooled_power_rel_var_ = 0;
+  probe_frames_left_ = 0, settled_frames_ = 0;
   training_ = true;
   bad_frames_ = 0;
 }
@@ -54,6 +56,7 @@ Status Manager::SetConstraint(const Constraint& c) {
   const bool changed = !constraint_ || constraint_->target_fps != c.target_fps ||
                        constraint_->power_cap_w != c.power_cap_w;
   constraint_ = c;
+  if (changed) probes_left_ = opt_.probes_per_target, probe_frames_left_ = 0, settled_frames_ = 0;
   if (!training_ && changed) return Adapt();
   return Status::Ok();
 }
@@ -101,17 +104,24 @@ Status Manager::Observe(const Knobs& ran, const FrameMeasurement& m) {
       auto it = std::find_if(observed_.begin(), observed_.end(),
                              [&](const PointSums& p) { return p.knobs == ran; });
       if (it == observed_.end()) it = observed_.insert(observed_.end(), PointSums{ran});
-      it->latency_ms += m.latency_ms;
-      ++it->frames;
-      if (auto p = FramePowerW(m)) it->power_w += *p, ++it->power_frames;
+      it->Add(m.latency_ms, FramePowerW(m), opt_.window_frames);
       PARVIS_RETURN_IF_ERROR(Refit());
+      if (probe_frames_left_ > 0) {
+        // A probe runs its frames out, then the choice is made again with what it measured.
+        if (--probe_frames_left_ > 0 || !constraint_) return Status::Ok();
+        choice_.reset();
+        settled_frames_ = 0;
+        return Adapt();
+      }
+      settled_frames_ = choice_ && choice_->knobs == ran ? settled_frames_ + 1 : 0;
       // Measured short of the target on average: choose again with the sharper models.
-      if (constraint_ && 1000.0 * it->frames / it->latency_ms < constraint_->target_fps) {
+      const double mean_fps = 1000.0 / it->MeanLatencyMs();
+      if (constraint_ && mean_fps * (1 + FpsTolerance(it->frames())) < constraint_->target_fps) {
         choice_.reset();  // no hysteresis: the current point is known to be too slow
         return Adapt();
       }
       // Faster than needed: the sharper predictions may know a cheaper point (hysteresis
-      // applies).
+      // applies), or, once the choice has settled, a probe may be due (Adapt decides).
       if (constraint_ && opt_.local_correction) return Adapt();
     }
   }
@@ -126,11 +136,26 @@ Status Manager::Refit() {
     if (!seen) all.push_back(t);
   }
   std::vector<int> frames(all.size(), 1);
+  // The frame-to-frame spread, pooled over every point run for 2 frames or more.
+  double ss = 0, ss_w = 0;
+  int dof_w = 0;
+  pooled_dof_ = 0;
   for (const PointSums& p : observed_) {
-    std::optional<double> power;
-    if (p.power_frames == p.frames) power = p.power_w / p.power_frames;
-    all.push_back({p.knobs, VoltAt(space_, p.knobs.freq_khz), p.latency_ms / p.frames, power});
-    frames.push_back(p.frames);
+    if (p.frames() < 2) continue;
+    ss += p.RelSsLatency();
+    pooled_dof_ += p.frames() - 1;
+    if (auto w = p.RelSsPower()) ss_w += *w, dof_w += p.frames() - 1;
+  }
+  pooled_rel_var_ = pooled_dof_ > 0 ? ss / pooled_dof_ : 0;
+  pooled_power_rel_var_ = dof_w > 0 ? ss_w / dof_w : 0;
+  std::vector<double> tolerance(all.size(), 0.0);  // training points: none
+  for (const PointSums& p : observed_) {
+    all.push_back({p.knobs, VoltAt(space_, p.knobs.freq_khz), p.MeanLatencyMs(), p.MeanPowerW()});
+    frames.push_back(p.frames());
+    // Only the point being run gets the benefit of the doubt: staying needs evidence that it
+    // is short, moving to a point needs its mean to meet the target.
+    const bool current = choice_ && choice_->knobs == p.knobs;
+    tolerance.push_back(current ? FpsTolerance(p.frames()) : 0.0);
   }
   auto perf = PerformanceModel::Fit(all, space_);
   if (!perf.ok()) return Status::Ok();  // keep the current models
@@ -139,19 +164,73 @@ Status Manager::Refit() {
     auto pw = PowerModel::Fit(all, space_);
     if (pw.ok()) power_ = *pw;
   }
-  Correct(all, frames);
+  Correct(all, frames, tolerance);
   return Status::Ok();
 }
 
-void Manager::Correct(std::span<const TrainingSample> points, std::span<const int> frames) {
+void Manager::PointSums::Add(double latency, std::optional<double> power, int window) {
+  const double w = power ? *power : std::nan("");
+  if (frames() < std::max(1, window)) {
+    latency_ms.push_back(latency), power_w.push_back(w);
+  } else {
+    latency_ms[next] = latency, power_w[next] = w;
+  }
+  next = (next + 1) % static_cast<size_t>(std::max(1, window));
+}
+
+double Manager::PointSums::MeanLatencyMs() const {
+  double sum = 0;
+  for (double l : latency_ms) sum += l;
+  return sum / frames();
+}
+
+std::optional<double> Manager::PointSums::MeanPowerW() const {
+  double sum = 0;
+  for (double w : power_w) {
+    if (std::isnan(w)) return std::nullopt;
+    sum += w;
+  }
+  return sum / frames();
+}
+
+double Manager::PointSums::RelSsLatency() const {
+  const double mean = MeanLatencyMs();
+  double ss = 0;
+  for (double l : latency_ms) ss += (l - mean) * (l - mean);
+  return ss / (mean * mean);
+}
+
+std::optional<double> Manager::PointSums::RelSsPower() const {
+  const std::optional<double> mean = MeanPowerW();
+  if (!mean || !(*mean > 0)) return std::nullopt;
+  double ss = 0;
+  for (double w : power_w) ss += (w - *mean) * (w - *mean);
+  return ss / (*mean * *mean);
+}
+
+double Manager::FpsTolerance(int frames) const {
+  // Fewer pooled frames than this and the spread itself is too uncertain to lean on.
+  constexpr int kMinPooledDof = 10;
+  if (frames < 1 || opt_.fps_tolerance_z <= 0) return 0;
+  // Until then a point being run is held unless it is short by more than the models' error
+  // that triggers re-learning: one early slow frame says nothing about its mean.
+  if (pooled_dof_ < kMinPooledDof) return opt_.relearn_error;
+  return opt_.fps_tolerance_z * std::sqrt(pooled_rel_var_ / frames);
+}
+
+void Manager::Correct(std::span<const TrainingSample> points, std::span<const int> frames,
+                      std::span<const double> tolerance) {
   corr_ = ResidualCorrection(space_);
   if (!opt_.local_correction || !perf_) return;
+  std::vector<int> grid_cores, grid_freqs;
+  for (const Knobs& k : plan_) grid_cores.push_back(k.cores), grid_freqs.push_back(k.freq_khz);
+  corr_.SetGrid(std::move(grid_cores), std::move(grid_freqs));
   for (size_t i = 0; i < points.size(); ++i) {
     const TrainingSample& p = points[i];
     std::optional<double> power_ratio;
     if (power_ && p.power_w) power_ratio = *p.power_w / power_->PowerW(p.knobs, p.volt);
     corr_.Set(p.knobs, p.latency_ms / perf_->LatencyMs(p.knobs), power_ratio,
-              i < frames.size() ? frames[i] : 1);
+              i < frames.size() ? frames[i] : 1, i < tolerance.size() ? tolerance[i] : 0.0);
   }
 }
 
@@ -170,10 +249,11 @@ Status Manager::Learn() {
   stats_.learn_us = MicrosSince(t0);
   perf_ = *perf;
   power_ = power;
-  Correct(samples_, {});
+  Correct(samples_, {}, {});
   stats_.has_power_model = power_.has_value();
   ++stats_.learnings;
   training_ = false;
+  probes_left_ = opt_.probes_per_target;
   return constraint_ ? Adapt() : Status::Ok();
 }
 
@@ -188,7 +268,7 @@ Status Manager::Adapt() {
   if (choice_ && next->feasible) {
     const Knobs& cur = choice_->knobs;
     const double v = VoltAt(space_, cur.freq_khz);
-    const double fps = perf_->Fps(cur) / corr_.LatencyFactor(cur);
+    const double fps = perf_->Fps(cur) / corr_.LatencyFactor(cur) * corr_.FpsToleranceFactor(cur);
     const double cur_w = power ? power->PowerW(cur, v) * corr_.PowerFactor(cur) : 0.0;
     const bool cap_ok = !constraint_->power_cap_w || !power || cur_w <= *constraint_->power_cap_w;
     if (fps >= constraint_->target_fps && cap_ok && power && next->power_w &&
@@ -196,13 +276,57 @@ Status Manager::Adapt() {
       next = Choice{cur, fps, cur_w, true};
     }
   }
+  const bool stayed = choice_ && choice_->knobs == next->knobs;
   choice_ = *next;
+  if (stayed && next->feasible && probes_left_ > 0 && settled_frames_ >= opt_.settle_frames) {
+    if (auto probe = ProbeCandidate()) {
+      choice_ = *probe;
+      probe_frames_left_ = std::max(1, opt_.probe_frames);
+      settled_frames_ = 0;
+      --probes_left_;
+      ++stats_.probes;
+    }
+  }
   stats_.adapt_us = MicrosSince(t0);
   stats_.adapt_us_max = std::max(stats_.adapt_us_max, stats_.adapt_us);
   stats_.adapt_us_total += stats_.adapt_us;
   if (stats_.adapt_us_history.size() < 4096) stats_.adapt_us_history.push_back(stats_.adapt_us);
   ++stats_.adaptations;
   return Status::Ok();
+}
+
+std::optional<Choice> Manager::ProbeCandidate() const {
+  if (!power_ || !constraint_ || !choice_ || !choice_->power_w || pooled_dof_ < 10) {
+    return std::nullopt;
+  }
+  const double sd_fps = std::sqrt(pooled_rel_var_), sd_w = std::sqrt(pooled_power_rel_var_);
+  const Knobs cur = choice_->knobs;
+  const double cur_w = power_->PowerW(cur, VoltAt(space_, cur.freq_khz)) * corr_.PowerFactor(cur);
+  const double limit_w = cur_w * (1 - opt_.hysteresis) / (1 - std::min(0.5, sd_w));
+  std::optional<Choice> best;
+  const std::vector<int> levels = space_.freq_khz.empty() ? std::vector<int>{0} : space_.freq_khz;
+  const double pow_lo = corr_.PowerFactorMin() * (1 - 1e-9);
+  const double lat_lo = corr_.LatencyFactorMin() * (1 - 1e-9);
+  for (int f : levels) {
+    const double v = VoltAt(space_, f);
+    for (int c = 1; c <= space_.max_cores; ++c) {
+      const Knobs k{.cores = c, .freq_khz = f};
+      // Cheap bounds first (the plain predictions with the smallest factors), as in
+      // OptimizeExact: most of the grid is too slow or too dear to interpolate at all.
+      if (k == cur || power_->PowerW(k, v) * pow_lo >= limit_w) continue;
+      if (perf_->Fps(k) / lat_lo * (1 + sd_fps) < constraint_->target_fps) continue;
+      if (std::any_of(observed_.begin(), observed_.end(),
+                      [&](const PointSums& p) { return p.knobs == k; })) {
+        continue;  // run already: its corrections hold its measured means
+      }
+      const double w = power_->PowerW(k, v) * corr_.PowerFactor(k);
+      if (w >= limit_w || (constraint_->power_cap_w && w > *constraint_->power_cap_w)) continue;
+      const double fps = perf_->Fps(k) / corr_.LatencyFactor(k);
+      if (fps * (1 + sd_fps) < constraint_->target_fps) continue;
+      if (!best || w < *best->power_w) best = Choice{k, fps, w, true};
+    }
+  }
+  return best;
 }
 
 }  // namespace parvis::rtm

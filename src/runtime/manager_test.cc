@@ -96,6 +96,68 @@ TEST(RtmManager, NoisyMeasurementsStillMeetTheTargetNearTheOptimum) {
   EXPECT_LE(w.TruePowerW(k), w.TruePowerW(opt) * 1.10);
 }
 
+// A target 0.2 % below the true optimum's frame rate, 3 % frame noise: the optimum's running
+// mean dips below the target now and then, but never by more than the noise of a mean can
+// explain, so the manager keeps it; with the tolerance off (z = 0) it abandons it for a dearer
+// point. A point that really is 5 % short is still left.
+TEST(RtmManager, KeepsAPointWhoseShortfallIsWithinTheNoiseAndLeavesOneThatIsShort) {
+  ModelWorkload probe_w(true, 0.0, 1);
+  const Knobs opt = TrueOptimum(probe_w, 6.0);
+  const double target = 0.998 * 1000.0 / probe_w.TrueLatencyMs(opt);
+  ASSERT_EQ(TrueOptimum(probe_w, target), opt);
+  auto options = [](double z) {
+    ManagerOptions o;
+    o.fps_tolerance_z = z;
+    o.probes_per_target = 0;
+    return o;
+  };
+  // Frames of 150 after training that ran at the optimum.
+  auto frames_at_opt = [&](Manager& rtm, ModelWorkload& w) {
+    EXPECT_TRUE(rtm.SetConstraint({.target_fps = target}).ok());
+    RunFrames(rtm, w, 12);
+    int at = 0;
+    for (int i = 0; i < 150; ++i) {
+      const Knobs k = rtm.NextKnobs();
+      at += k == opt;
+      auto m = w.RunFrame(k);
+      EXPECT_TRUE(m.ok() && rtm.Observe(k, *m).ok());
+    }
+    return at;
+  };
+  ModelWorkload w2(true, 0.03, 5), w0(true, 0.03, 5);
+  Manager rtm(w2.Space(), options(2.0)), strict(w0.Space(), options(0.0));
+  const int with_tolerance = frames_at_opt(rtm, w2);
+  EXPECT_GE(with_tolerance, 135) << "of 150 frames";
+  EXPECT_EQ(rtm.NextKnobs(), opt);
+  // Now 5 % slower everywhere: the point is short beyond the noise and must be left.
+  w2.set_slowdown(1.05);
+  RunFrames(rtm, w2, 40);
+  EXPECT_GE(1000.0 / w2.TrueLatencyMs(rtm.NextKnobs()), target);
+  const int without = frames_at_opt(strict, w0);
+  EXPECT_LT(without, with_tolerance);
+}
+
+// A probe runs an unmeasured point for probe_frames steady frames once the choice has settled,
+// at most probes_per_target times per target, and the manager then chooses again.
+TEST(RtmManager, ProbesAreBoundedAndEndInAChoiceThatMeetsTheTarget) {
+  for (int probes : {0, 1, 2}) {
+    ModelWorkload w(true, 0.03, 3);
+    ManagerOptions o;
+    o.probes_per_target = probes;
+    Manager rtm(w.Space(), o);
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = 6.0}).ok());
+    RunFrames(rtm, w, 12 + 60);
+    EXPECT_LE(rtm.stats().probes, probes);
+    if (probes == 0) EXPECT_EQ(rtm.stats().probes, 0);
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = 4.0}).ok());
+    RunFrames(rtm, w, 60);
+    EXPECT_LE(rtm.stats().probes, 2 * probes);
+    const Knobs k = rtm.NextKnobs();
+    EXPECT_GE(1000.0 / w.TrueLatencyMs(k), 4.0 * 0.97) << probes << " probes";
+    EXPECT_LE(w.TruePowerW(k), w.TruePowerW(TrueOptimum(w, 4.0)) * 1.10) << probes << " probes";
+  }
+}
+
 TEST(RtmManager, WithoutASensorPowerIsUnavailableNotInvented) {
   ModelWorkload w(/*sensor=*/false, 0.0, 1);
   Manager rtm(w.Space());

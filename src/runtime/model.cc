@@ -209,8 +209,10 @@ std::pair<double, double> ResidualCorrection::Coordinates(const Knobs& k) const 
 }
 
 void ResidualCorrection::Set(const Knobs& k, double latency_ratio,
-                             std::optional<double> power_ratio, int frames) {
+                             std::optional<double> power_ratio, int frames,
+                             double fps_tolerance) {
   if (!(std::isfinite(latency_ratio) && latency_ratio > 0)) return;
+  if (!(std::isfinite(fps_tolerance) && fps_tolerance > 0)) fps_tolerance = 0;
   if (power_ratio && !(std::isfinite(*power_ratio) && *power_ratio > 0)) power_ratio.reset();
   auto it = std::find_if(points_.begin(), points_.end(),
                          [&](const Point& p) { return p.knobs == k; });
@@ -219,6 +221,93 @@ void ResidualCorrection::Set(const Knobs& k, double latency_ratio,
   it->log_latency = std::log(latency_ratio);
   it->log_power = power_ratio ? std::optional<double>(std::log(*power_ratio)) : std::nullopt;
   it->weight = std::max(1, frames);
+  it->fps_tolerance = fps_tolerance;
+  Refresh();
+}
+
+void ResidualCorrection::SetGrid(std::vector<int> cores, std::vector<int> freq_khz) {
+  std::sort(cores.begin(), cores.end());
+  cores.erase(std::unique(cores.begin(), cores.end()), cores.end());
+  std::sort(freq_khz.begin(), freq_khz.end());
+  freq_khz.erase(std::unique(freq_khz.begin(), freq_khz.end()), freq_khz.end());
+  grid_cores_ = std::move(cores);
+  grid_freq_khz_ = std::move(freq_khz);
+  Refresh();
+}
+
+void ResidualCorrection::Refresh() {
+  tolerance_max_ = 0;
+  for (const Point& p : points_) tolerance_max_ = std::max(tolerance_max_, p.fps_tolerance);
+  const size_t nc = grid_cores_.size(), nf = grid_freq_khz_.size();
+  node_.assign(nc * nf, -1);
+  for (size_t n = 0; n < points_.size(); ++n) {
+    const auto ci = std::find(grid_cores_.begin(), grid_cores_.end(), points_[n].knobs.cores);
+    const auto fi =
+        std::find(grid_freq_khz_.begin(), grid_freq_khz_.end(), points_[n].knobs.freq_khz);
+    if (ci == grid_cores_.end() || fi == grid_freq_khz_.end()) continue;
+    node_[(ci - grid_cores_.begin()) * nf + (fi - grid_freq_khz_.begin())] = static_cast<int>(n);
+  }
+  const bool complete = !node_.empty() && std::none_of(node_.begin(), node_.end(),
+                                                       [](int n) { return n < 0; });
+  base_latency_ = complete;
+  base_power_ = complete && std::all_of(node_.begin(), node_.end(), [&](int n) {
+                  return points_[n].log_power.has_value();
+                });
+  // Bounds: the surface lies between its smallest and largest node, a Shepard mean between
+  // the smallest and largest residual; the sum of the two lower ends bounds every factor.
+  double base_lo[2] = {0, 0}, res_lo[2] = {0, 0};
+  bool any_base[2] = {false, false}, any_res[2] = {false, false};
+  for (Point& p : points_) {
+    p.res_latency = p.log_latency - Base(p.knobs, false);
+    p.res_power.reset();
+    if (p.log_power) p.res_power = *p.log_power - Base(p.knobs, true);
+    const std::optional<double> res[2] = {p.res_latency, p.res_power};
+    for (int q = 0; q < 2; ++q) {
+      if (!res[q]) continue;
+      res_lo[q] = any_res[q] ? std::min(res_lo[q], *res[q]) : *res[q], any_res[q] = true;
+    }
+  }
+  for (int n : node_) {
+    if (n < 0) continue;
+    const std::optional<double> v[2] = {points_[n].log_latency, points_[n].log_power};
+    for (int q = 0; q < 2; ++q) {
+      if (!v[q]) continue;
+      base_lo[q] = any_base[q] ? std::min(base_lo[q], *v[q]) : *v[q], any_base[q] = true;
+    }
+  }
+  lat_log_lo_ = (base_latency_ ? base_lo[0] : 0.0) + res_lo[0];
+  pow_log_lo_ = (base_power_ ? base_lo[1] : 0.0) + res_lo[1];
+}
+
+double ResidualCorrection::Base(const Knobs& k, bool power) const {
+  if (power ? !base_power_ : !base_latency_) return 0.0;
+  // Bracketing nodes and the position between them along one axis (clamped at the ends).
+  auto bracket = [](const std::vector<int>& axis, int value) {
+    if (axis.size() == 1 || value <= axis.front()) return std::tuple<size_t, size_t, double>{0, 0, 0};
+    if (value >= axis.back()) {
+      return std::tuple<size_t, size_t, double>{axis.size() - 1, axis.size() - 1, 0};
+    }
+    const size_t hi = std::upper_bound(axis.begin(), axis.end(), value) - axis.begin();
+    const double t = double(value - axis[hi - 1]) / double(axis[hi] - axis[hi - 1]);
+    return std::tuple<size_t, size_t, double>{hi - 1, hi, t};
+  };
+  const auto [c0, c1, t] = bracket(grid_cores_, k.cores);
+  const auto [f0, f1, u] = bracket(grid_freq_khz_, k.freq_khz);
+  const size_t nf = grid_freq_khz_.size();
+  auto node = [&](size_t i, size_t j) {
+    const Point& p = points_[node_[i * nf + j]];
+    return power ? *p.log_power : p.log_latency;
+  };
+  return (1 - t) * ((1 - u) * node(c0, f0) + u * node(c0, f1)) +
+         t * ((1 - u) * node(c1, f0) + u * node(c1, f1));
+}
+
+double ResidualCorrection::FpsToleranceFactor(const Knobs& k) const {
+  if (tolerance_max_ <= 0) return 1;  // the common case: no point has one
+  for (const Point& p : points_) {
+    if (p.knobs == k) return 1 + p.fps_tolerance;
+  }
+  return 1;
 }
 
 double ResidualCorrection::Interpolate(const Knobs& k, bool power) const {
@@ -226,32 +315,19 @@ double ResidualCorrection::Interpolate(const Knobs& k, bool power) const {
   double sum_w = 0, sum = 0;
   for (const Point& p : points_) {
     if (power && !p.log_power) continue;
-    const double value = power ? *p.log_power : p.log_latency;
-    if (p.knobs == k) return std::exp(value);
+    if (p.knobs == k) return std::exp(power ? *p.log_power : p.log_latency);
+    const double value = power ? *p.res_power : p.res_latency;
     const double d2 = (x - p.x) * (x - p.x) + (y - p.y) * (y - p.y);
     // Two knob settings can share coordinates only if equal; guard anyway.
     const double w = p.weight / std::max(d2 * d2, 1e-24);
     sum_w += w;
     sum += w * value;
   }
-  return sum_w > 0 ? std::exp(sum / sum_w) : 1.0;
+  return std::exp(Base(k, power) + (sum_w > 0 ? sum / sum_w : 0.0));
 }
 
-double ResidualCorrection::LatencyFactorMin() const {
-  double lo = 0;
-  bool any = false;
-  for (const Point& p : points_) lo = any ? std::min(lo, p.log_latency) : p.log_latency, any = true;
-  return std::exp(lo);
-}
-
-double ResidualCorrection::PowerFactorMin() const {
-  double lo = 0;
-  bool any = false;
-  for (const Point& p : points_) {
-    if (p.log_power) lo = any ? std::min(lo, *p.log_power) : *p.log_power, any = true;
-  }
-  return std::exp(lo);
-}
+double ResidualCorrection::LatencyFactorMin() const { return std::exp(lat_log_lo_); }
+double ResidualCorrection::PowerFactorMin() const { return std::exp(pow_log_lo_); }
 
 double ResidualCorrection::LatencyFactor(const Knobs& k) const { return Interpolate(k, false); }
 double ResidualCorrection::PowerFactor(const Knobs& k) const { return Interpolate(k, true); }
@@ -277,13 +353,14 @@ Status CheckOptimizeArgs(const KnobSpace& space, const Constraint& cons, const c
 struct Eval {
   double fps, cost;
   std::optional<double> power;
+  double tolerance = 1;  // the correction's fps tolerance factor at the point
 };
 
 Eval Evaluate(const KnobSpace& space, const PerformanceModel& perf, const PowerModel* power,
               const ResidualCorrection* corr, const Knobs& k) {
   const double v = VoltAt(space, k.freq_khz);
   Eval e{perf.Fps(k), 0, std::nullopt};
-  if (corr != nullptr) e.fps /= corr->LatencyFactor(k);
+  if (corr != nullptr) e.fps /= corr->LatencyFactor(k), e.tolerance = corr->FpsToleranceFactor(k);
   if (power != nullptr) {
     e.power = power->PowerW(k, v) * (corr != nullptr ? corr->PowerFactor(k) : 1.0);
     e.cost = *e.power;
@@ -295,7 +372,7 @@ Eval Evaluate(const KnobSpace& space, const PerformanceModel& perf, const PowerM
 }
 
 bool Feasible(const Eval& e, const Constraint& c) {
-  return e.fps >= c.target_fps && (!c.power_cap_w || !e.power || *e.power <= *c.power_cap_w);
+  return e.fps * e.tolerance >= c.target_fps && (!c.power_cap_w || !e.power || *e.power <= *c.power_cap_w);
 }
 
 std::vector<int> FreqLevels(const KnobSpace& s) {
@@ -314,7 +391,8 @@ Result<Choice> OptimizeExact(const KnobSpace& space, const PerformanceModel& per
   // beat the best cost so far, is never interpolated. The bounds only skip points the full
   // evaluation would reject, so the choice is the same. (The 1e-9 slack covers the rounding of
   // exp(mean of logs) against exp(min of logs).)
-  const double lat_lo = corr != nullptr ? corr->LatencyFactorMin() * (1 - 1e-9) : 1.0;
+  const double lat_lo =
+      corr != nullptr ? corr->LatencyFactorMin() / corr->FpsToleranceFactorMax() * (1 - 1e-9) : 1.0;
   const double pow_lo = corr != nullptr ? corr->PowerFactorMin() * (1 - 1e-9) : 1.0;
   std::optional<Choice> best;
   double best_cost = 0;

@@ -316,14 +316,98 @@ TEST(RtmCorrection, TheOptimiserFollowsTheCorrectedPredictions) {
   EXPECT_NE(grad->knobs, plain->knobs);
 }
 
-TEST(RtmCorrection, BoundsDoNotChangeTheChoice) {
-  // The pruned search must choose exactly what evaluating every corrected point chooses.
+// The training plan's cores and frequencies, as the manager hands them to SetGrid.
+void SetPlanGrid(ResidualCorrection& corr, const KnobSpace& s) {
+  std::vector<int> cores, freqs;
+  for (const Knobs& k : TrainingPlan(s)) cores.push_back(k.cores), freqs.push_back(k.freq_khz);
+  corr.SetGrid(cores, freqs);
+}
+
+TEST(RtmCorrection, AGridIsInterpolatedBilinearlyAndOffGridPointsStayLocal) {
+  const KnobSpace s = PhiLikeSpace();
+  const std::vector<Knobs> plan = TrainingPlan(s);
+  // A ratio whose log is affine in cores and in frequency: bilinear interpolation of the
+  // nodes reproduces it exactly everywhere inside the grid (linear in cores, not log cores).
+  auto ratio = [](const Knobs& k) { return std::exp(0.004 * k.cores - 0.2 * k.freq_khz / 1e6); };
+  ResidualCorrection corr(s);
+  SetPlanGrid(corr, s);
+  for (size_t i = 0; i + 1 < plan.size(); ++i) corr.Set(plan[i], ratio(plan[i]), ratio(plan[i]));
+  // One node missing: not a grid yet, so Shepard interpolation, which is not affine.
+  const Knobs inside{30, s.freq_khz[5]};
+  EXPECT_GT(std::fabs(corr.LatencyFactor(inside) / ratio(inside) - 1), 1e-3);
+  corr.Set(plan.back(), ratio(plan.back()), ratio(plan.back()));
+  const int c_lo = plan.front().cores, c_hi = plan.back().cores;
+  for (int c = c_lo; c <= c_hi; c += 3) {
+    for (int f : s.freq_khz) {
+      EXPECT_NEAR(corr.LatencyFactor({c, f}), ratio({c, f}), 1e-12) << c << " cores, " << f;
+      EXPECT_NEAR(corr.PowerFactor({c, f}), ratio({c, f}), 1e-12) << c << " cores, " << f;
+    }
+  }
+  // Outside the grid's core range the end nodes hold (clamped).
+  EXPECT_NEAR(corr.LatencyFactor({1, s.freq_khz[0]}), ratio({c_lo, s.freq_khz[0]}), 1e-12);
+  // A point measured off the grid, 20 % above the surface: exact there, felt nearby, faded far
+  // away; the nodes stay exact.
+  const Knobs off{30, s.freq_khz[5]};
+  corr.Set(off, 1.2 * ratio(off), std::nullopt, 10);
+  EXPECT_NEAR(corr.LatencyFactor(off), 1.2 * ratio(off), 1e-12);
+  const double near = corr.LatencyFactor({32, s.freq_khz[5]}) / ratio({32, s.freq_khz[5]});
+  const double far = corr.LatencyFactor({8, s.freq_khz[1]}) / ratio({8, s.freq_khz[1]});
+  EXPECT_GT(near, 1.1);
+  EXPECT_LT(far, near);
+  EXPECT_LT(far, 1.1);
+  for (const Knobs& k : plan) EXPECT_NEAR(corr.LatencyFactor(k), ratio(k), 1e-12);
+  EXPECT_NEAR(corr.PowerFactor(off), ratio(off), 1e-12);  // no power ratio at `off`
+}
+
+TEST(RtmCorrection, FpsToleranceCountsAtItsPointOnly) {
   const KnobSpace s = PhiLikeSpace();
   const auto samples = Samples(s, TrainingPlan(s));
   auto perf = PerformanceModel::Fit(samples, s);
   auto power = PowerModel::Fit(samples, s);
   ASSERT_TRUE(perf.ok() && power.ok());
+  const Constraint target{.target_fps = 0.5};
+  auto plain = OptimizeExact(s, *perf, &*power, target);
+  ASSERT_TRUE(plain.ok() && plain->feasible);
+  // Measured 3 % slower than needed: short without a tolerance, kept with a 5 % one (its
+  // shortfall is within the noise of its mean), and only that point gets the benefit.
+  const double ratio = 1.03 * perf->Fps(plain->knobs) / target.target_fps;
+  for (double tol : {0.0, 0.05}) {
+    ResidualCorrection corr(s);
+    corr.Set(plain->knobs, ratio, 1.0, 20, tol);
+    EXPECT_NEAR(corr.FpsToleranceFactor(plain->knobs), 1 + tol, 1e-15);
+    EXPECT_EQ(corr.FpsToleranceFactor({plain->knobs.cores + 1, plain->knobs.freq_khz}), 1.0);
+    auto r = OptimizeExact(s, *perf, &*power, target, &corr);
+    ASSERT_TRUE(r.ok());
+    if (tol > 0) {
+      EXPECT_EQ(r->knobs, plain->knobs);
+    } else {
+      EXPECT_NE(r->knobs, plain->knobs);
+      EXPECT_GE(r->fps, target.target_fps);
+    }
+  }
+  ResidualCorrection bad(s);
+  for (double tol : {-0.1, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    bad.Set({5, s.freq_khz[0]}, 1.0, 1.0, 1, tol);
+    EXPECT_EQ(bad.FpsToleranceFactor({5, s.freq_khz[0]}), 1.0) << tol;
+  }
+}
+
+TEST(RtmCorrection, BoundsDoNotChangeTheChoice) {
+  // The pruned search must choose exactly what evaluating every corrected point chooses, with
+  // and without a grid surface.
+  const KnobSpace s = PhiLikeSpace();
+  const auto samples = Samples(s, TrainingPlan(s));
+  auto perf = PerformanceModel::Fit(samples, s);
+  auto power = PowerModel::Fit(samples, s);
+  ASSERT_TRUE(perf.ok() && power.ok());
+  for (bool grid : {false, true}) {
+  SCOPED_TRACE(grid ? "grid" : "no grid");
   ResidualCorrection corr(s);
+  if (grid) {
+    SetPlanGrid(corr, s);
+    int i = 0;
+    for (const Knobs& k : TrainingPlan(s)) corr.Set(k, 0.8 + 0.04 * (i % 7), 0.9 + 0.03 * (i % 5)), ++i;
+  }
   for (int c = 5; c <= 60; c += 11) {
     for (size_t l = 0; l < s.freq_khz.size(); l += 3) {
       corr.Set({c, s.freq_khz[l]}, 0.85 + 0.01 * ((c * 7 + int(l) * 13) % 30),
@@ -351,6 +435,14 @@ TEST(RtmCorrection, BoundsDoNotChangeTheChoice) {
     } else {
       EXPECT_FALSE(fast->feasible);
     }
+  }
+  // The factor bounds hold everywhere.
+  for (int f : s.freq_khz) {
+    for (int c = 1; c <= s.max_cores; ++c) {
+      EXPECT_GE(corr.LatencyFactor({c, f}), corr.LatencyFactorMin() * (1 - 1e-12));
+      EXPECT_GE(corr.PowerFactor({c, f}), corr.PowerFactorMin() * (1 - 1e-12));
+    }
+  }
   }
 }
 

@@ -646,5 +646,64 @@ TEST(SimManager, LocalCorrectionsSavePowerOnTheManyCorePart) {
   EXPECT_LT(corrected.tracking_error_percent, plain.tracking_error_percent);
 }
 
+// The acceptance figure of the run-time manager: on every platform file and seeds 1-3 of the
+// Figure 9 scenario, at least 90 % of the saving an oracle gets against DVFS alone. Targets
+// scaled to each platform's best frame rate as `parvis rtm simulate` does.
+RunResult RunFig9(const PlatformModel& pm, uint64_t seed, Policy policy, ManagerOptions options) {
+  TruthFn truth = [pm](const Knobs& k) -> Result<TruePerf> {
+    auto t = TruePoint(pm, k);
+    if (!t.ok()) return t.status();
+    return TruePerf{t->fps, t->power_w};
+  };
+  double best_fps = 0;
+  const KnobSpace space = PlatformSpace(pm);
+  for (int f : space.freq_khz) {
+    for (int c = 1; c <= space.max_cores; ++c) best_fps = std::max(best_fps, truth({c, f})->fps);
+  }
+  const TargetSchedule schedule =
+      PaperFig9Schedule(seed, 0.1 * best_fps / 0.99, 0.9 * best_fps / 0.99);
+  auto sim = SimulatedPlatform::Create(pm, seed);
+  EXPECT_TRUE(sim.ok());
+  auto r = RunSchedule(**sim, schedule, policy, options, truth);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  return std::move(*r);
+}
+
+double OracleShare(const PlatformModel& pm, uint64_t seed, ManagerOptions options = {}) {
+  const double dvfs = RunFig9(pm, seed, Policy::kDvfsOnly, {}).mean_power_w;
+  const double rtm = RunFig9(pm, seed, Policy::kManager, options).mean_power_w;
+  const double oracle = RunFig9(pm, seed, Policy::kOracle, {}).mean_power_w;
+  return (1 - rtm / dvfs) / (1 - oracle / dvfs);
+}
+
+TEST(SimManager, AtLeastNinetyPercentOfTheOracleOnEveryPlatformFile) {
+  for (const char* name : {"xeon-phi", "desktop-16", "biglittle-8"}) {
+    auto pm = LoadPlatformModel(SimPlatformPath(name));
+    ASSERT_TRUE(pm.ok()) << pm.status().ToString();
+    for (uint64_t seed : {1, 2, 3}) {
+      const double share = OracleShare(*pm, seed);
+      std::printf("%s seed %d: %.3f of the oracle's saving\n", name, int(seed), share);
+      EXPECT_GE(share, 0.9) << name << " seed " << seed;
+    }
+  }
+}
+
+// biglittle-8 is where the Table III models are most wrong (little cores add throughput and
+// power at other rates than big ones) and the oracle's saving is small (4-6 %): a training
+// frame 5 % off in the wrong place steers the manager away for a whole target. Probes buy that
+// back (seeds 1-5: 0.84 of the oracle's saving on average without, 0.99 with, when written).
+TEST(SimManager, ProbesHelpWhereTheModelsAreMostWrong) {
+  auto pm = LoadPlatformModel(SimPlatformPath("biglittle-8"));
+  ASSERT_TRUE(pm.ok());
+  double with = 0, without = 0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    with += OracleShare(*pm, seed) / 5;
+    without += OracleShare(*pm, seed, {.probes_per_target = 0}) / 5;
+  }
+  std::printf("biglittle-8 seeds 1-5: %.3f of the oracle's saving with probes, %.3f without\n",
+              with, without);
+  EXPECT_GT(with, without + 0.05);
+}
+
 }  // namespace
 }  // namespace parvis::rtm

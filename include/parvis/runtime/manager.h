@@ -56,6 +56,24 @@ struct ManagerOptions {
   // used by the optimiser; with refine_online, every refinement also re-optimises so the
   // manager moves to a cheaper point the sharper predictions reveal (hysteresis applies).
   bool local_correction = true;
+  // Noise-aware "meets the target": a measured point whose mean frame rate is short of the
+  // target by less than fps_tolerance_z standard errors of that mean (the frame-to-frame spread
+  // pooled over every measured point, over sqrt(frames)) still counts as meeting it, so the
+  // true optimum, often within a fraction of a percent of the target, is not abandoned on a
+  // run of slow frames. 0: a mean below the target is short at once.
+  double fps_tolerance_z = 2.0;
+  // Probes: the models are smooth, the platform need not be, and a training point is one
+  // noisy frame; so once a choice has run settle_frames steady frames, the manager may run,
+  // for probe_frames steady frames, the unmeasured point that could beat it within one
+  // standard deviation of the frame noise (fps and power, pooled over what it has measured),
+  // then choose again with what the probe measured. At most probes_per_target per target.
+  int probes_per_target = 1;
+  int settle_frames = 3;
+  int probe_frames = 4;
+  // A point's means are over its last window_frames steady frames, so they follow a workload
+  // that drifts by less than the re-learning threshold (relearn_error), and the noise allowance
+  // above never falls below z sigma / sqrt(window_frames).
+  int window_frames = 32;
 };
 
 struct ManagerStats {
@@ -69,6 +87,7 @@ struct ManagerStats {
   // (one preempted call on a loaded machine costs milliseconds).
   std::vector<double> adapt_us_history;
   int adaptations = 0;
+  int probes = 0;  // unmeasured points tried (ManagerOptions::probes_per_target)
   bool has_power_model = false;
 };
 
@@ -106,15 +125,32 @@ class PARVIS_API Manager {
   std::vector<Knobs> plan_;
   size_t plan_index_ = 0;
   std::vector<TrainingSample> samples_;
-  // Observed steady frames after training, per operating point: sums for the running means.
+  // Observed steady frames after training, per operating point: the last window_frames of
+  // them (a ring), for its means and spread.
   struct PointSums {
     Knobs knobs;
-    double latency_ms = 0, power_w = 0;
-    int frames = 0, power_frames = 0;
+    std::vector<double> latency_ms, power_w;  // power_w NaN where a frame had none
+    size_t next = 0;
+    void Add(double latency, std::optional<double> power, int window);
+    int frames() const { return static_cast<int>(latency_ms.size()); }
+    double MeanLatencyMs() const;
+    std::optional<double> MeanPowerW() const;  // empty unless every frame had power
+    // Sums of squared deviations over mean^2 (relative), for the pooled spread.
+    double RelSsLatency() const;
+    std::optional<double> RelSsPower() const;
   };
   std::vector<PointSums> observed_;
+  // z x the pooled relative standard error of a mean of `frames` frames (0 until the pooled
+  // spread rests on enough frames).
+  double FpsTolerance(int frames) const;
   Status Refit();
-  void Correct(std::span<const TrainingSample> points, std::span<const int> frames);
+  void Correct(std::span<const TrainingSample> points, std::span<const int> frames,
+               std::span<const double> tolerance);
+  double pooled_rel_var_ = 0;  // frame latency variance / mean^2, pooled over observed_
+  int pooled_dof_ = 0;
+  double pooled_power_rel_var_ = 0;
+  int probes_left_ = 0, probe_frames_left_ = 0, settled_frames_ = 0;
+  std::optional<Choice> ProbeCandidate() const;
   bool training_ = true;
   std::optional<PerformanceModel> perf_;
   std::optional<PowerModel> power_;

@@ -89,15 +89,29 @@ class PARVIS_API ResidualCorrection {
  public:
   ResidualCorrection() = default;
   explicit ResidualCorrection(const KnobSpace& space) : space_(space) {}
-  void Clear() { points_.clear(); }
+  void Clear() { points_.clear(), tolerance_max_ = 0, Refresh(); }
+  // The training plan's grid (ascending core counts x ascending frequencies; a frequency of 0
+  // where there is no knob). Once every node holds a ratio, the correction between the nodes
+  // is their bilinear interpolation (linear in cores and in frequency), and the Shepard
+  // interpolation above applies to the other points' residuals from that surface (0 at the
+  // nodes), so a point measured off the grid corrects its neighbourhood and fades away from
+  // it. Without a grid, or before it is complete, the Shepard interpolation of the ratios.
+  void SetGrid(std::vector<int> cores, std::vector<int> freq_khz);
   // The measured/predicted ratios at `k` (replacing any earlier ones there). Ratios must be
   // finite and > 0; others are ignored. power_ratio empty: no power correction at k.
   // `frames`: how many frames the ratios average; a point's weight grows with it (the
   // variance of a mean of n noisy frames falls as 1/n), so a point the manager has run for
   // many frames outweighs a single training frame at a similar distance.
+  // `fps_tolerance` (>= 0, relative): how far the measured frame rate at `k` may fall short of
+  // a target and still count as meeting it, because the shortfall is within the measurement
+  // noise of its mean (the manager sets z sigma / sqrt(frames)); applies at `k` only.
   void Set(const Knobs& k, double latency_ratio, std::optional<double> power_ratio,
-           int frames = 1);
+           int frames = 1, double fps_tolerance = 0);
   double LatencyFactor(const Knobs& k) const;  // 1 with no points
+  // 1 + the fps tolerance set at `k` (1 elsewhere): the optimiser counts k as meeting a target
+  // when corrected fps x this >= target.
+  double FpsToleranceFactor(const Knobs& k) const;
+  double FpsToleranceFactorMax() const { return 1 + tolerance_max_; }
   double PowerFactor(const Knobs& k) const;    // 1 with no power points
   // Lower bounds of the factors anywhere (the smallest measured ratio; 1 with no points).
   double LatencyFactorMin() const;
@@ -111,11 +125,23 @@ class PARVIS_API ResidualCorrection {
     double log_latency = 0;
     std::optional<double> log_power;
     double weight = 1;
+    double fps_tolerance = 0;
+    // Residuals from the grid surface (the log ratios themselves without one).
+    double res_latency = 0;
+    std::optional<double> res_power;
   };
   double Interpolate(const Knobs& k, bool power) const;
   std::pair<double, double> Coordinates(const Knobs& k) const;
+  // The grid surface at k (0 without a complete grid).
+  double Base(const Knobs& k, bool power) const;
+  void Refresh();  // node lookup, residuals and bounds after any change
   KnobSpace space_;
   std::vector<Point> points_;
+  double tolerance_max_ = 0;
+  std::vector<int> grid_cores_, grid_freq_khz_;
+  std::vector<int> node_;  // points_ index of node (i, j) at i * freqs + j, -1 if unset
+  bool base_latency_ = false, base_power_ = false;
+  double lat_log_lo_ = 0, pow_log_lo_ = 0;  // lower bounds of the log factors
 };
 
 struct Constraint {
