@@ -64,6 +64,31 @@ TEST(Cli, BadUsageExitsTwo) {
       << r.err;
 }
 
+// The Figure 9 reproduction prints every key the docs list, and seed 1 on the built-in Xeon Phi
+// meets the paper's power, tracking and training figures (timings are not asserted: machines
+// are noisy).
+TEST(Cli, RtmSimulateJsonHasEveryKeyAndMeetsThePaperOnSeedOne) {
+  RunResult r = RunCli("rtm simulate --scenario paper-fig9 --seed 1 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  for (const char* key :
+       {"power_saving_percent", "energy_saving_percent", "energy_efficiency_gain_percent",
+        "oracle_power_saving_percent", "oracle_energy_saving_percent", "tracking_error_percent",
+        "tracking_error_excl_overshoot_percent", "train_frames", "model_error_perf_percent",
+        "model_error_power_percent", "held_out_points", "learn_us", "adapt_us", "adapt_us_median",
+        "adapt_us_max", "adaptations", "learnings", "probes", "policies"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_GE(j["power_saving_percent"].get<double>(), 27.8);
+  EXPECT_GE(j["power_saving_percent"].get<double>(),
+            0.9 * j["oracle_power_saving_percent"].get<double>());
+  EXPECT_LE(j["tracking_error_percent"].get<double>(), 5.56);
+  EXPECT_EQ(j["train_frames"].get<int>(), 12);
+  EXPECT_LE(j["model_error_perf_percent"].get<double>(), 5.95);
+  EXPECT_LE(j["model_error_power_percent"].get<double>(), 4.25);
+  EXPECT_EQ(j["policies"].size(), 5u);
+}
+
 TEST(Cli, EvalStereoJsonOnBundledScene) {
   RunResult r = RunCli("eval stereo " + kBundled + " --json --threads 1");
   ASSERT_EQ(r.rc, 0) << r.err;

@@ -173,6 +173,7 @@ int RunSimulate(const SimulateArgs& a) {
       {"adapt_us_max", st.adapt_us_max},
       {"adaptations", st.adaptations},
       {"learnings", st.learnings},
+      {"probes", st.probes},
       {"policies", policies}};
   if (a.json) {
     PrintJson(j);
