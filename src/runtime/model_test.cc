@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <tuple>
 #include <vector>
 
 namespace parvis::rtm {
@@ -38,6 +39,18 @@ std::vector<TrainingSample> Samples(const KnobSpace& s, const std::vector<Knobs>
   }
   return out;
 }
+
+// The Table III models fitted exactly on the training plan of the Xeon-Phi-like space.
+struct PlanModels {
+  KnobSpace s = PhiLikeSpace();
+  std::vector<TrainingSample> samples = Samples(s, TrainingPlan(s));
+  Result<PerformanceModel> perf = PerformanceModel::Fit(samples, s);
+  Result<PowerModel> power = PowerModel::Fit(samples, s);
+  std::tuple<const KnobSpace&, const Result<PerformanceModel>&, const Result<PowerModel>&> Refs()
+      const {
+    return {s, perf, power};
+  }
+};
 
 TEST(RtmTrainingPlan, FourCoresByThreeFrequenciesSpreadOverTheSpace) {
   const KnobSpace s = PhiLikeSpace();
@@ -168,11 +181,9 @@ TEST(RtmModels, BadSamples) {
 }
 
 TEST(RtmOptimize, ExactIsTheTrueMinimumOverTheGrid) {
-  const KnobSpace s = PhiLikeSpace();
-  const auto samples = Samples(s, TrainingPlan(s));
-  auto perf = PerformanceModel::Fit(samples, s);
-  auto power = PowerModel::Fit(samples, s);
-  ASSERT_TRUE(perf.ok() && power.ok());
+  const PlanModels m;
+  ASSERT_TRUE(m.perf.ok() && m.power.ok());
+  const auto& [s, perf, power] = m.Refs();
   for (double target : {0.1, 0.3, 0.5, 0.8}) {
     auto c = OptimizeExact(s, *perf, &*power, {.target_fps = target});
     ASSERT_TRUE(c.ok());
@@ -196,11 +207,9 @@ TEST(RtmOptimize, ExactIsTheTrueMinimumOverTheGrid) {
 }
 
 TEST(RtmOptimize, InfeasibleGivesTheFastestAndCapsAreRespected) {
-  const KnobSpace s = PhiLikeSpace();
-  const auto samples = Samples(s, TrainingPlan(s));
-  auto perf = PerformanceModel::Fit(samples, s);
-  auto power = PowerModel::Fit(samples, s);
-  ASSERT_TRUE(perf.ok() && power.ok());
+  const PlanModels m;
+  ASSERT_TRUE(m.perf.ok() && m.power.ok());
+  const auto& [s, perf, power] = m.Refs();
   auto c = OptimizeExact(s, *perf, &*power, {.target_fps = 1000});
   ASSERT_TRUE(c.ok());
   EXPECT_FALSE(c->feasible);
@@ -292,11 +301,9 @@ TEST(RtmCorrection, MoreFramesWeighMoreAndBadRatiosAreIgnored) {
 }
 
 TEST(RtmCorrection, TheOptimiserFollowsTheCorrectedPredictions) {
-  const KnobSpace s = PhiLikeSpace();
-  const auto samples = Samples(s, TrainingPlan(s));
-  auto perf = PerformanceModel::Fit(samples, s);
-  auto power = PowerModel::Fit(samples, s);
-  ASSERT_TRUE(perf.ok() && power.ok());
+  const PlanModels m;
+  ASSERT_TRUE(m.perf.ok() && m.power.ok());
+  const auto& [s, perf, power] = m.Refs();
   auto plain = OptimizeExact(s, *perf, &*power, {.target_fps = 0.5});
   ASSERT_TRUE(plain.ok());
   ASSERT_TRUE(plain->feasible);
@@ -360,11 +367,9 @@ TEST(RtmCorrection, AGridIsInterpolatedBilinearlyAndOffGridPointsStayLocal) {
 }
 
 TEST(RtmCorrection, FpsToleranceCountsAtItsPointOnly) {
-  const KnobSpace s = PhiLikeSpace();
-  const auto samples = Samples(s, TrainingPlan(s));
-  auto perf = PerformanceModel::Fit(samples, s);
-  auto power = PowerModel::Fit(samples, s);
-  ASSERT_TRUE(perf.ok() && power.ok());
+  const PlanModels m;
+  ASSERT_TRUE(m.perf.ok() && m.power.ok());
+  const auto& [s, perf, power] = m.Refs();
   const Constraint target{.target_fps = 0.5};
   auto plain = OptimizeExact(s, *perf, &*power, target);
   ASSERT_TRUE(plain.ok() && plain->feasible);
@@ -395,11 +400,9 @@ TEST(RtmCorrection, FpsToleranceCountsAtItsPointOnly) {
 TEST(RtmCorrection, BoundsDoNotChangeTheChoice) {
   // The pruned search must choose exactly what evaluating every corrected point chooses, with
   // and without a grid surface.
-  const KnobSpace s = PhiLikeSpace();
-  const auto samples = Samples(s, TrainingPlan(s));
-  auto perf = PerformanceModel::Fit(samples, s);
-  auto power = PowerModel::Fit(samples, s);
-  ASSERT_TRUE(perf.ok() && power.ok());
+  const PlanModels m;
+  ASSERT_TRUE(m.perf.ok() && m.power.ok());
+  const auto& [s, perf, power] = m.Refs();
   for (bool grid : {false, true}) {
   SCOPED_TRACE(grid ? "grid" : "no grid");
   ResidualCorrection corr(s);
