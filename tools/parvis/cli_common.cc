@@ -25,6 +25,13 @@ CLI::Validator UnsignedInteger() {
       "UINT");
 }
 
+void AddRepeatOption(CLI::App* cmd, int& repeat, const std::string& what) {
+  cmd->add_option("--repeat", repeat,
+                  "Run R timed " + what + " (after one untimed warm-up when R > 1); median_ms is "
+                  "their median")
+      ->default_val(1);
+}
+
 Status CheckRepeat(int repeat) {
   if (repeat < 1) {
     return InvalidArgumentError("--repeat must be >= 1, got " + std::to_string(repeat));

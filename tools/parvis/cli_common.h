@@ -39,6 +39,8 @@ void PrintJson(const Json& j);
 
 // --repeat R of the commands that time their kernel: R >= 1, InvalidArgument naming it otherwise.
 Status CheckRepeat(int repeat);
+// Adds that --repeat option (default 1); `what` names one timed run ("frames", "estimates").
+void AddRepeatOption(CLI::App* cmd, int& repeat, const std::string& what);
 
 // Calls run(false) once when repeat > 1 (an untimed warm-up: it sizes the workspaces and faults
 // their pages in), then run(true) `repeat` times; returns the wall-clock ms of the timed calls,

@@ -309,10 +309,7 @@ void AddDetectCommand(CLI::App& app, std::vector<Command>& commands) {
       app.add_subcommand("detect", "HOG pedestrian detection in one image (docs/hog.md)");
   cmd->add_option("IMAGE", args->image, "8-bit grey or RGB image (PNG, JPEG, PGM/PPM)")->required();
   AddDetectorOptions(cmd, args->d);
-  cmd->add_option("--repeat", args->repeat,
-                  "Run R timed frames (after one untimed warm-up when R > 1); median_ms is "
-                  "their median")
-      ->default_val(1);
+  AddRepeatOption(cmd, args->repeat, "frames");
   cmd->add_option("-o", args->overlay, "Write the image with a green box per detection (PNG)");
   cmd->add_flag("--json", args->json, "Print JSON (detections by score, descending)");
   commands.push_back({cmd, [args] { return RunDetect(*args); }});

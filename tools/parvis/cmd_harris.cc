@@ -242,10 +242,7 @@ void AddHarrisCommand(CLI::App& app, std::vector<Command>& commands) {
   cmd->add_option("IMAGE", args->image, "8-bit grey or RGB image (PNG, JPEG, PGM/PPM)")
       ->required();
   AddDetectorOptions(cmd, args->d, 0, "0.01");
-  cmd->add_option("--repeat", args->repeat,
-                  "Run R timed frames (after one untimed warm-up when R > 1); median_ms is "
-                  "their median")
-      ->default_val(1);
+  AddRepeatOption(cmd, args->repeat, "frames");
   cmd->add_option("-o", args->overlay, "Write the image with a red cross on every corner (PNG)");
   cmd->add_flag("--json", args->json, "Print JSON (corners by response, descending)");
   commands.push_back({cmd, [args] { return RunHarris(*args); }});

@@ -360,10 +360,7 @@ void AddHomographyCommand(CLI::App& app, std::vector<Command>& commands) {
   cmd->add_option("--matches", args->matches,
                   "CSV of correspondences with the header x1,y1,x2,y2 (pixels, 0-based)");
   AddRansacOptions(cmd, args->r);
-  cmd->add_option("--repeat", args->repeat,
-                  "Run R timed estimates (after one untimed warm-up when R > 1); median_ms is "
-                  "their median")
-      ->default_val(1);
+  AddRepeatOption(cmd, args->repeat, "estimates");
   cmd->add_option("-o", args->warped, "Write image 1 warped into image 2's frame (PNG)");
   cmd->add_flag("--json", args->json, "Print JSON");
   commands.push_back({cmd, [args] { return RunHomography(*args); }});

@@ -344,10 +344,7 @@ void AddStereoCommand(CLI::App& app, std::vector<Command>& commands) {
                   "N <= 1024")
       ->required();
   cmd->add_option("--threads", args->threads, "Worker threads (0 = all CPUs)")->default_val(0);
-  cmd->add_option("--repeat", args->repeat,
-                  "Timed frames R >= 1; with R > 1 one untimed warm-up frame runs first and "
-                  "median_ms is the median of the R timed frames")
-      ->default_val(1);
+  AddRepeatOption(cmd, args->repeat, "frames");
   opts->out_pfm = cmd->add_option("--out-pfm", args->out_pfm, "Write the float disparity (PFM)");
   opts->out_png = cmd->add_option(
       "-o,--out-png", args->out_png,
