@@ -8,6 +8,10 @@
 namespace parvis::rtm {
 namespace {
 
+// Pooled degrees of freedom below which the frame-to-frame spread is too uncertain to lean on
+// (noise allowance, probes).
+constexpr int kMinPooledDof = 10;
+
 double MicrosSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -209,8 +213,6 @@ std::optional<double> Manager::PointSums::RelSsPower() const {
 }
 
 double Manager::FpsTolerance(int frames) const {
-  // Fewer pooled frames than this and the spread itself is too uncertain to lean on.
-  constexpr int kMinPooledDof = 10;
   if (frames < 1 || opt_.fps_tolerance_z <= 0) return 0;
   // Until then a point being run is held unless it is short by more than the models' error
   // that triggers re-learning: one early slow frame says nothing about its mean.
@@ -296,7 +298,7 @@ Status Manager::Adapt() {
 }
 
 std::optional<Choice> Manager::ProbeCandidate() const {
-  if (!power_ || !constraint_ || !choice_ || !choice_->power_w || pooled_dof_ < 10) {
+  if (!power_ || !constraint_ || !choice_ || !choice_->power_w || pooled_dof_ < kMinPooledDof) {
     return std::nullopt;
   }
   const double sd_fps = std::sqrt(pooled_rel_var_), sd_w = std::sqrt(pooled_power_rel_var_);

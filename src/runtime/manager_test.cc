@@ -148,7 +148,9 @@ TEST(RtmManager, ProbesAreBoundedAndEndInAChoiceThatMeetsTheTarget) {
     ASSERT_TRUE(rtm.SetConstraint({.target_fps = 6.0}).ok());
     RunFrames(rtm, w, 12 + 60);
     EXPECT_LE(rtm.stats().probes, probes);
-    if (probes == 0) EXPECT_EQ(rtm.stats().probes, 0);
+    if (probes == 0) {
+      EXPECT_EQ(rtm.stats().probes, 0);
+    }
     ASSERT_TRUE(rtm.SetConstraint({.target_fps = 4.0}).ok());
     RunFrames(rtm, w, 60);
     EXPECT_LE(rtm.stats().probes, 2 * probes);
