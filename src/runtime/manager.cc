@@ -224,9 +224,6 @@ void Manager::Correct(std::span<const TrainingSample> points, std::span<const in
                       std::span<const double> tolerance) {
   corr_ = ResidualCorrection(space_);
   if (!opt_.local_correction || !perf_) return;
-  std::vector<int> grid_cores, grid_freqs;
-  for (const Knobs& k : plan_) grid_cores.push_back(k.cores), grid_freqs.push_back(k.freq_khz);
-  corr_.SetGrid(std::move(grid_cores), std::move(grid_freqs));
   for (size_t i = 0; i < points.size(); ++i) {
     const TrainingSample& p = points[i];
     std::optional<double> power_ratio;
@@ -234,6 +231,10 @@ void Manager::Correct(std::span<const TrainingSample> points, std::span<const in
     corr_.Set(p.knobs, p.latency_ms / perf_->LatencyMs(p.knobs), power_ratio,
               i < frames.size() ? frames[i] : 1, i < tolerance.size() ? tolerance[i] : 0.0);
   }
+  // The grid last: one refresh of the surface and residuals instead of one per point.
+  std::vector<int> grid_cores, grid_freqs;
+  for (const Knobs& k : plan_) grid_cores.push_back(k.cores), grid_freqs.push_back(k.freq_khz);
+  corr_.SetGrid(std::move(grid_cores), std::move(grid_freqs));
 }
 
 Status Manager::Learn() {

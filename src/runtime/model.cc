@@ -216,12 +216,24 @@ void ResidualCorrection::Set(const Knobs& k, double latency_ratio,
   if (power_ratio && !(std::isfinite(*power_ratio) && *power_ratio > 0)) power_ratio.reset();
   auto it = std::find_if(points_.begin(), points_.end(),
                          [&](const Point& p) { return p.knobs == k; });
-  if (it == points_.end()) it = points_.insert(points_.end(), Point{k});
+  const bool added = it == points_.end();
+  if (added) it = points_.insert(points_.end(), Point{k});
   std::tie(it->x, it->y) = Coordinates(k);
   it->log_latency = std::log(latency_ratio);
   it->log_power = power_ratio ? std::optional<double>(std::log(*power_ratio)) : std::nullopt;
   it->weight = std::max(1, frames);
   it->fps_tolerance = fps_tolerance;
+  if (added && grid_cores_.empty()) {
+    // A new point without a grid changes nothing else: its residual is its ratio and the bounds
+    // take it in (the power bound may stay looser than a full Refresh's, which is still a bound).
+    // So setting n points costs O(n), not O(n^2); SetGrid afterwards refreshes everything once.
+    it->res_latency = it->log_latency;
+    it->res_power = it->log_power;
+    tolerance_max_ = std::max(tolerance_max_, fps_tolerance);
+    lat_log_lo_ = points_.size() == 1 ? it->log_latency : std::min(lat_log_lo_, it->log_latency);
+    if (it->log_power) pow_log_lo_ = std::min(pow_log_lo_, *it->log_power);
+    return;
+  }
   Refresh();
 }
 
