@@ -59,7 +59,8 @@ endfunction()
 # ---- modules: core <- kernels (stereo, features, geometry, detect) <- tools; runtime <- core ----
 parvis_module(core
   SOURCES src/core/status.cc src/core/image.cc src/core/convert.cc src/core/image_io.cc
-          src/core/executor.cc src/core/simd.cc
+          src/core/executor.cc src/core/simd.cc src/core/file_read.cc src/core/message_text.cc
+          src/core/json_limits.cc
   DEPS Threads::Threads
   PRIVATE_DEPS PNG::PNG JPEG::JPEG hwy::hwy)
 

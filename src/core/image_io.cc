@@ -1,5 +1,7 @@
 #include "parvis/core/image_io.h"
 
+#include "parvis/core/file_read.h"
+
 // <cstdio> must precede <jpeglib.h>, which uses FILE and size_t without including anything.
 #include <cstdio>
 // clang-format off
@@ -66,53 +68,6 @@ const char* FormatName(ImageFileFormat f) {
       return "PFM";
   }
   return "unknown";
-}
-
-// The whole file is read first so that "does not exist", "cannot be read" and "is cut short"
-// come out as three different codes (NotFound, IoError, DataLoss) whatever the decoder.
-Status ReadFileBytes(const std::string& path, std::string* out) {
-  std::error_code ec;
-  const std::filesystem::file_status st = std::filesystem::status(path, ec);
-  if (st.type() == std::filesystem::file_type::not_found) {
-    return NotFoundError(path + ": not found");
-  }
-  if (ec) return IoError(path + ": cannot access: " + ErrnoMessage(ec.value()));
-  if (std::filesystem::is_directory(st)) {
-    return IoError(path + ": is a directory, not an image file");
-  }
-  errno = 0;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    const int err = errno;
-    return IoError(path + ": cannot open for reading: " + ErrnoMessage(err));
-  }
-  std::error_code size_ec;
-  const uintmax_t size_hint = std::filesystem::file_size(path, size_ec);
-  std::string data;
-  try {
-    // One read of size + 1 reaches EOF for a regular file; the loop covers pipes and files that
-    // grow while being read.
-    size_t chunk = size_ec ? size_t{1} << 16 : static_cast<size_t>(size_hint) + 1;
-    for (;;) {
-      const size_t old = data.size();
-      data.resize(old + chunk);
-      errno = 0;
-      in.read(data.data() + old, static_cast<std::streamsize>(chunk));
-      data.resize(old + static_cast<size_t>(in.gcount()));
-      if (!in) break;
-      chunk = size_t{1} << 20;
-    }
-  } catch (const std::bad_alloc&) {
-    return IoError(path + ": out of memory reading the file into memory");
-  } catch (const std::length_error&) {
-    return IoError(path + ": file too large to read into memory");
-  }
-  if (in.bad()) {
-    const int err = errno;
-    return IoError(path + ": read failed: " + ErrnoMessage(err));
-  }
-  *out = std::move(data);
-  return Status::Ok();
 }
 
 Status CheckFileImageSize(const std::string& path, int64_t w, int64_t h) {
@@ -263,7 +218,7 @@ Image<C> RedChannel(const ImageView<const Rgb<C>>& v) {
   return out;
 }
 
-Result<AnyImage> DecodePng(const std::string& path, const std::string& bytes) {
+Result<AnyImage> DecodePng(const std::string& path, std::string_view bytes) {
   PngReader r{};
   r.data = reinterpret_cast<const unsigned char*>(bytes.data());
   r.size = bytes.size();
@@ -486,7 +441,7 @@ Result<Image<T>> JpegDecodeAs(const std::string& path, JpegReader* r) {
   return img;
 }
 
-Result<AnyImage> DecodeJpeg(const std::string& path, const std::string& bytes) {
+Result<AnyImage> DecodeJpeg(const std::string& path, std::string_view bytes) {
   JpegReader r{};
   r.data = reinterpret_cast<const unsigned char*>(bytes.data());
   r.size = bytes.size();
@@ -531,7 +486,7 @@ bool IsSpace(unsigned char c) {
 
 class HeaderParser {
  public:
-  HeaderParser(const std::string& path, const std::string& bytes, bool comments)
+  HeaderParser(const std::string& path, std::string_view bytes, bool comments)
       : path_(path),
         p_(reinterpret_cast<const unsigned char*>(bytes.data())),
         begin_(p_),
@@ -642,7 +597,7 @@ Result<AnyImage> MakePnm(const std::string& path, const unsigned char* src, int 
   return out;
 }
 
-Result<AnyImage> DecodePnm(const std::string& path, const std::string& bytes) {
+Result<AnyImage> DecodePnm(const std::string& path, std::string_view bytes) {
   const bool rgb = bytes[1] == '6';
   HeaderParser hp(path, bytes, /*comments=*/true);
   hp.SkipMagic();
@@ -702,7 +657,7 @@ Result<AnyImage> MakePfm(const std::string& path, const unsigned char* src, int 
   return out;
 }
 
-Result<AnyImage> DecodePfm(const std::string& path, const std::string& bytes) {
+Result<AnyImage> DecodePfm(const std::string& path, std::string_view bytes) {
   const bool rgb = bytes[1] == 'F';
   HeaderParser hp(path, bytes, /*comments=*/false);
   hp.SkipMagic();
@@ -874,8 +829,13 @@ int AnyImage::height() const {
 }
 
 Result<AnyImage> ReadImage(const std::string& path) {
-  std::string bytes;
-  PARVIS_RETURN_IF_ERROR(ReadFileBytes(path, &bytes));
+  auto bytes = ReadFileBounded(path, kMaxImageFileBytes, "image file");
+  if (!bytes.ok()) return bytes.status();
+  return DecodeImage(*bytes, path);
+}
+
+Result<AnyImage> DecodeImage(std::string_view bytes, const std::string& name) {
+  const std::string& path = name;
   if (bytes.empty()) return DataLossError(path + ": empty file");
   static constexpr unsigned char kPngSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());

@@ -393,9 +393,10 @@ TEST_F(ImageIoTest, MissingDirectoryIsNotFound) {
   EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kNotFound, p));
 }
 
-TEST_F(ImageIoTest, DirectoryIsIoError) {
-  EXPECT_TRUE(IsError(ReadImage(dir_.string()).status(), StatusCode::kIoError, dir_.string(),
-                      {"directory"}));
+// A folder given as an image is bad input (exit 2 in the CLI), like any other wrong path.
+TEST_F(ImageIoTest, DirectoryIsInvalidArgument) {
+  EXPECT_TRUE(IsError(ReadImage(dir_.string()).status(), StatusCode::kInvalidArgument,
+                      dir_.string(), {"directory", "regular file"}));
 }
 
 TEST_F(ImageIoTest, UnreadableFileIsIoError) {

@@ -27,6 +27,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <variant>
 
 #include "parvis/core/export.h"
@@ -49,8 +50,11 @@ struct PARVIS_API AnyImage {
   int height() const;
 };
 
-// Decodes any supported file.
+// Decodes any supported file: a regular file of at most kMaxImageFileBytes (file_read.h).
 PARVIS_API Result<AnyImage> ReadImage(const std::string& path);
+// Decodes the bytes of a file already in memory; `name` starts every message (the path, or
+// "<stdin>"). Same formats and errors as ReadImage. Never reads past `bytes`.
+PARVIS_API Result<AnyImage> DecodeImage(std::string_view bytes, const std::string& name);
 
 // 8-bit grey. Accepts 8-bit (or lower) grey files, and colour files whose every pixel has
 // R = G = B (palette greys); any other colour file is refused ("expected 1 channel") rather

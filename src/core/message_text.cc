@@ -1,0 +1,36 @@
+#include "parvis/core/message_text.h"
+
+#include <cstdio>
+
+namespace parvis {
+
+std::string QuoteForMessage(std::string_view text, size_t max_bytes) {
+  std::string out = "\"";
+  const size_t shown = text.size() < max_bytes ? text.size() : max_bytes;
+  for (size_t i = 0; i < shown; ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        if (c < 0x20 || c == 0x7f) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\x%02x", c);
+          out += buf;
+        } else {
+          out += static_cast<char>(c);
+        }
+    }
+  }
+  if (shown < text.size()) {
+    out += "...\" (" + std::to_string(text.size()) + " bytes)";
+  } else {
+    out += '"';
+  }
+  return out;
+}
+
+}  // namespace parvis
