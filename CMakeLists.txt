@@ -224,12 +224,12 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(cli_detect_tests SOURCES tests/cli_detect_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_detect_tests parvis_cli)
   target_compile_options(cli_detect_tests PRIVATE ${PARVIS_CLI_OPT})
-  parvis_test(cli_run_tests SOURCES tests/cli_run_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  parvis_test(cli_run_tests SOURCES tests/cli_run_test.cc tests/cli_hostile_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_run_tests parvis_cli)
   target_compile_options(cli_run_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(run_unit_tests
     SOURCES tools/parvis/run/target_test.cc tools/parvis/run/frame_source_test.cc
-            tools/parvis/run/run_loop_test.cc tools/parvis/pipeline_test.cc
+            tools/parvis/run/run_loop_test.cc tools/parvis/pipeline_test.cc tools/parvis/plot_test.cc
             tools/parvis/hog_pipeline_test.cc
     DEPS parvis_cli_run)
   if(PARVIS_OPENCV_ORACLE)

@@ -105,7 +105,8 @@ TEST(CliRun, BadInputExitsTwoWithAClearMessage) {
     std::string args, expect;
   } cases[] = {
       {"run stereo-cvf --input " + dir.File("missing") + " --target-fps 5", "missing"},
-      {"run stereo-cvf --input " + scene + " --target-fps 0", "--target-fps must be finite and > 0"},
+      {"run stereo-cvf --input " + scene + " --target-fps 0", "--target-fps must be in [0.001, 1e+06] fps"},
+      {"run stereo-cvf --input " + scene + " --target-fps 1e-300", "--target-fps must be in [0.001, 1e+06] fps, got 1e-300"},
       {"run stereo-cvf --input " + scene + " --target-fps -2", "--target-fps"},
       {"run stereo-cvf --input " + scene, "give the target once"},
       {"run stereo-cvf --input " + scene + " --target-fps 5 --target-schedule x", "give the target once"},

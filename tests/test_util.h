@@ -1,7 +1,11 @@
 // Helpers shared by the tests: a temporary directory that cleans up after itself.
 #pragma once
 
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -9,6 +13,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace parvis::testing {
 
@@ -73,6 +78,75 @@ inline CliResult RunParvis(const std::string& args) {
   r.err = ReadWholeFile(tmp.File("err"));
   return r;
 }
+
+// `parvis` started without a shell: arguments are passed as they are (a folder name holding a
+// newline or quotes reaches the program unchanged), in working folder `cwd` (empty: this one),
+// with `env` entries ("NAME=value") added to the environment. Start() returns at once; Wait()
+// collects the exit code (128 + signal when killed) and the output.
+class ParvisProcess {
+ public:
+  ParvisProcess(std::vector<std::string> args, std::string cwd = "",
+                std::vector<std::string> env = {})
+      : args_(std::move(args)), cwd_(std::move(cwd)), env_(std::move(env)) {}
+  ~ParvisProcess() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  ParvisProcess(const ParvisProcess&) = delete;
+  ParvisProcess& operator=(const ParvisProcess&) = delete;
+
+  bool Start() {
+    std::vector<std::string> argv_s = {PARVIS_CLI_PATH};
+    argv_s.insert(argv_s.end(), args_.begin(), args_.end());
+    std::vector<char*> argv;
+    for (std::string& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    std::vector<std::string> env_s;
+    for (char** e = environ; *e != nullptr; ++e) env_s.push_back(*e);
+    env_s.insert(env_s.end(), env_.begin(), env_.end());
+    std::vector<char*> envp;
+    for (std::string& e : env_s) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    if (!cwd_.empty()) posix_spawn_file_actions_addchdir_np(&fa, cwd_.c_str());
+    const std::string out = out_dir_.File("out"), err = out_dir_.File("err");
+    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, out.c_str(), O_WRONLY | O_CREAT, 0600);
+    posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, err.c_str(), O_WRONLY | O_CREAT, 0600);
+    posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+    const int rc = posix_spawn(&pid_, argv_s[0].c_str(), &fa, nullptr, argv.data(), envp.data());
+    posix_spawn_file_actions_destroy(&fa);
+    if (rc != 0) pid_ = -1;
+    return rc == 0;
+  }
+  void Signal(int sig) const {
+    if (pid_ > 0) ::kill(pid_, sig);
+  }
+  CliResult Wait() {
+    CliResult r;
+    int status = 0;
+    if (pid_ > 0 && ::waitpid(pid_, &status, 0) == pid_) {
+      r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    pid_ = -1;
+    r.out = ReadWholeFile(out_dir_.File("out"));
+    r.err = ReadWholeFile(out_dir_.File("err"));
+    return r;
+  }
+  CliResult Run() {
+    if (!Start()) return {};
+    return Wait();
+  }
+
+ private:
+  std::vector<std::string> args_;
+  std::string cwd_;
+  std::vector<std::string> env_;
+  TempDir out_dir_;
+  pid_t pid_ = -1;
+};
 #endif
 
 inline std::string SharedDataDir() {

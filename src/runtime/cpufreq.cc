@@ -505,13 +505,28 @@ struct SignalPolicy {
   SignalFile setspeed, min, max, governor;  // fd -1: not restored by the handler
 };
 
+// The signals whose default action ends the process and that a program can catch: the two a
+// user sends (SIGINT, SIGTERM), a closed terminal (SIGHUP) or Ctrl-\ (SIGQUIT), and the fatal
+// ones (SIGABRT from std::terminate or an assert, SIGSEGV, SIGBUS, SIGFPE, SIGILL). SIGKILL and a
+// power loss cannot be caught: docs/runtime-platform.md says so.
+constexpr int kRestoreSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGABRT,
+                                   SIGSEGV, SIGBUS, SIGFPE, SIGILL};
+constexpr size_t kNumRestoreSignals = sizeof(kRestoreSignals) / sizeof(kRestoreSignals[0]);
+
 struct SignalPlan {
   std::vector<SignalPolicy> policies;
-  struct sigaction old_int {};
-  struct sigaction old_term {};
+  struct sigaction old_action[kNumRestoreSignals] = {};
+  // The handler runs on its own stack, so a stack overflow (SIGSEGV on a full stack) still
+  // restores the knobs, on the thread that installed the handlers; other threads' overflows
+  // cannot be caught (their stacks are full and they have no alternate stack).
+  stack_t old_alt_stack {};
+  bool alt_stack_set = false;
 };
 
 std::atomic<SignalPlan*> g_plan{nullptr};
+// Static, never freed: the thread that installed it may still have it registered when another
+// thread uninstalls the handlers.
+alignas(64) char g_alt_stack[64 * 1024];
 std::atomic<int> g_in_handler{0};
 std::mutex g_install_mu;        // install/uninstall only; never taken by the handler
 const void* g_owner = nullptr;  // guarded by g_install_mu
@@ -542,7 +557,8 @@ extern "C" void RestoreOnSignalHandler(int sig) {
   g_in_handler.fetch_sub(1);
   errno = saved_errno;
   // SA_RESETHAND restored the default action on entry; the raised signal is blocked until this
-  // handler returns and then terminates the process with the usual status.
+  // handler returns and then terminates the process with the usual status. (A fault signal
+  // would also come back by itself when the faulting instruction runs again.)
   ::raise(sig);
 }
 
@@ -581,7 +597,7 @@ Status SysfsCpufreq::InstallRestoreOnSignal() {
   if (g_owner == this) return Status::Ok();
   if (g_owner != nullptr) {
     return InvalidArgumentError(
-        "InstallRestoreOnSignal: another SysfsCpufreq already owns the SIGINT/SIGTERM handlers; "
+        "InstallRestoreOnSignal: another SysfsCpufreq already owns the restore-on-signal handlers; "
         "one object at a time may install them");
   }
   auto plan = std::make_unique<SignalPlan>();
@@ -606,25 +622,27 @@ Status SysfsCpufreq::InstallRestoreOnSignal() {
     }
   }
 
+  stack_t ss {};
+  ss.ss_sp = g_alt_stack;
+  ss.ss_size = sizeof(g_alt_stack);
+  plan->alt_stack_set = ::sigaltstack(&ss, &plan->old_alt_stack) == 0;
+
   struct sigaction sa {};
   sa.sa_handler = RestoreOnSignalHandler;
   sigemptyset(&sa.sa_mask);
-  sigaddset(&sa.sa_mask, SIGINT);
-  sigaddset(&sa.sa_mask, SIGTERM);
-  sa.sa_flags = SA_RESETHAND;
+  for (int sig : kRestoreSignals) sigaddset(&sa.sa_mask, sig);
+  sa.sa_flags = SA_RESETHAND | SA_ONSTACK;
   g_plan.store(plan.get());
-  if (::sigaction(SIGINT, &sa, &plan->old_int) != 0) {
-    const int err = errno;
-    g_plan.store(nullptr);
-    CloseSignalFiles(*plan);
-    return ErrnoStatus(err, "InstallRestoreOnSignal: sigaction(SIGINT)");
-  }
-  if (::sigaction(SIGTERM, &sa, &plan->old_term) != 0) {
-    const int err = errno;
-    ::sigaction(SIGINT, &plan->old_int, nullptr);
-    g_plan.store(nullptr);
-    CloseSignalFiles(*plan);
-    return ErrnoStatus(err, "InstallRestoreOnSignal: sigaction(SIGTERM)");
+  for (size_t i = 0; i < kNumRestoreSignals; ++i) {
+    if (::sigaction(kRestoreSignals[i], &sa, &plan->old_action[i]) != 0) {
+      const int err = errno;
+      for (size_t k = 0; k < i; ++k) ::sigaction(kRestoreSignals[k], &plan->old_action[k], nullptr);
+      g_plan.store(nullptr);
+      if (plan->alt_stack_set) ::sigaltstack(&plan->old_alt_stack, nullptr);
+      CloseSignalFiles(*plan);
+      return ErrnoStatus(err, "InstallRestoreOnSignal: sigaction(" +
+                                  std::string(strsignal(kRestoreSignals[i])) + ")");
+    }
   }
   plan.release();  // owned through g_plan until UninstallRestoreOnSignal
   g_owner = this;
@@ -636,12 +654,21 @@ void SysfsCpufreq::UninstallRestoreOnSignal() {
   std::lock_guard<std::mutex> lock(g_install_mu);
   if (!owns_signal_handlers_ || g_owner != this) return;
   SignalPlan* plan = g_plan.load();
-  ::sigaction(SIGINT, &plan->old_int, nullptr);
-  ::sigaction(SIGTERM, &plan->old_term, nullptr);
+  for (size_t i = 0; i < kNumRestoreSignals; ++i) {
+    ::sigaction(kRestoreSignals[i], &plan->old_action[i], nullptr);
+  }
   g_plan.store(nullptr);
   // A handler that loaded the plan before it was unpublished may still be writing with its fds.
   while (g_in_handler.load() != 0) sched_yield();
   CloseSignalFiles(*plan);
+  if (plan->alt_stack_set) {
+    // Only on the thread that installed it, and only when the handler is not running on it.
+    stack_t current {};
+    if (::sigaltstack(nullptr, &current) == 0 && current.ss_sp == g_alt_stack &&
+        !(current.ss_flags & SS_ONSTACK)) {
+      ::sigaltstack(&plan->old_alt_stack, nullptr);
+    }
+  }
   delete plan;
   g_owner = nullptr;
   owns_signal_handlers_ = false;

@@ -19,6 +19,8 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -615,6 +617,61 @@ TEST(CpufreqSignal, SigintInChildRestoresClampedLimitsOfEveryPolicy) {
     EXPECT_EQ(ReadTrimmed(dir / "scaling_min_freq"), "800000");
     EXPECT_EQ(ReadTrimmed(dir / "scaling_max_freq"), "3500000");
     EXPECT_EQ(ReadTrimmed(dir / "scaling_governor"), "powersave");
+  }
+}
+
+// A child that changes the knob and then dies of a fault, not of a signal sent from outside.
+enum class ChildDeath { kAbort, kNullWrite, kStackOverflow };
+
+volatile int g_recursion_limit = 1 << 30;  // volatile: the compiler cannot see it never ends
+
+[[gnu::noinline]] int Recurse(int depth) {
+  if (depth >= g_recursion_limit) return 0;
+  volatile char frame[1024];
+  frame[0] = static_cast<char>(depth);
+  // Used after the call, so the recursion cannot become a loop.
+  return Recurse(depth + 1) + frame[0] + frame[depth % 1024];
+}
+
+int RunChildAndDie(const std::string& root, int freq_khz, ChildDeath death) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    CpufreqOptions o;
+    o.sysfs_root = root;
+    auto knob = SysfsCpufreq::Open(o);
+    if (!knob.ok()) _exit(10);
+    if (!InstallRestoreOnSignal(knob->get()).ok()) _exit(11);
+    if (!(*knob)->SetKhz(freq_khz).ok()) _exit(12);
+    switch (death) {
+      case ChildDeath::kAbort: std::abort();
+      case ChildDeath::kNullWrite: {
+        volatile int* volatile p = nullptr;
+        *p = 1;
+        break;
+      }
+      case ChildDeath::kStackOverflow: _exit(Recurse(0) == 0 ? 14 : 15);
+    }
+    _exit(16);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return status;
+}
+
+TEST(CpufreqSignal, FatalSignalsInChildRestoreTheKnob) {
+  const std::pair<ChildDeath, int> cases[] = {{ChildDeath::kAbort, SIGABRT},
+                                              {ChildDeath::kNullWrite, SIGSEGV},
+                                              {ChildDeath::kStackOverflow, SIGSEGV}};
+  for (const auto& [death, sig] : cases) {
+    SCOPED_TRACE(strsignal(sig));
+    TempDir t;
+    const fs::path dir = MakePolicy(t.path(), 0, FakePolicy{}, {0});
+    const int status = RunChildAndDie(t.path().string(), 1200000, death);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "child exited with " << WEXITSTATUS(status);
+    EXPECT_EQ(WTERMSIG(status), sig);
+    EXPECT_EQ(ReadTrimmed(dir / "scaling_governor"), "ondemand");
+    EXPECT_EQ(ReadTrimmed(dir / "scaling_min_freq"), "800000");
+    EXPECT_EQ(ReadTrimmed(dir / "scaling_max_freq"), "2400000");
   }
 }
 

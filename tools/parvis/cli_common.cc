@@ -33,21 +33,24 @@ void AddRepeatOption(CLI::App* cmd, int& repeat, const std::string& what) {
 }
 
 Status CheckRepeat(int repeat) {
-  if (repeat < 1) {
-    return InvalidArgumentError("--repeat must be >= 1, got " + std::to_string(repeat));
+  if (repeat < 1 || repeat > kMaxRepeat) {
+    return InvalidArgumentError("--repeat must be in [1, " + std::to_string(kMaxRepeat) +
+                                "], got " + std::to_string(repeat));
   }
   return Status::Ok();
 }
 
 Result<std::vector<double>> TimedRuns(int repeat, const std::function<Status(bool timed)>& run) {
+  // Checked here too, not only by the option: a count that does not hold would time nothing.
+  PARVIS_RETURN_IF_ERROR(CheckRepeat(repeat));
+  if (repeat > 1) PARVIS_RETURN_IF_ERROR(run(false));  // warm-up: not timed
   std::vector<double> ms;
-  ms.reserve(repeat > 0 ? repeat : 0);
-  const int warmup = repeat > 1 ? 1 : 0;
-  for (int i = 0; i < warmup + repeat; ++i) {
+  ms.reserve(static_cast<size_t>(repeat));
+  for (int i = 0; i < repeat; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    PARVIS_RETURN_IF_ERROR(run(i >= warmup));
+    PARVIS_RETURN_IF_ERROR(run(true));
     const auto t1 = std::chrono::steady_clock::now();
-    if (i >= warmup) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
   }
   return ms;
 }

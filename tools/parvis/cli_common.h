@@ -37,14 +37,17 @@ Result<std::unique_ptr<Executor>> MakeExecutor(int threads);
 // Prints JSON (2-space indent) to stdout.
 void PrintJson(const Json& j);
 
-// --repeat R of the commands that time their kernel: R >= 1, InvalidArgument naming it otherwise.
+// --repeat R of the commands that time their kernel: 1 <= R <= kMaxRepeat, InvalidArgument
+// naming it otherwise. The cap keeps the timings' storage and the run count far from overflow
+// (a million runs of the fastest kernel already take minutes).
+inline constexpr int kMaxRepeat = 1000000;
 Status CheckRepeat(int repeat);
 // Adds that --repeat option (default 1); `what` names one timed run ("frames", "estimates").
 void AddRepeatOption(CLI::App* cmd, int& repeat, const std::string& what);
 
 // Calls run(false) once when repeat > 1 (an untimed warm-up: it sizes the workspaces and faults
-// their pages in), then run(true) `repeat` times; returns the wall-clock ms of the timed calls,
-// or the first error.
+// their pages in), then run(true) `repeat` times; returns the wall-clock ms of the timed calls
+// (exactly `repeat` of them), or the first error; CheckRepeat's error for a bad count.
 Result<std::vector<double>> TimedRuns(int repeat, const std::function<Status(bool timed)>& run);
 
 // Median of the values (mean of the two middle ones for an even count); 0 when empty.

@@ -32,35 +32,64 @@ std::string Num(double v, int digits = 4) {
 
 Json OptJson(const std::optional<double>& v) { return v ? Json(*v) : Json(); }
 
-// SIGINT ends the stream after the current frame (the trace, plot and summary are still
-// written). The handler then puts the previous disposition back, so a second Ctrl-C acts as
-// before: the cpufreq knob's restore-and-exit handler where one is installed, else the default.
-volatile std::sig_atomic_t g_stop = 0;
+// SIGINT and SIGTERM end the stream after the current frame (a wait for the next slot ends at
+// once); the trace, outputs, plot and summary are still written, and a run ended by SIGTERM
+// then exits with 143 (128 + 15), as if the signal had killed it. The handler then puts the
+// previous dispositions back, so a second signal acts as before: the cpufreq knob's
+// restore-and-exit handler where one is installed, else the default.
+volatile std::sig_atomic_t g_stop = 0;  // 0, or the signal that stopped the stream
 struct sigaction g_previous_sigint;
+struct sigaction g_previous_sigterm;
 
-extern "C" void OnSigint(int) {
-  g_stop = 1;
+extern "C" void OnStopSignal(int sig) {
+  g_stop = sig;
   sigaction(SIGINT, &g_previous_sigint, nullptr);  // async-signal-safe
+  sigaction(SIGTERM, &g_previous_sigterm, nullptr);
 }
 
-class StopOnSigint {
+class StopOnSignals {
  public:
-  StopOnSigint() {
+  StopOnSignals() {
     g_stop = 0;
     struct sigaction sa {};
-    sa.sa_handler = OnSigint;
+    sa.sa_handler = OnStopSignal;
     sigemptyset(&sa.sa_mask);
-    installed_ = sigaction(SIGINT, &sa, &g_previous_sigint) == 0;
+    sigaddset(&sa.sa_mask, SIGINT);
+    sigaddset(&sa.sa_mask, SIGTERM);
+    installed_int_ = sigaction(SIGINT, &sa, &g_previous_sigint) == 0;
+    installed_term_ = sigaction(SIGTERM, &sa, &g_previous_sigterm) == 0;
   }
-  ~StopOnSigint() {
-    if (installed_) sigaction(SIGINT, &g_previous_sigint, nullptr);
+  ~StopOnSignals() {
+    // Only while ours is still there: after a signal the handler has put the previous back.
+    if (installed_int_ && g_stop == 0) sigaction(SIGINT, &g_previous_sigint, nullptr);
+    if (installed_term_ && g_stop == 0) sigaction(SIGTERM, &g_previous_sigterm, nullptr);
   }
-  StopOnSigint(const StopOnSigint&) = delete;
-  StopOnSigint& operator=(const StopOnSigint&) = delete;
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
 
  private:
-  bool installed_ = false;
+  bool installed_int_ = false;
+  bool installed_term_ = false;
 };
+
+// The first existing folder at or above `path` must be a folder: "--out file.txt/sub" is bad
+// input (exit 2) like "--trace file.txt/x", not a failure to create.
+Status CheckOutputFolder(const std::string& option, const std::string& path) {
+  std::error_code ec;
+  for (fs::path p = fs::path(path); !p.empty(); p = p.parent_path()) {
+    const fs::file_status st = fs::status(p, ec);
+    if (st.type() == fs::file_type::not_found) {
+      if (p == p.parent_path()) break;
+      continue;
+    }
+    if (!fs::is_directory(st)) {
+      return InvalidArgumentError(option + " " + path + ": " + p.string() +
+                                  " exists and is not a folder");
+    }
+    break;
+  }
+  return Status::Ok();
+}
 
 // An output file must go into an existing folder and not be a folder itself.
 Status CheckOutputFile(const std::string& option, const std::string& path) {
@@ -72,6 +101,7 @@ Status CheckOutputFile(const std::string& option, const std::string& path) {
   fs::path dir = fs::path(path).parent_path();
   if (dir.empty()) dir = ".";
   if (!fs::is_directory(dir, ec)) {
+    PARVIS_RETURN_IF_ERROR(CheckOutputFolder(option, dir.string()));
     return NotFoundError(option + " " + path + ": folder " + dir.string() + " does not exist");
   }
   return Status::Ok();
@@ -92,8 +122,8 @@ Status CheckArgs(const RunArgs& a) {
     return InvalidArgumentError("give the target once: --target-fps F (optionally with "
                                 "--target-from-depth) or --target-schedule FILE");
   }
-  if (a.target_fps && !(std::isfinite(*a.target_fps) && *a.target_fps > 0)) {
-    return InvalidArgumentError("--target-fps must be finite and > 0, got " +
+  if (a.target_fps && !InTargetFpsRange(*a.target_fps)) {
+    return InvalidArgumentError("--target-fps must be in " + TargetFpsRangeText() + ", got " +
                                 Num(*a.target_fps, 6));
   }
   if (!a.target_from_depth && (a.depth_min_fps || a.depth_ref_disp || a.depth_percentile)) {
@@ -115,12 +145,7 @@ Status CheckArgs(const RunArgs& a) {
       return InvalidArgumentError(option + " " + path + ": the same file is given twice");
     }
   }
-  if (!a.out_dir.empty()) {
-    std::error_code ec;
-    if (fs::exists(a.out_dir, ec) && !fs::is_directory(a.out_dir, ec)) {
-      return InvalidArgumentError("--out " + a.out_dir + ": exists and is not a folder");
-    }
-  }
+  if (!a.out_dir.empty()) PARVIS_RETURN_IF_ERROR(CheckOutputFolder("--out", a.out_dir));
   return Status::Ok();
 }
 
@@ -271,11 +296,15 @@ int RunMain(const RunArgs& a, Json* summary_out) {
   PipelineWorkload workload(**pipeline, **executor, machine.knob.get(), machine.sensor.get());
   FrameReader reader(*input, {.loop = a.loop, .max_frames = a.frames.value_or(0)});
   Result<RunReport> report = [&] {
-    StopOnSigint sigint;
+    StopOnSignals stop;
     return RunStream(workload, reader, rc);
   }();
   if (!report.ok()) return Fail(report.status());
   const RunReport& r = *report;
+  // Nothing ran (the first frame could not be read or processed): the error alone, no summary
+  // of zero frames.
+  if (r.frames.empty() && !r.error.ok()) return Fail(r.error);
+  const int exit_ok = g_stop == SIGTERM ? 128 + SIGTERM : kExitOk;
 
   // Outputs: the last frame's results, then the plot. A stream that ended at a bad frame still
   // writes them for the frames it processed.
@@ -357,11 +386,10 @@ int RunMain(const RunArgs& a, Json* summary_out) {
         r.interrupted ? "; interrupted" : "", written.empty() ? "" : "; wrote", wrote.c_str());
   }
   if (!r.error.ok()) {
-    if (r.frames.empty()) return Fail(r.error);  // the first frame: nothing was processed
     return Fail(r.error.WithContext("after " + std::to_string(r.frames.size()) +
                                     " frames (kept in the trace)"));
   }
-  return kExitOk;
+  return exit_ok;
 }
 
 }  // namespace

@@ -1,6 +1,9 @@
 // parvis: command-line front end of the library. The only place that parses arguments or prints.
 #include <cstdio>
+#include <cstdlib>
+#include <exception>
 #include <iostream>
+#include <new>
 
 #include "commands.h"
 #include "parvis/core/executor.h"
@@ -30,6 +33,12 @@ void AddInfoCommand(CLI::App& app, std::vector<Command>& commands) {
 
 int main(int argc, char** argv) {
   using namespace parvis::cli;
+  // An exception escaping a worker thread cannot reach main's handler: say so, then abort, whose
+  // SIGABRT the cpufreq knob's restore handler catches (runtime/cpufreq.h).
+  std::set_terminate([] {
+    std::fputs("parvis: internal error: std::terminate (an exception escaped a worker thread or a noexcept function)\n", stderr);
+    std::abort();
+  });
   CLI::App app{"parvis: fast parallel embedded-vision kernels with a power-aware run-time manager"};
   app.require_subcommand(1);
   app.set_version_flag("--version", PARVIS_VERSION);
@@ -51,8 +60,22 @@ int main(int argc, char** argv) {
     app.exit(e);  // prints the message (and usage) to stderr
     return kExitBadInput;
   }
-  for (const Command& c : commands) {
-    if (c.app->parsed()) return c.run();
+  // Every exception ends here as exit 1 with a message, after the stack has unwound: the
+  // destructors that put the cpufreq knob back and remove half-written files have run. (An
+  // uncaught exception would call std::terminate without unwinding.)
+  try {
+    for (const Command& c : commands) {
+      if (c.app->parsed()) return c.run();
+    }
+  } catch (const std::bad_alloc&) {
+    std::cerr << "parvis: out of memory\n";
+    return kExitRuntime;
+  } catch (const std::exception& e) {
+    std::cerr << "parvis: internal error: " << e.what() << "\n";
+    return kExitRuntime;
+  } catch (...) {
+    std::cerr << "parvis: internal error: an unknown exception\n";
+    return kExitRuntime;
   }
   std::cerr << "parvis: no command given (see --help)\n";
   return kExitBadInput;

@@ -1,11 +1,16 @@
 #include "plot.h"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -17,13 +22,103 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
-  return out + "'";
+// gnuplot SCRIPT in folder DIR (its working folder), stdout and stderr into DIR/gnuplot.log,
+// started without a shell: no byte of a path reaches a command line. ENOENT from the spawn
+// means gnuplot is not installed.
+Status RunGnuplot(const std::string& png_path, const std::string& dir) {
+  posix_spawn_file_actions_t actions;
+  if (posix_spawn_file_actions_init(&actions) != 0) {
+    return InternalError(png_path + ": plot: posix_spawn_file_actions_init failed");
+  }
+  const std::string log = dir + "/gnuplot.log";
+  posix_spawn_file_actions_addchdir_np(&actions, dir.c_str());
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  char arg0[] = "gnuplot";
+  char arg1[] = "plot.gp";
+  char* argv[] = {arg0, arg1, nullptr};
+  pid_t pid = -1;
+  const int err = posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (err == ENOENT) {
+    return UnavailableError(png_path + ": cannot plot: gnuplot is not installed "
+                            "(scripts/install-deps.sh installs gnuplot-nox)");
+  }
+  if (err != 0) {
+    return IoError(png_path + ": cannot start gnuplot: " + std::strerror(err));
+  }
+  int wstatus = 0;
+  while (waitpid(pid, &wstatus, 0) < 0) {
+    if (errno != EINTR) return IoError(png_path + ": waiting for gnuplot failed");
+  }
+  if (WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) return Status::Ok();
+  std::ifstream in(log, std::ios::binary);
+  std::string text(4096, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<size_t>(in.gcount()));
+  if (WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 127) {
+    return UnavailableError(png_path + ": cannot plot: gnuplot could not be run: " + text);
+  }
+  return IoError(png_path + ": gnuplot failed: " + text);
 }
 
+// Removes the scratch folder on every return path.
+class ScratchDir {
+ public:
+  ~ScratchDir() {
+    if (path_.empty()) return;
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  Status Create(const std::string& png_path) {
+    std::error_code ec;
+    const fs::path tmp = fs::temp_directory_path(ec);
+    if (ec) {
+      return IoError(png_path + ": cannot plot: no usable temporary folder (TMPDIR): " +
+                     ec.message());
+    }
+    std::string templ = (tmp / "parvis_plot_XXXXXX").string();
+    if (::mkdtemp(templ.data()) == nullptr) {
+      return IoError(png_path + ": cannot plot: cannot create a folder in " + tmp.string() +
+                     ": " + std::strerror(errno));
+    }
+    path_ = templ;
+    return Status::Ok();
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
 }  // namespace
+
+std::string GnuplotString(const std::string& s) {
+  constexpr size_t kMaxBytes = 300;
+  std::string out = "'";
+  for (size_t i = 0; i < s.size() && i < kMaxBytes; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (c == '\'') {
+      out += "''";
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  if (s.size() > kMaxBytes) out += "...";
+  return out + "'";
+}
 
 Status WriteTimeSeriesPlot(const std::string& png_path, const std::string& title,
                            const std::vector<PlotSeries>& series) {
@@ -37,19 +132,14 @@ Status WriteTimeSeriesPlot(const std::string& png_path, const std::string& title
                                   "\" has columns of different lengths");
     }
   }
-  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
-    return UnavailableError(png_path + ": cannot plot: gnuplot is not installed "
-                            "(scripts/install-deps.sh installs gnuplot-nox)");
-  }
+  ScratchDir scratch;
+  PARVIS_RETURN_IF_ERROR(scratch.Create(png_path));
+  const fs::path dir = scratch.path();
   std::random_device rd;
-  const fs::path dir = fs::temp_directory_path() / (std::string("parvis_plot_").append(std::to_string(rd())));
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) return IoError(png_path + ": cannot create a temporary folder: " + ec.message());
   std::ostringstream script;
   script << "set terminal pngcairo size 1200,1000 font 'DejaVu Sans,10' noenhanced\n"
-         << "set output " << Quote((dir / "plot.png").string()) << "\n"
-         << "set multiplot layout 3,1 title " << Quote(title) << "\n"
+         << "set output 'plot.png'\n"
+         << "set multiplot layout 3,1 title " << GnuplotString(title) << "\n"
          << "set grid\nset key outside right\nset datafile missing 'nan'\n"
          // Headroom so a series at the top of its range (all cores) stays visible.
          << "set offsets graph 0, graph 0, graph 0.08, graph 0\n"
@@ -71,8 +161,10 @@ Status WriteTimeSeriesPlot(const std::string& png_path, const std::string& title
   std::vector<std::string> files;
   for (size_t i = 0; i < series.size(); ++i) {
     const PlotSeries& s = series[i];
-    const std::string file = (dir / (std::string("s").append(std::to_string(i)).append(".dat"))).string();
-    std::ofstream out(file);
+    // Data files are named by the script relative to gnuplot's working folder (the scratch
+    // folder), so no path from outside ever appears in the script.
+    const std::string file = std::string("s").append(std::to_string(i)).append(".dat");
+    std::ofstream out(dir / file);
     for (size_t k = 0; k < s.time_s.size(); ++k) {
       auto opt = [](const std::optional<double>& v) {
         return v && std::isfinite(*v) ? std::to_string(*v) : std::string("nan");
@@ -94,13 +186,13 @@ Status WriteTimeSeriesPlot(const std::string& png_path, const std::string& title
   };
   auto plot = [&](const std::string& ylabel, const std::vector<Term>& terms,
                   const std::string& empty_note) {
-    script << "set ylabel " << Quote(ylabel) << "\n";
+    script << "set ylabel " << GnuplotString(ylabel) << "\n";
     std::string list;
     for (const Term& t : terms) {
       if (t.has_data) list += (list.empty() ? "" : ", ") + t.text;
     }
     if (list.empty()) {
-      script << "set label 1 " << Quote(empty_note) << " at graph 0.5, graph 0.5 center\n"
+      script << "set label 1 " << GnuplotString(empty_note) << " at graph 0.5, graph 0.5 center\n"
              << "set yrange [0:1]\nplot 1/0 notitle\nunset label 1\nset yrange [0:*]\n";
     } else {
       script << "plot " << list << "\n";
@@ -118,65 +210,55 @@ Status WriteTimeSeriesPlot(const std::string& png_path, const std::string& title
   };
   std::vector<Term> fps_terms;
   if (!files.empty()) {
-    fps_terms.push_back({Quote(files[0]) + " using 1:2 with steps lw 2 lc 'black' title 'target'",
+    fps_terms.push_back({GnuplotString(files[0]) + " using 1:2 with steps lw 2 lc 'black' title 'target'",
                          any(series[0].target_fps)});
   }
   for (size_t i = 0; i < files.size(); ++i) {
-    fps_terms.push_back({Quote(files[i]) + " using 1:3 with lines title " +
-                             Quote(series[i].name + " fps"),
+    fps_terms.push_back({GnuplotString(files[i]) + " using 1:3 with lines title " +
+                             GnuplotString(series[i].name + " fps"),
                          any(series[i].fps)});
   }
   plot("frames per second", fps_terms, "no frames");
   std::vector<Term> knob_terms;
   for (size_t i = 0; i < files.size(); ++i) {
-    knob_terms.push_back({Quote(files[i]) + " using 1:4 with steps title " +
-                              Quote(series[i].name + " cores"),
+    knob_terms.push_back({GnuplotString(files[i]) + " using 1:4 with steps title " +
+                              GnuplotString(series[i].name + " cores"),
                           any(series[i].cores)});
-    knob_terms.push_back({Quote(files[i]) + " using 1:($5/100) with steps dt 2 title " +
-                              Quote(series[i].name + " MHz/100"),
+    knob_terms.push_back({GnuplotString(files[i]) + " using 1:($5/100) with steps dt 2 title " +
+                              GnuplotString(series[i].name + " MHz/100"),
                           any(series[i].freq_mhz)});
   }
   plot("cores, MHz / 100", knob_terms, "no frames");
   std::vector<Term> power_terms;
   for (size_t i = 0; i < files.size(); ++i) {
-    power_terms.push_back({Quote(files[i]) + " using 1:6 with lines title " +
-                               Quote(series[i].name + " W"),
+    power_terms.push_back({GnuplotString(files[i]) + " using 1:6 with lines title " +
+                               GnuplotString(series[i].name + " W"),
                            any(series[i].power_w)});
-    power_terms.push_back({Quote(files[i]) + " using 1:7 with lines dt 2 title " +
-                               Quote(series[i].name + " J/frame"),
+    power_terms.push_back({GnuplotString(files[i]) + " using 1:7 with lines dt 2 title " +
+                               GnuplotString(series[i].name + " J/frame"),
                            any(series[i].energy_j)});
   }
   script << "set xlabel 'time (s)'\n";
   plot("power (W), energy per frame (J)", power_terms,
        "no power sensor (RAPL or hwmon) on this machine: power and energy not measured");
   script << "unset multiplot\n";
-  const std::string script_path = (dir / "plot.gp").string();
   {
-    std::ofstream out(script_path);
+    std::ofstream out(dir / "plot.gp");
     out << script.str();
     if (!out) return IoError(png_path + ": cannot write the gnuplot script");
   }
-  const std::string cmd = "gnuplot " + Quote(script_path) + " > " +
-                          Quote((dir / "gnuplot.log").string()) + " 2>&1";
-  const int rc = std::system(cmd.c_str());
-  Status st = Status::Ok();
-  if (rc != 0) {
-    std::ifstream log(dir / "gnuplot.log");
-    std::stringstream ss;
-    ss << log.rdbuf();
-    st = IoError(png_path + ": gnuplot failed: " + ss.str());
-  } else {
-    // Same folder as the target, then rename: no half-written PNG under the final name.
-    const fs::path tmp = fs::path(png_path).concat(std::string(".tmp.").append(std::to_string(rd())));
-    fs::copy_file(dir / "plot.png", tmp, fs::copy_options::overwrite_existing, ec);
-    if (!ec) fs::rename(tmp, png_path, ec);
-    if (ec) {
-      fs::remove(tmp);
-      st = IoError(png_path + ": cannot write: " + ec.message());
-    }
+  PARVIS_RETURN_IF_ERROR(RunGnuplot(png_path, dir.string()));
+  // Same folder as the target, then rename: no half-written PNG under the final name.
+  std::error_code ec;
+  const fs::path tmp = fs::path(png_path).concat(std::string(".tmp.").append(std::to_string(rd())));
+  fs::copy_file(dir / "plot.png", tmp, fs::copy_options::overwrite_existing, ec);
+  if (!ec) fs::rename(tmp, png_path, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    return IoError(png_path + ": cannot write: " + ec.message());
   }
-  fs::remove_all(dir, ec);
-  return st;
+  return Status::Ok();
 }
 
 }  // namespace parvis::cli

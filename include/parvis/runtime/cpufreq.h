@@ -6,7 +6,7 @@
 // with the `userspace` governor (scaling_setspeed) or, where that governor is not offered (e.g.
 // intel_pstate / amd-pstate in active mode), by clamping scaling_min_freq = scaling_max_freq.
 // Every write is read back; everything it changed is put back by Restore(), by the destructor,
-// and (after InstallRestoreOnSignal) when the process gets SIGINT or SIGTERM.
+// and (after InstallRestoreOnSignal) when the process gets SIGINT, SIGTERM or a fatal signal.
 // The full contract, the write order and the failure messages: docs/runtime-platform.md.
 //
 //   auto knob = parvis::rtm::SysfsCpufreq::Open({});    // all cpus, real /sys
@@ -122,15 +122,18 @@ class PARVIS_API SysfsCpufreq final : public FrequencyKnob {
   // error, and keeps the failed items for a later call.
   Status Restore() override;
 
-  // Installs SIGINT and SIGTERM handlers that put back the original values of every policy this
-  // object has changed by the time the signal arrives, using only async-signal-safe calls on
-  // files opened and strings formatted here, then let the signal terminate the process with its
-  // default action. One object at a time may own the handlers (InvalidArgument otherwise);
+  // Installs handlers for SIGINT, SIGTERM, SIGHUP, SIGQUIT and the fatal signals (SIGABRT, as
+  // from std::terminate, SIGSEGV, SIGBUS, SIGFPE, SIGILL) that put back the original values of
+  // every policy this object has changed by the time the signal arrives, using only
+  // async-signal-safe calls on files opened and strings formatted here, then let the signal
+  // terminate the process with its default action. The handler runs on an alternate signal
+  // stack on the installing thread, so a stack overflow there is covered; an overflow on another
+  // thread, SIGKILL and a power loss cannot be (docs/runtime-platform.md). One object at a time may own the handlers (InvalidArgument otherwise);
   // installing twice on the same object is Ok. The files are opened with open(2) on the real
   // paths under sysfs_root, whatever SysfsFs was injected. Errors: as opening the files for
   // writing (PermissionDenied without root, NotFound), IoError from sigaction.
   Status InstallRestoreOnSignal();
-  // Puts the previous SIGINT/SIGTERM dispositions back and closes the files. No-op if this
+  // Puts the previous signal dispositions back and closes the files. No-op if this
   // object does not own the handlers. Called by the destructor.
   void UninstallRestoreOnSignal();
 

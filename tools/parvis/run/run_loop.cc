@@ -125,6 +125,14 @@ class TraceFile {
     }
     return Status::Ok();
   }
+  // A stream that failed before its first frame leaves no trace file: nothing to keep.
+  void Discard() {
+    if (file_ == nullptr) return;
+    std::fclose(file_);
+    file_ = nullptr;
+    std::error_code ec;
+    std::filesystem::remove(partial_, ec);
+  }
   Status Finish() {
     if (file_ == nullptr) return Status::Ok();
     const bool closed = std::fclose(file_) == 0;
@@ -151,13 +159,14 @@ Status CheckConfig(const RunConfig& c, const rtm::KnobSpace& space, bool has_sen
     return InvalidArgumentError("give the target once: --target-fps F (optionally with "
                                 "--target-from-depth) or --target-schedule FILE");
   }
-  if (c.target.fps && !(std::isfinite(*c.target.fps) && *c.target.fps > 0)) {
-    return InvalidArgumentError("--target-fps must be finite and > 0, got " + Num(*c.target.fps));
+  if (c.target.fps && !InTargetFpsRange(*c.target.fps)) {
+    return InvalidArgumentError("--target-fps must be in " + TargetFpsRangeText() + ", got " +
+                                Num(*c.target.fps));
   }
   for (const TargetPoint& p : c.target.schedule) {
-    if (!(std::isfinite(p.target_fps) && p.target_fps > 0)) {
-      return InvalidArgumentError("--target-schedule: every target must be finite and > 0, got " +
-                                  Num(p.target_fps));
+    if (!InTargetFpsRange(p.target_fps)) {
+      return InvalidArgumentError("--target-schedule: every target must be in " +
+                                  TargetFpsRangeText() + ", got " + Num(p.target_fps));
     }
   }
   if (c.target.depth) {
@@ -166,6 +175,10 @@ Status CheckConfig(const RunConfig& c, const rtm::KnobSpace& space, bool has_sen
                                   "nearest objects), not --target-schedule");
     }
     PARVIS_RETURN_IF_ERROR(CheckDepthTargetRule(*c.target.depth));
+    if (!InTargetFpsRange(c.target.depth->min_fps)) {
+      return InvalidArgumentError("--depth-min-fps must be in " + TargetFpsRangeText() +
+                                  ", got " + Num(c.target.depth->min_fps));
+    }
   }
   if (!std::isfinite(c.headroom_percent) || c.headroom_percent < 0 || c.headroom_percent > 100) {
     return InvalidArgumentError("--headroom must be in [0, 100] percent, got " +
@@ -253,6 +266,14 @@ void Summarise(RunReport& r, bool has_freq) {
 }
 
 }  // namespace
+
+bool InTargetFpsRange(double fps) { return fps >= kMinTargetFps && fps <= kMaxTargetFps; }
+
+std::string TargetFpsRangeText() {
+  std::ostringstream s;
+  s << '[' << kMinTargetFps << ", " << kMaxTargetFps << "] fps";
+  return s.str();
+}
 
 PipelineWorkload::PipelineWorkload(Pipeline& pipeline, Executor& executor,
                                    rtm::FrequencyKnob* knob, rtm::PowerSensor* sensor,
@@ -405,7 +426,7 @@ Result<RunReport> RunStream(PipelineWorkload& w, FrameReader& reader, const RunC
   auto first = reader.Next();
   if (!first.ok()) {
     report.error = first.status();
-    PARVIS_RETURN_IF_ERROR(trace.Finish());
+    trace.Discard();
     return report;
   }
   if (!*first) return InvalidArgumentError("the input holds no frames");
@@ -420,7 +441,7 @@ Result<RunReport> RunStream(PipelineWorkload& w, FrameReader& reader, const RunC
     auto warm = w.RunFrame({space.max_cores, space.freq_khz.empty() ? 0 : space.freq_khz.back()});
     if (!warm.ok()) {
       report.error = warm.status();
-      PARVIS_RETURN_IF_ERROR(trace.Finish());
+      trace.Discard();
       return report;
     }
   }
@@ -489,19 +510,34 @@ Result<RunReport> RunStream(PipelineWorkload& w, FrameReader& reader, const RunC
       rec.near_disp_px = near_disp;
     }
 
-    // The next frame is handed over (normally already decoded) before this slot ends; a late
-    // reader shows up as wait_ms of the next frame.
-    auto next = reader.Next();
-    const auto next_slot = std::max(deadline, end);
-    std::this_thread::sleep_until(next_slot);
     if (sensor != nullptr) {
+      // From the previous kernel's end (or the run's start) to this one's: the idle wait before
+      // this frame plus its kernel. Read now, not at the slot's end, so the row can be written
+      // the moment the frame is done and a process killed during the wait loses no frame.
       auto e = sensor->EnergyJ();
       if (!e.ok()) return e.status();
-      rec.energy_j = std::max(*e - *slot_energy0, 0.0);  // the whole slot, processing + wait
+      rec.energy_j = std::max(*e - *slot_energy0, 0.0);
       slot_energy0 = *e;
     }
     PARVIS_RETURN_IF_ERROR(trace.Write(TraceCsvLine(rec)));
     report.frames.push_back(rec);
+
+    // The next frame is handed over (normally already decoded) before this slot ends; a late
+    // reader shows up as wait_ms of the next frame.
+    auto next = reader.Next();
+    auto next_slot = std::max(deadline, end);
+    // The wait ends early when the stream is stopped (Ctrl-C, SIGTERM): at 0.1 fps a slot is
+    // 10 s, too long to make a user wait for nothing.
+    for (;;) {
+      const auto now = Clock::now();
+      if (now >= next_slot) break;
+      if (cfg.stop != nullptr && *cfg.stop != 0) {
+        next_slot = now;
+        break;
+      }
+      std::this_thread::sleep_for(
+          std::min<Clock::duration>(next_slot - now, std::chrono::milliseconds(10)));
+    }
 
     if (show) {
       recent_starts_s.push_back(time_s);

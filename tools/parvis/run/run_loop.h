@@ -65,6 +65,15 @@ const char* RunPolicyName(RunPolicy p);
 // "rtm", "dvfs-only", "performance", "powersave", "fixed"; InvalidArgument otherwise.
 Result<RunPolicy> ParseRunPolicy(const std::string& name);
 
+// Targets a run accepts. A slot is 1000 / fps ms and deadlines are slot starts plus that on a
+// nanosecond clock: below 1e-3 fps (a frame every 17 minutes) nobody runs a frame loop, and a
+// target like 1e-300 fps would overflow the deadline arithmetic; above 1e6 fps a slot is shorter
+// than the clock's reading.
+inline constexpr double kMinTargetFps = 1e-3;
+inline constexpr double kMaxTargetFps = 1e6;
+bool InTargetFpsRange(double fps);  // false for NaN
+std::string TargetFpsRangeText();   // "[0.001, 1e+06] fps"
+
 // Exactly one source of the target: fps (constant), schedule (time -> fps) or depth (content).
 struct TargetSpec {
   std::optional<double> fps;
@@ -83,7 +92,8 @@ struct RunConfig {
   int fixed_freq_khz = 0;   // kFixed with a frequency knob: one of its levels
   std::string trace_path;   // CSV, empty = none; written to <path>.partial, renamed at the end
   bool status_line = false;  // a live line on stderr (only where stderr is a terminal)
-  // Set asynchronously (SIGINT) to end the stream after the current frame; may be null.
+  // Set asynchronously (SIGINT, SIGTERM) to end the stream after the current frame; a wait
+  // for the next slot ends at once. May be null.
   const volatile std::sig_atomic_t* stop = nullptr;
 };
 
@@ -130,7 +140,8 @@ struct RunReport {
 // (Pipeline::Prepare) and runs once untimed, untraced, on all workers (workspace allocation,
 // page faults) before the clock starts. A frame that fails to read or process ends the stream:
 // RunReport::error says why and names the file; the trace file then holds every frame before
-// it. Errors of the run itself (the trace cannot be written, the manager failed) are returned.
+// it (a stream that fails at its first frame leaves no trace file). Errors of the run itself
+// (the trace cannot be written, the manager failed) are returned.
 Result<RunReport> RunStream(PipelineWorkload& workload, FrameReader& reader,
                             const RunConfig& config);
 

@@ -162,7 +162,11 @@ TEST(RunStream, RefusesBadConfigs) {
   RunConfig c;
   expect_bad(c, "give the target once");
   c.target.fps = 0;
-  expect_bad(c, "--target-fps must be finite and > 0");
+  expect_bad(c, "--target-fps must be in [0.001, 1e+06] fps");
+  c.target.fps = 1e-300;  // would overflow the deadline arithmetic
+  expect_bad(c, "--target-fps must be in [0.001, 1e+06] fps, got 1e-300");
+  c.target.fps = std::nan("");
+  expect_bad(c, "--target-fps must be in");
   c.target.fps = 10;
   c.target.schedule = {{0, 5}};
   expect_bad(c, "give the target once");
