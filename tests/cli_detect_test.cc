@@ -113,7 +113,7 @@ TEST(CliDetect, BadInputsExitTwoWithoutOutput) {
       {"detect " + dir.File("ok.png") + " --upscale 0.5", "--upscale must be in [1, 8]"},
       {"detect " + dir.File("ok.png") + " --box face", "--box must be person or window"},
       {"detect " + dir.File("ok.png") + " --schedule x", "--schedule must be bfdh or scale"},
-      {"detect " + dir.File("ok.png") + " --repeat 0", "--repeat must be >= 1"},
+      {"detect " + dir.File("ok.png") + " --repeat 0", "--repeat must be in [1, 1000000]"},
       {"detect " + dir.File("ok.png") + " --threads -1", "--threads must be >= 0"},
       {"detect " + dir.File("malformed.txt"), "malformed.txt"},
       {"eval detect " + dir.File("nodir"), "not a directory"},

@@ -89,7 +89,7 @@ TEST(CliHarris, BadInputsExitTwoWithAMessage) {
       {"harris " + good + " --threshold -1", "--threshold must be finite and >= 0"},
       {"harris " + good + " --rel-threshold 2", "--rel-threshold must be in [0, 1]"},
       {"harris " + good + " --max-corners -5", "--max-corners must be >= 0, got -5"},
-      {"harris " + good + " --repeat 0", "--repeat must be >= 1, got 0"},
+      {"harris " + good + " --repeat 0", "--repeat must be in [1, 1000000], got 0"},
       {"harris " + good + " --window x", "--window"},
       {"eval harris " + dir.File("nodir"), "not a directory"},
       {"eval harris " + dir.path().string(), "no img1.png"},

@@ -348,7 +348,7 @@ TEST(CliStereoErrors, MaxDispOutOfRange) {
 
 TEST(CliStereoErrors, BadNumbers) {
   ExpectBadInput(kTsukubaPair + " --max-disp 16 --threads -1", {"--threads", "got -1"});
-  ExpectBadInput(kTsukubaPair + " --max-disp 16 --repeat 0", {"--repeat", ">= 1", "got 0"});
+  ExpectBadInput(kTsukubaPair + " --max-disp 16 --repeat 0", {"--repeat", "[1, 1000000]", "got 0"});
   ExpectBadInput(kTsukubaPair + " --max-disp 16 --repeat -2", {"--repeat", "got -2"});
   ExpectBadInput(kTsukubaPair + " --max-disp 16 -o x.png --disp-scale 0",
                  {"--disp-scale", "> 0", "got 0"});

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <system_error>
 #include <utility>
@@ -12,6 +13,8 @@
 #include "parvis/core/image_io.h"
 
 namespace parvis::cli {
+
+namespace fs = std::filesystem;
 
 CLI::Validator UnsignedInteger() {
   return CLI::Validator(
@@ -53,6 +56,49 @@ Result<std::vector<double>> TimedRuns(int repeat, const std::function<Status(boo
     ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
   }
   return ms;
+}
+
+namespace {
+
+// The first existing path at or above `path` when it is not a folder ("a.txt" for
+// "a.txt/sub/x"); empty when it is a folder or nothing exists.
+fs::path FirstExistingNonFolder(const fs::path& path) {
+  std::error_code ec;
+  for (fs::path p = path; !p.empty(); p = p.parent_path()) {
+    const fs::file_status st = fs::status(p, ec);
+    if (st.type() != fs::file_type::not_found) return fs::is_directory(st) ? fs::path() : p;
+    if (p == p.parent_path()) break;
+  }
+  return {};
+}
+
+}  // namespace
+
+Status CheckOutputFolder(const std::string& option, const std::string& path) {
+  if (path.empty()) return InvalidArgumentError(option + ": the output folder is empty");
+  if (const fs::path bad = FirstExistingNonFolder(path); !bad.empty()) {
+    return InvalidArgumentError(option + " " + path + ": " + bad.string() +
+                                " exists and is not a folder");
+  }
+  return Status::Ok();
+}
+
+Status CheckOutputFile(const std::string& option, const std::string& path) {
+  if (path.empty()) return InvalidArgumentError(option + ": the output path is empty");
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    return InvalidArgumentError(option + " " + path + ": is a folder, expected a file name");
+  }
+  fs::path dir = fs::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  if (!fs::is_directory(dir, ec)) {
+    if (const fs::path bad = FirstExistingNonFolder(dir); !bad.empty()) {
+      return InvalidArgumentError(option + " " + path + ": " + bad.string() +
+                                  " exists and is not a folder");
+    }
+    return NotFoundError(option + " " + path + ": folder " + dir.string() + " does not exist");
+  }
+  return Status::Ok();
 }
 
 double Median(std::vector<double> v) {

@@ -50,6 +50,15 @@ void AddRepeatOption(CLI::App* cmd, int& repeat, const std::string& what);
 // (exactly `repeat` of them), or the first error; CheckRepeat's error for a bad count.
 Result<std::vector<double>> TimedRuns(int repeat, const std::function<Status(bool timed)>& run);
 
+// An output file named by `option` (--trace, --plot, -o, ...) must go into an existing folder and
+// not be a folder itself; checked before any work so that a typo costs nothing and leaves no
+// file behind. InvalidArgument for an empty path, a folder, or a path under a regular file
+// ("a.txt/x.png"); NotFound for a missing folder. Both are bad input (exit 2).
+Status CheckOutputFile(const std::string& option, const std::string& path);
+// An output folder (--out): the first existing folder at or above it must be a folder
+// (InvalidArgument otherwise); missing levels are created later by the command.
+Status CheckOutputFolder(const std::string& option, const std::string& path);
+
 // Median of the values (mean of the two middle ones for an even count); 0 when empty.
 double Median(std::vector<double> values);
 

@@ -168,6 +168,9 @@ int RunDetect(const DetectArgs& a) {
   auto opt = MakeOptions(a.d);
   if (!opt.ok()) return Fail(opt.status());
   if (Status st = CheckRepeat(a.repeat); !st.ok()) return Fail(st);
+  if (!a.overlay.empty()) {
+    if (Status st = CheckOutputFile("-o", a.overlay); !st.ok()) return Fail(st);
+  }
   auto ex = MakeExecutor(a.d.threads);
   if (!ex.ok()) return Fail(ex.status());
   auto model = GetModel(a.d);

@@ -123,6 +123,9 @@ int RunHarris(const HarrisArgs& a) {
   auto opt = MakeOptions(a.d, 0.01);
   if (!opt.ok()) return Fail(opt.status());
   if (Status st = CheckRepeat(a.repeat); !st.ok()) return Fail(st);
+  if (!a.overlay.empty()) {
+    if (Status st = CheckOutputFile("-o", a.overlay); !st.ok()) return Fail(st);
+  }
   auto ex = MakeExecutor(a.d.threads);
   if (!ex.ok()) return Fail(ex.status());
   auto img = ReadGreyImage(a.image);

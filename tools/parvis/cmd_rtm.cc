@@ -60,6 +60,11 @@ PlotSeries Series(const rtm::RunResult& r) {
 }
 
 int RunSimulate(const SimulateArgs& a) {
+  for (const auto& [option, path] :
+       {std::pair<const char*, const std::string&>{"--trace", a.trace_csv}, {"--plot", a.plot_png}}) {
+    if (path.empty()) continue;
+    if (Status st = CheckOutputFile(option, path); !st.ok()) return Fail(st);
+  }
   if (a.scenario != "paper-fig9") {
     return Fail(InvalidArgumentError("--scenario: unknown scenario \"" + a.scenario +
                                      "\" (known: paper-fig9)"));

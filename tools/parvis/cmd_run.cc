@@ -72,41 +72,6 @@ class StopOnSignals {
   bool installed_term_ = false;
 };
 
-// The first existing folder at or above `path` must be a folder: "--out file.txt/sub" is bad
-// input (exit 2) like "--trace file.txt/x", not a failure to create.
-Status CheckOutputFolder(const std::string& option, const std::string& path) {
-  std::error_code ec;
-  for (fs::path p = fs::path(path); !p.empty(); p = p.parent_path()) {
-    const fs::file_status st = fs::status(p, ec);
-    if (st.type() == fs::file_type::not_found) {
-      if (p == p.parent_path()) break;
-      continue;
-    }
-    if (!fs::is_directory(st)) {
-      return InvalidArgumentError(option + " " + path + ": " + p.string() +
-                                  " exists and is not a folder");
-    }
-    break;
-  }
-  return Status::Ok();
-}
-
-// An output file must go into an existing folder and not be a folder itself.
-Status CheckOutputFile(const std::string& option, const std::string& path) {
-  if (path.empty()) return InvalidArgumentError(option + ": the output path is empty");
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    return InvalidArgumentError(option + " " + path + ": is a folder, expected a file name");
-  }
-  fs::path dir = fs::path(path).parent_path();
-  if (dir.empty()) dir = ".";
-  if (!fs::is_directory(dir, ec)) {
-    PARVIS_RETURN_IF_ERROR(CheckOutputFolder(option, dir.string()));
-    return NotFoundError(option + " " + path + ": folder " + dir.string() + " does not exist");
-  }
-  return Status::Ok();
-}
-
 // Every check that needs neither the input nor the machine, in one block, before anything runs.
 Status CheckArgs(const RunArgs& a) {
   if (a.frames && *a.frames < 1) {

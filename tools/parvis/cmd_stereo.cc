@@ -134,22 +134,6 @@ Result<Image<float>> DepthFromDisparity(ImageView<const float> disparity, double
   return out;
 }
 
-// An output file must go into an existing directory and not name a directory itself; checked
-// before any work so that a typo costs nothing and leaves no file behind.
-Status CheckOutputPath(const std::string& option, const std::string& path) {
-  if (path.empty()) return InvalidArgumentError(option + ": the output path is empty");
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    return InvalidArgumentError(option + " " + path + ": is a directory, expected a file name");
-  }
-  fs::path dir = fs::path(path).parent_path();
-  if (dir.empty()) dir = ".";
-  if (!fs::is_directory(dir, ec)) {
-    return NotFoundError(option + " " + path + ": directory " + dir.string() + " does not exist");
-  }
-  return Status::Ok();
-}
-
 // Every check that needs no image, in one block, before anything is read or computed.
 Status CheckStereoArgs(const StereoArgs& a, const StereoOptions& o) {
   if (a.max_disp < 1 || a.max_disp > kMaxDisparities) {
@@ -205,7 +189,7 @@ Status CheckStereoArgs(const StereoArgs& a, const StereoOptions& o) {
                  {"--depth-pfm", o.depth_pfm, a.depth_pfm}};
   for (const auto& [name, option, path] : outputs) {
     if (option->count() == 0) continue;
-    PARVIS_RETURN_IF_ERROR(CheckOutputPath(name, path));
+    PARVIS_RETURN_IF_ERROR(CheckOutputFile(name, path));
     if (!seen.insert(path).second) {
       return InvalidArgumentError(std::string(name) + " " + path +
                                   ": the same file is given for two outputs");
