@@ -82,6 +82,7 @@ set_source_files_properties(src/features/harris.cc src/features/harris_ref.cc
 parvis_module(geometry
   SOURCES src/geometry/homography.cc src/geometry/homography_ref.cc
           src/geometry/homography_solver.cc src/geometry/registration.cc
+          src/geometry/matches_csv.cc
   DEPS parvis::core parvis::features
   PRIVATE_DEPS hwy::hwy Eigen3::Eigen)
 # The SIMD scoring and the reference scoring must round identically (no FMA contraction).
@@ -205,6 +206,7 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(features_tests SOURCES src/features/harris_test.cc DEPS parvis::features hwy::hwy)
   parvis_test(geometry_tests
     SOURCES src/geometry/homography_test.cc src/geometry/registration_test.cc
+            src/geometry/matches_csv_test.cc
     DEPS parvis::geometry hwy::hwy)
   parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/detection_eval_test.cc
     DEPS parvis::detect hwy::hwy)

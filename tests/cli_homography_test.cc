@@ -1,8 +1,11 @@
 // End-to-end tests of `parvis homography` and `parvis eval homography`: the JSON keys, the
 // estimate from a CSV of synthetic correspondences (identical for 1, 2 and 4 threads), two
-// images and -o, a small sequence folder for eval, `parvis run homography`, no consensus, and exit 2 with a clear
-// message (and no output file) for every kind of bad input. Each run takes milliseconds.
+// images and -o, a small sequence folder for eval, `parvis run homography`, no consensus (from
+// a CSV, and from unrelated images: H null, -o not written, exit 0), and exit 2 with a clear
+// message (and no output file) for every kind of bad input, a directory or FIFO as --matches
+// included. Each run takes milliseconds.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <filesystem>
@@ -113,7 +116,81 @@ TEST(CliHomography, NoConsensusSaysSo) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_FALSE(j["found"].get<bool>());
   EXPECT_EQ(j["inliers"], 0);
-  for (const auto& v : j["H"]) EXPECT_EQ(v.get<double>(), 0.0);
+  EXPECT_TRUE(j["H"].is_null()) << j["H"];
+}
+
+// Two independent random-blob textures (the seeds of WritePair differ).
+void WriteUnrelated(const TempDir& dir, const std::string& a, const std::string& b) {
+  const int w = 320, h = 240;
+  for (const auto& [name, seed] : {std::pair<std::string, uint32_t>{a, 3}, {b, 103}}) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> ux(0, w), uy(0, h), ua(-1, 1), ur(2, 9);
+    std::vector<double> f(static_cast<size_t>(w) * h, 0);
+    for (int k = 0; k < w * h / 60; ++k) {
+      const double bx = ux(rng), by = uy(rng), amp = ua(rng), rad = ur(rng);
+      for (int y = std::max(0, int(by - 3 * rad)); y < std::min(h, int(by + 3 * rad)); ++y)
+        for (int x = std::max(0, int(bx - 3 * rad)); x < std::min(w, int(bx + 3 * rad)); ++x)
+          f[size_t(y) * w + x] +=
+              amp * std::exp(-((x - bx) * (x - bx) + (y - by) * (y - by)) / (2 * rad * rad));
+    }
+    Image<uint8_t> img = std::move(*Image<uint8_t>::Create(w, h));
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        img(x, y) = uint8_t(std::clamp(128 + 60 * f[size_t(y) * w + x], 0.0, 255.0));
+    ASSERT_TRUE(WritePng(dir.File(name), img.cview()).ok());
+  }
+}
+
+TEST(CliHomography, UnrelatedImagesGiveNoHomographyAndNoWarp) {
+  TempDir dir;
+  WriteUnrelated(dir, "a.png", "b.png");
+  const std::string out = dir.File("warped.png");
+  const auto r = RunParvis("homography " + dir.File("a.png") + " " + dir.File("b.png") +
+                           " --json --threads 2 -o " + out);
+  // Valid input without an answer is not an error.
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j["found"].get<bool>()) << r.out;
+  EXPECT_TRUE(j["H"].is_null()) << j["H"];
+  EXPECT_EQ(j["inliers"], 0);
+  EXPECT_GT(j["correspondences"].get<int>(), 50);
+  // P-RANSAC had a model (9 inliers when this was written); the verification refused it.
+  EXPECT_GE(j["model_inliers"].get<int>(), 8) << r.out;
+  EXPECT_EQ(j["rejected"], "inlier_count") << r.out;
+  EXPECT_TRUE(Contains(j["rejected_reason"].get<std::string>(), "Brown & Lowe")) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_TRUE(Contains(r.err, "-o " + out + " not written")) << r.err;
+  // Text output says why.
+  const auto t = RunParvis("homography " + dir.File("a.png") + " " + dir.File("b.png"));
+  ASSERT_EQ(t.rc, 0) << t.err;
+  EXPECT_TRUE(Contains(t.out, "no homography (inlier_count)")) << t.out;
+}
+
+TEST(CliHomography, MatchesCsvThatIsNoFileOrHasBadValues) {
+  TempDir dir;
+  // A directory.
+  std::filesystem::create_directories(dir.File("d.csv"));
+  auto r = RunParvis("homography --matches " + dir.File("d.csv"));
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "is a directory")) << r.err;
+  EXPECT_FALSE(Contains(r.err, "no such file")) << r.err;
+  // A FIFO with no writer: refused at once (it used to block forever).
+  const std::string fifo = dir.File("f.csv");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  r = RunParvis("homography --matches " + fifo);
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "is a FIFO")) << r.err;
+  // NaN: named as such, with the line and the value.
+  WriteText(dir.File("nan.csv"), "x1,y1,x2,y2\n1,2,3,4\n5,nan,7,8\n");
+  r = RunParvis("homography --matches " + dir.File("nan.csv"));
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_TRUE(Contains(r.err, "line 3: y1 is not a finite number: \"nan\"")) << r.err;
+  // A 5 MB bad value is cut short in the message.
+  WriteText(dir.File("big.csv"), "x1,y1,x2,y2\n1,2,3," + std::string(5 << 20, '9') + "x\n");
+  r = RunParvis("homography --matches " + dir.File("big.csv"));
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_TRUE(Contains(r.err, "line 2: y2 is not a number")) << r.err.substr(0, 300);
+  EXPECT_LT(r.err.size(), 400u) << r.err.substr(0, 400);
 }
 
 // A 240x180 random-blob texture and its warp by kH.
@@ -225,14 +302,16 @@ TEST(CliHomography, BadInputExitsTwoWithAClearMessageAndWritesNothing) {
   const std::string out = dir.File("w.png");
   const std::string a = dir.File("a.png"), b = dir.File("b.png");
   const std::pair<std::string, std::string> cases[] = {
-      {"homography --matches " + dir.File("missing.csv"), "no such file"},
+      {"homography --matches " + dir.File("missing.csv"), "missing.csv: not found"},
       {"homography --matches " + write("hdr.csv", "a,b,c,d\n1,2,3,4\n"), "header x1,y1,x2,y2"},
       {"homography --matches " + write("empty.csv", ""), "empty"},
       {"homography --matches " + write("three.csv", "x1,y1,x2,y2\n1,2,3,4\n5,6,7,8\n9,1,2,3\n"),
        "at least 4 correspondences"},
       {"homography --matches " + write("short.csv", "x1,y1,x2,y2\n1,2,3\n"), "line 2"},
-      {"homography --matches " + write("nan.csv", "x1,y1,x2,y2\n1,2,3,4\nnan,1,2,3\n"), "line 3"},
-      {"homography --matches " + write("inf.csv", "x1,y1,x2,y2\n1,2,3,4\n1e39,1,2,3\n5,6,7,8\n9,1,2,2\n"),
+      {"homography --matches " + write("nan.csv", "x1,y1,x2,y2\n1,2,3,4\nnan,1,2,3\n"),
+       "line 3: x1 is not a finite number"},
+      {"homography --matches " +
+           write("inf.csv", "x1,y1,x2,y2\n1,2,3,4\n1e39,1,2,3\n5,6,7,8\n9,1,2,2\n"),
        "finite"},
       {"homography --matches " +
            write("same.csv", "x1,y1,x2,y2\n1,1,3,4\n1,1,5,6\n1,1,7,8\n1,1,9,1\n1,1,2,7\n"),

@@ -318,6 +318,191 @@ Status MatchFeatures(const Features& f1, const Features& f2, const MatchOptions&
   return Status::Ok();
 }
 
+namespace {
+
+Status CheckVerificationOptions(const VerificationOptions& v, const std::string& fn) {
+  if (!(v.alpha >= 0 && std::isfinite(v.alpha))) {
+    return InvalidArgumentError(fn + "verification.alpha must be finite and >= 0, got " +
+                                Num(v.alpha));
+  }
+  if (!(v.beta >= 0 && v.beta <= 1)) {
+    return InvalidArgumentError(fn + "verification.beta must be in [0, 1], got " + Num(v.beta));
+  }
+  return Status::Ok();
+}
+
+struct Point2 {
+  double x, y;
+};
+
+double Cross(const Point2& o, const Point2& a, const Point2& b) {
+  return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+}
+
+// The width of a point set: the smallest distance between two parallel lines enclosing it (0
+// for fewer than 3 non-collinear points). Convex hull (Andrew's monotone chain), then, since
+// the narrowest strip of a convex polygon has one side along an edge, the least over the edges
+// of the farthest vertex from the edge's line (O(h^2), h hull vertices: tens).
+double Width(std::vector<Point2> p) {
+  std::sort(p.begin(), p.end(), [](const Point2& a, const Point2& b) {
+    return a.x < b.x || (a.x == b.x && a.y < b.y);
+  });
+  p.erase(std::unique(p.begin(), p.end(),
+                      [](const Point2& a, const Point2& b) { return a.x == b.x && a.y == b.y; }),
+          p.end());
+  if (p.size() < 3) return 0;
+  std::vector<Point2> hull(2 * p.size());
+  size_t k = 0;
+  for (size_t i = 0; i < p.size(); ++i) {  // lower hull
+    while (k >= 2 && Cross(hull[k - 2], hull[k - 1], p[i]) <= 0) --k;
+    hull[k++] = p[i];
+  }
+  for (size_t i = p.size() - 1, t = k + 1; i-- > 0;) {  // upper hull
+    while (k >= t && Cross(hull[k - 2], hull[k - 1], p[i]) <= 0) --k;
+    hull[k++] = p[i];
+  }
+  hull.resize(k - 1);  // the last point is the first
+  if (hull.size() < 3) return 0;
+  double width = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < hull.size(); ++i) {
+    const Point2& a = hull[i];
+    const Point2& b = hull[(i + 1) % hull.size()];
+    const double len = std::hypot(b.x - a.x, b.y - a.y);
+    double far = 0;
+    for (const Point2& q : hull) far = std::max(far, std::abs(Cross(a, b, q)) / len);
+    width = std::min(width, far);
+  }
+  return width;
+}
+
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  return buf;
+}
+
+}  // namespace
+
+const char* RegistrationRejectionName(RegistrationRejection r) {
+  switch (r) {
+    case RegistrationRejection::kNone:
+      return "none";
+    case RegistrationRejection::kTooFewMatches:
+      return "too_few_matches";
+    case RegistrationRejection::kNoConsensus:
+      return "no_consensus";
+    case RegistrationRejection::kInlierCount:
+      return "inlier_count";
+    case RegistrationRejection::kOutline:
+      return "outline";
+    case RegistrationRejection::kInliersOnALine:
+      return "inliers_on_a_line";
+  }
+  return "unknown";
+}
+
+Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimate& e, int width1,
+                          int height1, double threshold_px, const VerificationOptions& o,
+                          RegistrationRejection& rejection, std::string& reason) {
+  const std::string fn = "VerifyRegistration: ";
+  PARVIS_RETURN_IF_ERROR(CheckVerificationOptions(o, fn));
+  if (width1 < 2 || height1 < 2) {
+    return InvalidArgumentError(fn + "image 1 must be at least 2x2, got " + std::to_string(width1) +
+                                "x" + std::to_string(height1));
+  }
+  if (!(threshold_px > 0 && threshold_px <= 1e4)) {
+    return InvalidArgumentError(fn + "threshold_px must be in (0, 10000], got " +
+                                Num(threshold_px));
+  }
+  const size_t n = m.size();
+  if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n) {
+    return InvalidArgumentError(fn + "x1, y1, x2, y2 must have the same length");
+  }
+  if (!e.found || e.inlier_mask.size() != n) {
+    return InvalidArgumentError(fn +
+                                "needs a found estimate with one inlier_mask entry per "
+                                "match (found " +
+                                std::to_string(e.found) + ", mask " +
+                                std::to_string(e.inlier_mask.size()) + ", matches " +
+                                std::to_string(n) + ")");
+  }
+  rejection = RegistrationRejection::kNone;
+  reason.clear();
+  // (a) Brown & Lowe's count test.
+  const double need = o.alpha + o.beta * static_cast<double>(n);
+  if (!(e.inliers > need)) {
+    rejection = RegistrationRejection::kInlierCount;
+    reason = std::to_string(e.inliers) + " inliers of " + std::to_string(n) +
+             " matches: an image match needs more than alpha + beta * matches = " + Num(o.alpha) +
+             " + " + Num(o.beta) + " * " + std::to_string(n) + " = " + Fixed(need, 1) +
+             " (Brown & Lowe 2007)";
+    return Status::Ok();
+  }
+  if (!o.check_geometry) return Status::Ok();
+  // (b) The outline. w is affine in (x, y), so w > 0 at the four corners means w > 0 on all of
+  // image 1: no pixel maps through the line at infinity, and the image of the (convex) outline
+  // is then a bounded convex quadrilateral. Its turns must keep image 1's orientation (all left
+  // turns in y-down pixel order): a mirrored or folded outline is no view of a plane from its
+  // front, the same rule the sampler applies to each minimal sample.
+  const Homography& H = e.H;
+  const Point2 corners[4] = {
+      {0, 0}, {width1 - 1.0, 0}, {width1 - 1.0, height1 - 1.0}, {0, height1 - 1.0}};
+  Point2 q[4];
+  // H is defined up to scale (and sign): orient it so the first corner has w > 0.
+  const double w0 = H[6] * corners[0].x + H[7] * corners[0].y + H[8];
+  const double sign = w0 < 0 ? -1.0 : 1.0;
+  for (int i = 0; i < 4; ++i) {
+    const Point2& c = corners[i];
+    const double w = sign * (H[6] * c.x + H[7] * c.y + H[8]);
+    const std::string at = "image 1's corner (" + Num(c.x) + ", " + Num(c.y) + ")";
+    if (!(w > 0)) {
+      rejection = RegistrationRejection::kOutline;
+      reason = at + " maps through the line at infinity (w = " + Num(sign * w) + " against " +
+               Num(w0) + " at (0, 0)): image 1's outline is not mapped to a bounded quadrilateral";
+      return Status::Ok();
+    }
+    q[i] = {sign * (H[0] * c.x + H[1] * c.y + H[2]) / w,
+            sign * (H[3] * c.x + H[4] * c.y + H[5]) / w};
+    if (!std::isfinite(q[i].x) || !std::isfinite(q[i].y)) {
+      rejection = RegistrationRejection::kOutline;
+      reason = at + " maps to a point that is not finite";
+      return Status::Ok();
+    }
+  }
+  for (int i = 0; i < 4; ++i) {
+    const double turn = Cross(q[i], q[(i + 1) % 4], q[(i + 2) % 4]);
+    if (!(turn > 0)) {
+      rejection = RegistrationRejection::kOutline;
+      reason = "image 1's outline maps to a " +
+               std::string(turn < 0 ? "folded or mirrored" : "degenerate") +
+               " quadrilateral (turn " + Num(turn) + " at the mapped corner " +
+               std::to_string((i + 1) % 4) + "; a view of a plane keeps the orientation)";
+      return Status::Ok();
+    }
+  }
+  // (c) The inliers' spread: points within a strip narrower than the inlier threshold cannot
+  // pin a homography down within the noise the threshold allows (the rule the sampler applies
+  // to each minimal sample's triangles, here for the whole consensus set).
+  for (int image = 1; image <= 2; ++image) {
+    const std::vector<float>& xs = image == 1 ? m.x1 : m.x2;
+    const std::vector<float>& ys = image == 1 ? m.y1 : m.y2;
+    std::vector<Point2> pts;
+    pts.reserve(static_cast<size_t>(e.inliers));
+    for (size_t i = 0; i < n; ++i) {
+      if (e.inlier_mask[i]) pts.push_back({xs[i], ys[i]});
+    }
+    const double width = Width(std::move(pts));
+    if (!(width >= threshold_px)) {
+      rejection = RegistrationRejection::kInliersOnALine;
+      reason = "the " + std::to_string(e.inliers) + " inliers in image " + std::to_string(image) +
+               " lie within a strip " + Fixed(width, 2) +
+               " px wide, narrower than the inlier threshold " + Num(threshold_px) + " px";
+      return Status::Ok();
+    }
+  }
+  return Status::Ok();
+}
+
 Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> image2,
                       const RegistrationOptions& o, Executor& ex, RegistrationResult& r) {
   PARVIS_RETURN_IF_ERROR(CheckFeatureOptions(o.features));
@@ -325,6 +510,7 @@ Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> 
     return InvalidArgumentError("RegisterImages: matching.ratio must be in (0, 1], got " +
                                 Num(o.matching.ratio));
   }
+  PARVIS_RETURN_IF_ERROR(CheckVerificationOptions(o.verification, "RegisterImages: "));
   {
     // The RANSAC options, checked on a valid dummy input so the message names the option.
     PointCorrespondences dummy;
@@ -351,15 +537,45 @@ Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> 
     const Keypoint& b = f2.keypoints[fm.index2];
     pc.Add(a.x, a.y, b.x, b.y);
   }
-  if (pc.size() < 4) return Status::Ok();  // too few matches: found = false
+  if (pc.size() < 4) {
+    r.rejection = RegistrationRejection::kTooFewMatches;
+    r.rejected_reason = std::to_string(pc.size()) + " matches, fewer than the 4 a homography needs";
+    return Status::Ok();
+  }
   Status st = EstimateHomography(pc, o.ransac, ex, r.estimate);
   // Matches whose points are all identical in one image: no homography, not a caller error.
   if (!st.ok() && st.code() == StatusCode::kInvalidArgument) {
     r.estimate = HomographyEstimate{};
+    r.rejection = RegistrationRejection::kTooFewMatches;
+    r.rejected_reason = "the matches do not determine a homography: " + st.message();
     st = Status::Ok();
   }
+  PARVIS_RETURN_IF_ERROR(st);
   r.ransac_ms = Ms(t2, Clock::now());
-  return st;
+  if (r.rejection != RegistrationRejection::kNone) return Status::Ok();
+  if (!r.estimate.found) {
+    r.rejection = RegistrationRejection::kNoConsensus;
+    r.rejected_reason = "no consensus: the best hypothesis has " +
+                        std::to_string(r.estimate.ransac_inliers) + " inliers of " +
+                        std::to_string(pc.size()) + " matches" +
+                        (r.estimate.ransac_inliers < o.ransac.min_inliers
+                             ? ", fewer than min_inliers = " + std::to_string(o.ransac.min_inliers)
+                             : ", but its least-squares refit kept fewer than min_inliers = " +
+                                   std::to_string(o.ransac.min_inliers) + " or was degenerate");
+    return Status::Ok();
+  }
+  r.model_inliers = r.estimate.inliers;
+  PARVIS_RETURN_IF_ERROR(VerifyRegistration(pc, r.estimate, image1.width(), image1.height(),
+                                            o.ransac.threshold_px, o.verification, r.rejection,
+                                            r.rejected_reason));
+  if (r.rejection != RegistrationRejection::kNone) {
+    // The HomographyEstimate contract for found = false; the counts and times stay.
+    r.estimate.found = false;
+    r.estimate.H = Homography{};
+    r.estimate.inliers = 0;
+    r.estimate.inlier_mask.clear();
+  }
+  return Status::Ok();
 }
 
 }  // namespace parvis

@@ -1,6 +1,8 @@
 // Registration front end: a textured synthetic image and its warp by a known homography
 // (rotation, scale, shift, perspective) are registered to < 1 px mean corner error; features,
-// matches and the estimate are identical for 1, 2 and 4 workers; bad arguments are rejected.
+// matches and the estimate are identical for 1, 2 and 4 workers; bad arguments are rejected;
+// unrelated images give found = false (P-RANSAC's chance "consensus" of duplicated corners is
+// refused by the verification), and each verification rule rejects what it should.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -157,6 +159,149 @@ TEST(Registration, BadArguments) {
   ASSERT_TRUE(RegisterImages(flat.cview(), flat.cview(), {}, *ex, r).ok());
   EXPECT_FALSE(r.estimate.found);
   for (double v : r.estimate.H) EXPECT_EQ(v, 0.0);
+  EXPECT_EQ(r.rejection, RegistrationRejection::kTooFewMatches);
+  EXPECT_NE(r.rejected_reason.find("0 matches"), std::string::npos) << r.rejected_reason;
+}
+
+TEST(Registration, UnrelatedTexturesAreNotRegistered) {
+  auto ex = MakeEx(2);
+  int refused_models = 0;
+  for (uint32_t seed = 1; seed <= 8; ++seed) {
+    const Image<uint8_t> a = Texture(320, 240, seed), b = Texture(320, 240, 100 + seed);
+    RegistrationResult r;
+    ASSERT_TRUE(RegisterImages(a.cview(), b.cview(), {}, *ex, r).ok());
+    EXPECT_GT(r.matches, 50) << seed;  // plenty of (false) matches to find a chance model in
+    EXPECT_FALSE(r.estimate.found)
+        << seed << ": " << r.model_inliers << " inliers of " << r.matches;
+    for (double v : r.estimate.H) EXPECT_EQ(v, 0.0);
+    EXPECT_EQ(r.estimate.inliers, 0);
+    EXPECT_TRUE(r.estimate.inlier_mask.empty());
+    EXPECT_NE(r.rejection, RegistrationRejection::kNone);
+    EXPECT_FALSE(r.rejected_reason.empty());
+    if (r.model_inliers > 0) {
+      // P-RANSAC alone accepted a model: the verification is what said no.
+      ++refused_models;
+      EXPECT_GE(r.model_inliers, RansacOptions{}.min_inliers);
+      EXPECT_EQ(r.rejection, RegistrationRejection::kInlierCount) << r.rejected_reason;
+      EXPECT_NE(r.rejected_reason.find("Brown & Lowe"), std::string::npos) << r.rejected_reason;
+      // Without the verification the same model comes back (the behaviour this test guards
+      // against): found, with the same inlier count.
+      RegistrationResult off;
+      const RegistrationOptions no_check{
+          .verification = {.alpha = 0, .beta = 0, .check_geometry = false}};
+      ASSERT_TRUE(RegisterImages(a.cview(), b.cview(), no_check, *ex, off).ok());
+      EXPECT_TRUE(off.estimate.found);
+      EXPECT_EQ(off.estimate.inliers, r.model_inliers);
+    } else {
+      EXPECT_EQ(r.rejection, RegistrationRejection::kNoConsensus) << r.rejected_reason;
+    }
+  }
+  // With these seeds most pairs had a chance model (6 of 8 when this was written).
+  EXPECT_GE(refused_models, 3);
+}
+
+// An estimate as EstimateHomography would return it, for VerifyRegistration.
+HomographyEstimate Found(const Homography& H, const PointCorrespondences& m) {
+  HomographyEstimate e;
+  e.found = true;
+  e.H = H;
+  e.inliers = static_cast<int>(m.size());
+  e.inlier_mask.assign(m.size(), 1);
+  return e;
+}
+
+PointCorrespondences MapGrid(const Homography& H, int w, int h) {
+  PointCorrespondences m;
+  for (int y = 10; y < h; y += 40)
+    for (int x = 10; x < w; x += 40) {
+      const double s = H[6] * x + H[7] * y + H[8];
+      m.Add(x, y, static_cast<float>((H[0] * x + H[1] * y + H[2]) / s),
+            static_cast<float>((H[3] * x + H[4] * y + H[5]) / s));
+    }
+  return m;
+}
+
+TEST(Registration, VerificationRules) {
+  const int w = 320, h = 240;
+  const VerificationOptions geometry_only{.alpha = 0, .beta = 0};
+  RegistrationRejection why = RegistrationRejection::kNone;
+  std::string reason;
+  auto verify = [&](const PointCorrespondences& m, const HomographyEstimate& e,
+                    const VerificationOptions& o) {
+    EXPECT_TRUE(VerifyRegistration(m, e, w, h, 3.0, o, why, reason).ok());
+    return why;
+  };
+  // A plausible view change: accepted, no reason.
+  const Homography good = {0.9, -0.1, 20, 0.12, 0.95, -5, 2e-4, -1e-4, 1};
+  const PointCorrespondences mg = MapGrid(good, w, h);
+  EXPECT_EQ(verify(mg, Found(good, mg), {}), RegistrationRejection::kNone) << reason;
+  EXPECT_TRUE(reason.empty());
+  // (a) The count: inliers > 8 + 0.3 * matches; exactly at the bound is refused.
+  HomographyEstimate few = Found(good, mg);
+  const double bound = 8 + 0.3 * static_cast<double>(mg.size());
+  few.inliers = static_cast<int>(std::floor(bound)) + 1;
+  EXPECT_EQ(verify(mg, few, {}), RegistrationRejection::kNone) << reason;
+  few.inliers = static_cast<int>(std::floor(bound));  // at or below the bound
+  EXPECT_EQ(verify(mg, few, {}), RegistrationRejection::kInlierCount);
+  EXPECT_NE(reason.find(std::to_string(few.inliers) + " inliers of " + std::to_string(mg.size()) +
+                        " matches"),
+            std::string::npos)
+      << reason;
+  // (b) The outline: the line at infinity crosses image 1 (w < 0 at the far corner).
+  const Homography horizon = {1, 0, 0, 0, 1, 0, -1.0 / 200, 0, 1};
+  EXPECT_EQ(verify(mg, Found(horizon, mg), geometry_only), RegistrationRejection::kOutline);
+  EXPECT_NE(reason.find("line at infinity"), std::string::npos) << reason;
+  // ... the same with H scaled by -1 (a homography is defined up to scale).
+  Homography negated = horizon;
+  for (double& v : negated) v = -v;
+  EXPECT_EQ(verify(mg, Found(negated, mg), geometry_only), RegistrationRejection::kOutline);
+  // ... a mirror image is no view of the plane's front.
+  const Homography mirror = {-1, 0, w - 1.0, 0, 1, 0, 0, 0, 1};
+  EXPECT_EQ(verify(mg, Found(mirror, mg), geometry_only), RegistrationRejection::kOutline);
+  EXPECT_NE(reason.find("mirrored"), std::string::npos) << reason;
+  // ... a negated H with w > 0 everywhere is the same matrix and is accepted.
+  Homography minus_good = good;
+  for (double& v : minus_good) v = -v;
+  EXPECT_EQ(verify(mg, Found(minus_good, mg), geometry_only), RegistrationRejection::kNone)
+      << reason;
+  // (c) Inliers on a line (in image 1, then in image 2 only).
+  PointCorrespondences line;
+  for (int i = 0; i < 30; ++i) line.Add(10 + 9 * i, 50 + 3 * i + (i % 2), 5 + i * 3, 7 * i);
+  EXPECT_EQ(verify(line, Found(good, line), geometry_only), RegistrationRejection::kInliersOnALine);
+  EXPECT_NE(reason.find("image 1"), std::string::npos) << reason;
+  PointCorrespondences line2;
+  for (int i = 0; i < 30; ++i) line2.Add(10 + 9 * (i % 6), 20 + 30 * (i / 6), 5 + i * 3, 40);
+  EXPECT_EQ(verify(line2, Found(good, line2), geometry_only),
+            RegistrationRejection::kInliersOnALine);
+  EXPECT_NE(reason.find("image 2"), std::string::npos) << reason;
+  // Only the inliers count: a line of inliers among spread outliers is still a line.
+  PointCorrespondences mixed = line;
+  for (size_t i = 0; i < mg.size(); ++i) mixed.Add(mg.x1[i], mg.y1[i], mg.x2[i], mg.y2[i]);
+  HomographyEstimate on_line = Found(good, mixed);
+  std::fill(on_line.inlier_mask.begin() + line.size(), on_line.inlier_mask.end(), 0);
+  on_line.inliers = static_cast<int>(line.size());
+  EXPECT_EQ(verify(mixed, on_line, geometry_only), RegistrationRejection::kInliersOnALine);
+  // check_geometry = false turns (b) and (c) off.
+  EXPECT_EQ(verify(line, Found(horizon, line), {.check_geometry = false}),
+            RegistrationRejection::kNone);
+  // Bad arguments.
+  auto bad = [&](const Status& st, const std::string& part) {
+    EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << part;
+    EXPECT_NE(st.message().find(part), std::string::npos) << st.message();
+  };
+  const HomographyEstimate e = Found(good, mg);
+  bad(VerifyRegistration(mg, e, w, h, 3, {.alpha = -1}, why, reason), "alpha");
+  bad(VerifyRegistration(mg, e, w, h, 3, {.alpha = INFINITY}, why, reason), "alpha");
+  bad(VerifyRegistration(mg, e, w, h, 3, {.beta = 1.5}, why, reason), "beta");
+  bad(VerifyRegistration(mg, e, w, h, 3, {.beta = NAN}, why, reason), "beta");
+  bad(VerifyRegistration(mg, e, 1, h, 3, {}, why, reason), "at least 2x2");
+  bad(VerifyRegistration(mg, e, w, h, 0, {}, why, reason), "threshold_px");
+  bad(VerifyRegistration(mg, HomographyEstimate{}, w, h, 3, {}, why, reason), "found");
+  RegistrationResult r;
+  const Image<uint8_t> img = Texture(64, 64, 1);
+  auto ex = MakeEx(1);
+  bad(RegisterImages(img.cview(), img.cview(), {.verification = {.beta = 2}}, *ex, r),
+      "verification.beta");
 }
 
 }  // namespace

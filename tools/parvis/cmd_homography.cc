@@ -8,9 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
-#include <sstream>
 #include <vector>
 
 #include "commands.h"
@@ -18,6 +16,7 @@
 #include "parvis/core/image_io.h"
 #include "parvis/core/simd.h"
 #include "parvis/geometry/homography.h"
+#include "parvis/geometry/matches_csv.h"
 #include "parvis/geometry/registration.h"
 
 namespace parvis::cli {
@@ -85,40 +84,6 @@ Result<RansacOptions> MakeOptions(const RansacArgs& a) {
   return o;
 }
 
-// CSV with the header x1,y1,x2,y2 and one correspondence per line.
-Result<PointCorrespondences> ReadMatchesCsv(const std::string& path) {
-  std::ifstream in(path);
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec) || !in) return NotFoundError(path + ": no such file");
-  std::string line;
-  if (!std::getline(in, line)) return DataLossError(path + ": empty, expected the header x1,y1,x2,y2");
-  line.erase(std::remove_if(line.begin(), line.end(), ::isspace), line.end());
-  if (line != "x1,y1,x2,y2") {
-    return DataLossError(path + ": line 1 must be the header x1,y1,x2,y2, got \"" + line + "\"");
-  }
-  PointCorrespondences m;
-  for (int lineno = 2; std::getline(in, line); ++lineno) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream fields(line);
-    double v[4];
-    std::string rest;
-    if (!(fields >> v[0] >> v[1] >> v[2] >> v[3]) || (fields >> rest)) {
-      return DataLossError(path + ": line " + std::to_string(lineno) +
-                           " must hold 4 numbers x1,y1,x2,y2");
-    }
-    for (double x : v) {
-      if (!(std::abs(x) <= std::numeric_limits<float>::max())) {
-        return DataLossError(path + ": line " + std::to_string(lineno) +
-                             ": coordinates must be finite single-precision numbers, got " +
-                             std::to_string(x));
-      }
-    }
-    m.Add(float(v[0]), float(v[1]), float(v[2]), float(v[3]));
-  }
-  return m;
-}
-
 // Image 1 warped into image 2's frame (size of image 2): out(p) = img1(H^-1 p), bilinear, black
 // outside image 1.
 Result<Image<Rgb8>> WarpToImage2(const Image<Rgb8>& img1, const Homography& H, int w2, int h2) {
@@ -156,7 +121,9 @@ Result<Image<Rgb8>> WarpToImage2(const Image<Rgb8>& img1, const Homography& H, i
   return out;
 }
 
+// null without a homography: the all-zero H of the library's contract is no matrix to use.
 Json HJson(const HomographyEstimate& e) {
+  if (!e.found) return nullptr;
   Json h = Json::array();
   for (double v : e.H) h.push_back(v);
   return h;
@@ -241,6 +208,9 @@ int RunHomography(const HomographyArgs& a) {
       j["features2"] = reg.features2;
       j["detect_ms"] = reg.detect_ms;
       j["match_ms"] = reg.match_ms;
+      j["model_inliers"] = reg.model_inliers;
+      j["rejected"] = est.found ? Json(nullptr) : Json(RegistrationRejectionName(reg.rejection));
+      j["rejected_reason"] = est.found ? Json(nullptr) : Json(reg.rejected_reason);
     }
     PrintJson(j);
   } else {
@@ -250,16 +220,22 @@ int RunHomography(const HomographyArgs& a) {
     if (est.found) {
       std::printf("H = [%.9g %.9g %.9g; %.9g %.9g %.9g; %.9g %.9g %.9g]\n", est.H[0], est.H[1],
                   est.H[2], est.H[3], est.H[4], est.H[5], est.H[6], est.H[7], est.H[8]);
-    } else {
+    } else if (from_csv) {
       std::printf("no consensus (best hypothesis: %d inliers)\n", est.ransac_inliers);
+    } else {
+      std::printf("no homography (%s): %s\n", RegistrationRejectionName(reg.rejection),
+                  reg.rejected_reason.c_str());
     }
     std::printf("inliers %d, stages %d, hypotheses %lld; %.3f ms median of %d (generation %.3f ms, "
                 "verification %.3f ms)\n",
                 est.inliers, est.stages, static_cast<long long>(est.hypotheses), Median(ms),
                 a.repeat, Median(gen), Median(ver));
   }
+  // Valid images without a believable homography are an answer, not an error (exit 0), but
+  // the requested file is missing, so say so where a script's log will show it.
   if (!a.warped.empty() && !est.found) {
-    return Fail(UnavailableError("no consensus: -o " + a.warped + " not written"));
+    std::fprintf(stderr, "parvis: no homography (%s): -o %s not written\n",
+                 RegistrationRejectionName(reg.rejection), a.warped.c_str());
   }
   return kExitOk;
 }
@@ -308,6 +284,8 @@ int RunEvalHomography(const EvalArgs& a) {
     p["ms"] = ms;
     p["matches"] = r.matches;
     p["inliers"] = r.estimate.inliers;
+    p["model_inliers"] = r.model_inliers;
+    p["rejected"] = r.estimate.found ? Json(nullptr) : Json(RegistrationRejectionName(r.rejection));
     p["stages"] = r.estimate.stages;
     pairs.push_back(p);
   }
@@ -336,8 +314,9 @@ int RunEvalHomography(const EvalArgs& a) {
                   p["pair"].get<std::string>().c_str(), p["mean_corner_error_px"].get<double>(),
                   p["matches"].get<int>(), p["inliers"].get<int>(), p["ms"].get<double>());
     } else {
-      std::printf("  %-5s no consensus (%d matches)\n", p["pair"].get<std::string>().c_str(),
-                  p["matches"].get<int>());
+      std::printf("  %-5s no homography: %s (%d matches, model inliers %d)\n",
+                  p["pair"].get<std::string>().c_str(), p["rejected"].get<std::string>().c_str(),
+                  p["matches"].get<int>(), p["model_inliers"].get<int>());
     }
   }
   if (failed) {

@@ -26,11 +26,18 @@
 //  - Matching: for each feature of image 1 its nearest (Hamming) feature of image 2, kept when
 //    nearest < ratio * second nearest and (if mutual) it is also the nearest of image 1 to that
 //    feature. Ties: the lowest index.
+//  - Verification (RegisterImages only; EstimateHomography on given correspondences keeps its
+//    own rule): P-RANSAC's model is accepted only when (a) inliers > alpha + beta * matches
+//    (Brown & Lowe 2007, alpha 8, beta 0.3), (b) image 1's outline maps to a bounded, convex
+//    quadrilateral of image 1's orientation (every corner in front: w > 0), and (c) the inliers
+//    of neither image lie within a strip narrower than threshold_px. Otherwise found = false,
+//    and `rejection` / `rejected_reason` say which rule failed, with the numbers.
 //  - Deterministic: identical for any worker count.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "parvis/core/executor.h"
@@ -83,22 +90,74 @@ PARVIS_API Status MatchFeatures(const Features& features1, const Features& featu
                                 const MatchOptions& options, Executor& executor,
                                 std::vector<FeatureMatch>& matches);
 
+// When a registration's model is believed (docs/homography.md, "Verification"). Why a rule
+// beyond min_inliers: a pyramid finds one corner at several levels, and those copies often match
+// one feature of the other image, so P-RANSAC's minimal sample of 4 distinct points plus their
+// copies scored 8-10 "inliers" of ~55 matches on unrelated images, with a matrix that sends half
+// of image 1 through infinity. A fixed inlier count cannot tell that from a real small overlap;
+// the count relative to the matches, and the geometry of the answer, can.
+struct VerificationOptions {
+  // Brown & Lowe, "Automatic Panoramic Image Stitching using Invariant Features", IJCV 74(1),
+  // 2007, section 3.2 (image match verification): accept iff inliers > alpha + beta * matches,
+  // the Bayes decision between binomial inlier counts with p = 0.6 for a correct image match and
+  // 0.1 for a false one, prior 1e-6, p_min 0.999 (alpha = 20.72 / 2.603 = 7.96, beta = 0.811 /
+  // 2.603 = 0.31, rounded by them to 8 and 0.3). They count the features in the overlap; we count
+  // every match, as OpenCV's stitching does (BestOf2NearestMatcher: confidence =
+  // inliers / (8 + 0.3 * matches), pairs under 1 dropped), which is the stricter reading.
+  double alpha = 8.0;  // >= 0, finite
+  double beta = 0.3;   // [0, 1]
+  // The outline and inlier-spread checks ((b) and (c) of the contract at the top).
+  bool check_geometry = true;
+};
+
 struct RegistrationOptions {
   FeatureOptions features;
   MatchOptions matching;
   RansacOptions ransac;
+  VerificationOptions verification;
 };
 
+// Why RegisterImages answered found = false (kNone when it found a homography).
+enum class RegistrationRejection : uint8_t {
+  kNone = 0,
+  kTooFewMatches,   // fewer than 4 matches, or the matches of one image all at one point
+  kNoConsensus,     // EstimateHomography found no model (min_inliers, degenerate refit)
+  kInlierCount,     // inliers <= alpha + beta * matches (Brown & Lowe)
+  kOutline,         // image 1's outline maps through infinity, folded, or mirrored
+  kInliersOnALine,  // the inliers of one image lie within a strip narrower than threshold_px
+};
+
+// "none", "too_few_matches", "no_consensus", "inlier_count", "outline", "inliers_on_a_line".
+PARVIS_API const char* RegistrationRejectionName(RegistrationRejection rejection);
+
 struct RegistrationResult {
-  HomographyEstimate estimate;  // estimate.found false: no consensus
+  HomographyEstimate estimate;  // estimate.found false: no homography (see rejection)
   int features1 = 0, features2 = 0, matches = 0;
+  // Inliers of P-RANSAC's model before verification (0 when it found none); estimate.inliers
+  // is 0 when the model was rejected.
+  int model_inliers = 0;
+  RegistrationRejection rejection = RegistrationRejection::kNone;
+  std::string rejected_reason;  // empty iff estimate.found; else the rule and the numbers
   double detect_ms = 0, match_ms = 0, ransac_ms = 0;
 };
 
-// Features of both images, matching, P-RANSAC on the matches. Fewer than 4 matches is not an
-// error: the result says found = false.
+// Features of both images, matching, P-RANSAC on the matches, verification. Valid images with
+// no believable homography (fewer than 4 matches, no consensus, a model the verification
+// refuses) are not an error: the result says found = false and why. InvalidArgument on bad
+// options (naming the option) or images under 33 x 33.
 PARVIS_API Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> image2,
                                  const RegistrationOptions& options, Executor& executor,
                                  RegistrationResult& result);
+
+// The verification step of RegisterImages on its own, for callers that match features
+// themselves (frame-to-frame registration): `estimate` from EstimateHomography on `matches`
+// (estimate.found true, inlier_mask of matches.size()), image 1 of width1 x height1 (>= 2),
+// threshold_px the RANSAC threshold used. `rejection` gets kNone or the first failed rule of
+// (a) count, (b) outline, (c) spread; `reason` the explanation (empty for kNone).
+// InvalidArgument on bad options or arguments; the estimate is not modified.
+PARVIS_API Status VerifyRegistration(const PointCorrespondences& matches,
+                                     const HomographyEstimate& estimate, int width1, int height1,
+                                     double threshold_px, const VerificationOptions& options,
+                                     RegistrationRejection& rejection, std::string& reason);
 
 }  // namespace parvis

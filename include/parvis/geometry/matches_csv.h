@@ -1,0 +1,48 @@
+// Reading point correspondences from a CSV file (the input of `parvis homography --matches`).
+//
+//   auto m = parvis::ReadMatchesCsv("matches.csv");
+//   if (!m.ok()) return m.status();  // names the file, the line, the rule and the value
+//   PARVIS_RETURN_IF_ERROR(parvis::EstimateHomography(*m, {}, executor, estimate));
+//
+// Format (docs/homography.md):
+//  - Line 1 is the header `x1,y1,x2,y2` (spaces, tabs and a final '\r' ignored; a UTF-8 byte
+//    order mark before it is skipped).
+//  - Every other line that is not blank holds exactly 4 comma-separated fields x1,y1,x2,y2:
+//    pixels, 0-based, image 1 then image 2. A field is a decimal number as std::from_chars reads
+//    it (locale-independent; a leading '+' is allowed), with spaces and tabs around it ignored.
+//  - Lines end with '\n' or "\r\n"; the last line need not end.
+//  - Every value must be finite and within single precision (|v| <= FLT_MAX): NaN, inf and
+//    1e400 are refused, not turned into a point that poisons the estimate.
+//  - At most kMaxMatchesCsvRows correspondences.
+// Errors: DataLoss naming `source` (the path), the line number, the rule and the offending
+// value (quoted with QuoteForMessage, so a huge or binary field is cut short); ReadMatchesCsv
+// adds the errors of ReadFileBounded (NotFound; InvalidArgument for a directory, a FIFO or a
+// file over kMaxTextFileBytes; IoError). Whether there are enough correspondences for a
+// homography is CheckHomographyInput's business, not the reader's.
+// Thread-safety: reentrant.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+#include "parvis/core/export.h"
+#include "parvis/core/status.h"
+#include "parvis/geometry/homography.h"
+
+namespace parvis {
+
+// RegisterImages produces at most FeatureOptions::max_features (<= 100000) matches; ten times
+// that is far beyond any real matcher output and keeps a hostile file's parse (and the RANSAC
+// stages after it: each scores every correspondence 192 times) bounded. The byte cap of the file
+// alone would allow ~8 million rows of "0,0,0,0".
+inline constexpr size_t kMaxMatchesCsvRows = 1000000;
+
+// Parses the CSV text; `source` names it in messages (a path, "stdin").
+PARVIS_API Result<PointCorrespondences> ParseMatchesCsv(std::string_view csv_text,
+                                                        const std::string& source);
+
+// ReadFileBounded(path, kMaxTextFileBytes, "matches CSV"), then ParseMatchesCsv.
+PARVIS_API Result<PointCorrespondences> ReadMatchesCsv(const std::string& path);
+
+}  // namespace parvis
