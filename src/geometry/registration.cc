@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <tuple>
 
 #include "parvis/features/harris.h"
 
@@ -402,13 +403,16 @@ const char* RegistrationRejectionName(RegistrationRejection r) {
 }
 
 Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimate& e, int width1,
-                          int height1, double threshold_px, const VerificationOptions& o,
-                          RegistrationRejection& rejection, std::string& reason) {
+                          int height1, int width2, int height2, double threshold_px,
+                          const VerificationOptions& o, RegistrationRejection& rejection,
+                          std::string& reason, int* overlap_matches) {
   const std::string fn = "VerifyRegistration: ";
   PARVIS_RETURN_IF_ERROR(CheckVerificationOptions(o, fn));
-  if (width1 < 2 || height1 < 2) {
-    return InvalidArgumentError(fn + "image 1 must be at least 2x2, got " + std::to_string(width1) +
-                                "x" + std::to_string(height1));
+  for (const auto& [w, h, which] : {std::tuple{width1, height1, "1"}, {width2, height2, "2"}}) {
+    if (w < 2 || h < 2) {
+      return InvalidArgumentError(fn + "image " + which + " must be at least 2x2, got " +
+                                  std::to_string(w) + "x" + std::to_string(h));
+    }
   }
   if (!(threshold_px > 0 && threshold_px <= 1e4)) {
     return InvalidArgumentError(fn + "threshold_px must be in (0, 10000], got " +
@@ -419,67 +423,82 @@ Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimat
     return InvalidArgumentError(fn + "x1, y1, x2, y2 must have the same length");
   }
   if (!e.found || e.inlier_mask.size() != n) {
-    return InvalidArgumentError(fn +
-                                "needs a found estimate with one inlier_mask entry per "
-                                "match (found " +
-                                std::to_string(e.found) + ", mask " +
+    return InvalidArgumentError(fn + "needs a found estimate with one inlier_mask entry per " +
+                                "match (found " + std::to_string(e.found) + ", mask " +
                                 std::to_string(e.inlier_mask.size()) + ", matches " +
                                 std::to_string(n) + ")");
   }
   rejection = RegistrationRejection::kNone;
   reason.clear();
-  // (a) Brown & Lowe's count test.
-  const double need = o.alpha + o.beta * static_cast<double>(n);
+  const Homography& H = e.H;
+  // H is defined up to scale (and sign): orient it so that image 1's corner (0, 0) has w > 0.
+  const double w00 = H[8];
+  const double sign = w00 < 0 ? -1.0 : 1.0;
+  auto map = [&](double x, double y, Point2& q) {
+    const double w = sign * (H[6] * x + H[7] * y + H[8]);
+    q = {sign * (H[0] * x + H[1] * y + H[2]) / w, sign * (H[3] * x + H[4] * y + H[5]) / w};
+    return w;
+  };
+  // n_f of the count rule: the matches in the overlap, i.e. whose image-1 point lands inside
+  // image 2 in front of the camera (w > 0); an inlier always counts (n_i <= n_f).
+  int overlap = 0;
+  for (size_t i = 0; i < n; ++i) {
+    Point2 q;
+    const double w = map(m.x1[i], m.y1[i], q);
+    overlap += e.inlier_mask[i] || (w > 0 && q.x >= 0 && q.y >= 0 && q.x <= width2 - 1.0 &&
+                                    q.y <= height2 - 1.0);
+  }
+  if (overlap_matches) *overlap_matches = overlap;
+  if (o.check_geometry) {
+    // (a) The outline. w is affine in (x, y), so w > 0 at the four corners means w > 0 on all of
+    // image 1: no pixel maps through the line at infinity (to the far side of camera 2), and
+    // the image of the convex outline is a bounded convex quadrilateral. Its turns must keep
+    // image 1's orientation (all positive in y-down pixel order): a mirrored or folded outline
+    // is no view of a plane's front, the rule the sampler applies to each minimal sample.
+    const Point2 corners[4] = {
+        {0, 0}, {width1 - 1.0, 0}, {width1 - 1.0, height1 - 1.0}, {0, height1 - 1.0}};
+    Point2 q[4];
+    for (int i = 0; i < 4; ++i) {
+      const Point2& c = corners[i];
+      const double w = map(c.x, c.y, q[i]);
+      const std::string at = "image 1's corner (" + Num(c.x) + ", " + Num(c.y) + ")";
+      if (!(w > 0)) {
+        rejection = RegistrationRejection::kOutline;
+        reason = at + " maps through the line at infinity (w = " + Num(sign * w) +
+                 " there, " + Num(w00) + " at (0, 0)): image 1's outline is not mapped to a " +
+                 "bounded quadrilateral";
+        return Status::Ok();
+      }
+      if (!std::isfinite(q[i].x) || !std::isfinite(q[i].y)) {
+        rejection = RegistrationRejection::kOutline;
+        reason = at + " maps to a point that is not finite";
+        return Status::Ok();
+      }
+    }
+    for (int i = 0; i < 4; ++i) {
+      const double turn = Cross(q[i], q[(i + 1) % 4], q[(i + 2) % 4]);
+      if (!(turn > 0)) {
+        rejection = RegistrationRejection::kOutline;
+        reason = "image 1's outline maps to a " +
+                 std::string(turn < 0 ? "folded or mirrored" : "degenerate") +
+                 " quadrilateral (turn " + Num(turn) + " at mapped corner " +
+                 std::to_string((i + 1) % 4) + "; a view of a plane keeps the orientation)";
+        return Status::Ok();
+      }
+    }
+  }
+  // (b) Brown & Lowe's count test on the overlap.
+  const double need = o.alpha + o.beta * overlap;
   if (!(e.inliers > need)) {
     rejection = RegistrationRejection::kInlierCount;
-    reason = std::to_string(e.inliers) + " inliers of " + std::to_string(n) +
-             " matches: an image match needs more than alpha + beta * matches = " + Num(o.alpha) +
-             " + " + Num(o.beta) + " * " + std::to_string(n) + " = " + Fixed(need, 1) +
-             " (Brown & Lowe 2007)";
+    reason = std::to_string(e.inliers) + " inliers of " + std::to_string(overlap) +
+             " matches in the overlap (" + std::to_string(n) +
+             " in all): an image match needs more than alpha + beta * overlap = " +
+             Num(o.alpha) + " + " + Num(o.beta) + " * " + std::to_string(overlap) + " = " +
+             Fixed(need, 1) + " (Brown & Lowe 2007)";
     return Status::Ok();
   }
   if (!o.check_geometry) return Status::Ok();
-  // (b) The outline. w is affine in (x, y), so w > 0 at the four corners means w > 0 on all of
-  // image 1: no pixel maps through the line at infinity, and the image of the (convex) outline
-  // is then a bounded convex quadrilateral. Its turns must keep image 1's orientation (all left
-  // turns in y-down pixel order): a mirrored or folded outline is no view of a plane from its
-  // front, the same rule the sampler applies to each minimal sample.
-  const Homography& H = e.H;
-  const Point2 corners[4] = {
-      {0, 0}, {width1 - 1.0, 0}, {width1 - 1.0, height1 - 1.0}, {0, height1 - 1.0}};
-  Point2 q[4];
-  // H is defined up to scale (and sign): orient it so the first corner has w > 0.
-  const double w0 = H[6] * corners[0].x + H[7] * corners[0].y + H[8];
-  const double sign = w0 < 0 ? -1.0 : 1.0;
-  for (int i = 0; i < 4; ++i) {
-    const Point2& c = corners[i];
-    const double w = sign * (H[6] * c.x + H[7] * c.y + H[8]);
-    const std::string at = "image 1's corner (" + Num(c.x) + ", " + Num(c.y) + ")";
-    if (!(w > 0)) {
-      rejection = RegistrationRejection::kOutline;
-      reason = at + " maps through the line at infinity (w = " + Num(sign * w) + " against " +
-               Num(w0) + " at (0, 0)): image 1's outline is not mapped to a bounded quadrilateral";
-      return Status::Ok();
-    }
-    q[i] = {sign * (H[0] * c.x + H[1] * c.y + H[2]) / w,
-            sign * (H[3] * c.x + H[4] * c.y + H[5]) / w};
-    if (!std::isfinite(q[i].x) || !std::isfinite(q[i].y)) {
-      rejection = RegistrationRejection::kOutline;
-      reason = at + " maps to a point that is not finite";
-      return Status::Ok();
-    }
-  }
-  for (int i = 0; i < 4; ++i) {
-    const double turn = Cross(q[i], q[(i + 1) % 4], q[(i + 2) % 4]);
-    if (!(turn > 0)) {
-      rejection = RegistrationRejection::kOutline;
-      reason = "image 1's outline maps to a " +
-               std::string(turn < 0 ? "folded or mirrored" : "degenerate") +
-               " quadrilateral (turn " + Num(turn) + " at the mapped corner " +
-               std::to_string((i + 1) % 4) + "; a view of a plane keeps the orientation)";
-      return Status::Ok();
-    }
-  }
   // (c) The inliers' spread: points within a strip narrower than the inlier threshold cannot
   // pin a homography down within the noise the threshold allows (the rule the sampler applies
   // to each minimal sample's triangles, here for the whole consensus set).
@@ -487,7 +506,7 @@ Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimat
     const std::vector<float>& xs = image == 1 ? m.x1 : m.x2;
     const std::vector<float>& ys = image == 1 ? m.y1 : m.y2;
     std::vector<Point2> pts;
-    pts.reserve(static_cast<size_t>(e.inliers));
+    pts.reserve(static_cast<size_t>(std::max(e.inliers, 0)));
     for (size_t i = 0; i < n; ++i) {
       if (e.inlier_mask[i]) pts.push_back({xs[i], ys[i]});
     }
@@ -565,9 +584,9 @@ Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> 
     return Status::Ok();
   }
   r.model_inliers = r.estimate.inliers;
-  PARVIS_RETURN_IF_ERROR(VerifyRegistration(pc, r.estimate, image1.width(), image1.height(),
-                                            o.ransac.threshold_px, o.verification, r.rejection,
-                                            r.rejected_reason));
+  PARVIS_RETURN_IF_ERROR(VerifyRegistration(
+      pc, r.estimate, image1.width(), image1.height(), image2.width(), image2.height(),
+      o.ransac.threshold_px, o.verification, r.rejection, r.rejected_reason, &r.overlap_matches));
   if (r.rejection != RegistrationRejection::kNone) {
     // The HomographyEstimate contract for found = false; the counts and times stay.
     r.estimate.found = false;

@@ -182,8 +182,10 @@ TEST(Registration, UnrelatedTexturesAreNotRegistered) {
       // P-RANSAC alone accepted a model: the verification is what said no.
       ++refused_models;
       EXPECT_GE(r.model_inliers, RansacOptions{}.min_inliers);
-      EXPECT_EQ(r.rejection, RegistrationRejection::kInlierCount) << r.rejected_reason;
-      EXPECT_NE(r.rejected_reason.find("Brown & Lowe"), std::string::npos) << r.rejected_reason;
+      EXPECT_TRUE(r.rejection == RegistrationRejection::kOutline ||
+                  r.rejection == RegistrationRejection::kInlierCount)
+          << r.rejected_reason;
+      EXPECT_LE(r.overlap_matches, r.matches);
       // Without the verification the same model comes back (the behaviour this test guards
       // against): found, with the same inlier count.
       RegistrationResult off;
@@ -228,7 +230,7 @@ TEST(Registration, VerificationRules) {
   std::string reason;
   auto verify = [&](const PointCorrespondences& m, const HomographyEstimate& e,
                     const VerificationOptions& o) {
-    EXPECT_TRUE(VerifyRegistration(m, e, w, h, 3.0, o, why, reason).ok());
+    EXPECT_TRUE(VerifyRegistration(m, e, w, h, w, h, 3.0, o, why, reason).ok());
     return why;
   };
   // A plausible view change: accepted, no reason.
@@ -290,13 +292,14 @@ TEST(Registration, VerificationRules) {
     EXPECT_NE(st.message().find(part), std::string::npos) << st.message();
   };
   const HomographyEstimate e = Found(good, mg);
-  bad(VerifyRegistration(mg, e, w, h, 3, {.alpha = -1}, why, reason), "alpha");
-  bad(VerifyRegistration(mg, e, w, h, 3, {.alpha = INFINITY}, why, reason), "alpha");
-  bad(VerifyRegistration(mg, e, w, h, 3, {.beta = 1.5}, why, reason), "beta");
-  bad(VerifyRegistration(mg, e, w, h, 3, {.beta = NAN}, why, reason), "beta");
-  bad(VerifyRegistration(mg, e, 1, h, 3, {}, why, reason), "at least 2x2");
-  bad(VerifyRegistration(mg, e, w, h, 0, {}, why, reason), "threshold_px");
-  bad(VerifyRegistration(mg, HomographyEstimate{}, w, h, 3, {}, why, reason), "found");
+  bad(VerifyRegistration(mg, e, w, h, w, h, 3, {.alpha = -1}, why, reason), "alpha");
+  bad(VerifyRegistration(mg, e, w, h, w, h, 3, {.alpha = INFINITY}, why, reason), "alpha");
+  bad(VerifyRegistration(mg, e, w, h, w, h, 3, {.beta = 1.5}, why, reason), "beta");
+  bad(VerifyRegistration(mg, e, w, h, w, h, 3, {.beta = NAN}, why, reason), "beta");
+  bad(VerifyRegistration(mg, e, 1, h, w, h, 3, {}, why, reason), "image 1 must be at least 2x2");
+  bad(VerifyRegistration(mg, e, w, h, w, 0, 3, {}, why, reason), "image 2 must be at least 2x2");
+  bad(VerifyRegistration(mg, e, w, h, w, h, 0, {}, why, reason), "threshold_px");
+  bad(VerifyRegistration(mg, HomographyEstimate{}, w, h, w, h, 3, {}, why, reason), "found");
   RegistrationResult r;
   const Image<uint8_t> img = Texture(64, 64, 1);
   auto ex = MakeEx(1);

@@ -27,11 +27,12 @@
 //    nearest < ratio * second nearest and (if mutual) it is also the nearest of image 1 to that
 //    feature. Ties: the lowest index.
 //  - Verification (RegisterImages only; EstimateHomography on given correspondences keeps its
-//    own rule): P-RANSAC's model is accepted only when (a) inliers > alpha + beta * matches
-//    (Brown & Lowe 2007, alpha 8, beta 0.3), (b) image 1's outline maps to a bounded, convex
-//    quadrilateral of image 1's orientation (every corner in front: w > 0), and (c) the inliers
-//    of neither image lie within a strip narrower than threshold_px. Otherwise found = false,
-//    and `rejection` / `rejected_reason` say which rule failed, with the numbers.
+//    own rule): P-RANSAC's model is accepted only when (a) image 1's outline maps to a bounded,
+//    convex quadrilateral of image 1's orientation (w > 0 at every corner, so on all of image 1),
+//    (b) inliers > alpha + beta * n_overlap (Brown & Lowe 2007, alpha 8, beta 0.3; n_overlap:
+//    the matches whose image-1 point H maps into image 2, inliers always counted), and (c) the
+//    inliers of neither image lie within a strip narrower than threshold_px. Otherwise
+//    found = false, and `rejection` / `rejected_reason` say which rule failed, with the numbers.
 //  - Deterministic: identical for any worker count.
 #pragma once
 
@@ -98,15 +99,17 @@ PARVIS_API Status MatchFeatures(const Features& features1, const Features& featu
 // the count relative to the matches, and the geometry of the answer, can.
 struct VerificationOptions {
   // Brown & Lowe, "Automatic Panoramic Image Stitching using Invariant Features", IJCV 74(1),
-  // 2007, section 3.2 (image match verification): accept iff inliers > alpha + beta * matches,
-  // the Bayes decision between binomial inlier counts with p = 0.6 for a correct image match and
-  // 0.1 for a false one, prior 1e-6, p_min 0.999 (alpha = 20.72 / 2.603 = 7.96, beta = 0.811 /
-  // 2.603 = 0.31, rounded by them to 8 and 0.3). They count the features in the overlap; we count
-  // every match, as OpenCV's stitching does (BestOf2NearestMatcher: confidence =
-  // inliers / (8 + 0.3 * matches), pairs under 1 dropped), which is the stricter reading.
+  // 2007, section 3.2 (image match verification): accept iff n_i > alpha + beta * n_f, with n_i
+  // the inliers and n_f "the total number of features in the area of overlap"; the Bayes
+  // decision between binomial inlier counts with p = 0.6 for a correct image match and 0.1 for
+  // a false one, prior 1e-6, p_min 0.999 (alpha = 20.72 / 2.603 = 7.96, beta = 0.811 / 2.603 =
+  // 0.31, rounded by them to 8 and 0.3). n_f here: the matches whose image-1 point H maps into
+  // image 2 (w > 0, inside [0, w2 - 1] x [0, h2 - 1]), plus any inlier outside. Matches outside
+  // the overlap cannot be inliers of any H, so counting them (OpenCV's stitching,
+  // BestOf2NearestMatcher, counts every match) would refuse true pairs of small overlap.
   double alpha = 8.0;  // >= 0, finite
   double beta = 0.3;   // [0, 1]
-  // The outline and inlier-spread checks ((b) and (c) of the contract at the top).
+  // The outline and inlier-spread checks ((a) and (c) of the contract at the top).
   bool check_geometry = true;
 };
 
@@ -122,7 +125,7 @@ enum class RegistrationRejection : uint8_t {
   kNone = 0,
   kTooFewMatches,   // fewer than 4 matches, or the matches of one image all at one point
   kNoConsensus,     // EstimateHomography found no model (min_inliers, degenerate refit)
-  kInlierCount,     // inliers <= alpha + beta * matches (Brown & Lowe)
+  kInlierCount,     // inliers <= alpha + beta * matches in the overlap (Brown & Lowe)
   kOutline,         // image 1's outline maps through infinity, folded, or mirrored
   kInliersOnALine,  // the inliers of one image lie within a strip narrower than threshold_px
 };
@@ -136,6 +139,7 @@ struct RegistrationResult {
   // Inliers of P-RANSAC's model before verification (0 when it found none); estimate.inliers
   // is 0 when the model was rejected.
   int model_inliers = 0;
+  int overlap_matches = 0;  // n_f of the count rule (0 when there was no model)
   RegistrationRejection rejection = RegistrationRejection::kNone;
   std::string rejected_reason;  // empty iff estimate.found; else the rule and the numbers
   double detect_ms = 0, match_ms = 0, ransac_ms = 0;
@@ -151,13 +155,16 @@ PARVIS_API Status RegisterImages(ImageView<const uint8_t> image1, ImageView<cons
 
 // The verification step of RegisterImages on its own, for callers that match features
 // themselves (frame-to-frame registration): `estimate` from EstimateHomography on `matches`
-// (estimate.found true, inlier_mask of matches.size()), image 1 of width1 x height1 (>= 2),
-// threshold_px the RANSAC threshold used. `rejection` gets kNone or the first failed rule of
-// (a) count, (b) outline, (c) spread; `reason` the explanation (empty for kNone).
+// (estimate.found true, inlier_mask of matches.size()), image 1 of width1 x height1 and image 2
+// of width2 x height2 (each >= 2), threshold_px the RANSAC threshold used. `rejection` gets
+// kNone or the first failed rule of (a) outline, (b) count, (c) spread; `reason` the
+// explanation (empty for kNone); `overlap_matches` (if not null) n_f of rule (b).
 // InvalidArgument on bad options or arguments; the estimate is not modified.
 PARVIS_API Status VerifyRegistration(const PointCorrespondences& matches,
                                      const HomographyEstimate& estimate, int width1, int height1,
-                                     double threshold_px, const VerificationOptions& options,
-                                     RegistrationRejection& rejection, std::string& reason);
+                                     int width2, int height2, double threshold_px,
+                                     const VerificationOptions& options,
+                                     RegistrationRejection& rejection, std::string& reason,
+                                     int* overlap_matches = nullptr);
 
 }  // namespace parvis
