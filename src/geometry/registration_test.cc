@@ -198,7 +198,7 @@ TEST(Registration, UnrelatedTexturesAreNotRegistered) {
       EXPECT_EQ(r.rejection, RegistrationRejection::kNoConsensus) << r.rejected_reason;
     }
   }
-  // With these seeds most pairs had a chance model (6 of 8 when this was written).
+  // With these seeds most pairs had a chance model (5 of 8 when this was written).
   EXPECT_GE(refused_models, 3);
 }
 
