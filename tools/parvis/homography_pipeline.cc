@@ -42,6 +42,8 @@ class HomographyPipeline final : public Pipeline {
     PARVIS_RETURN_IF_ERROR(DetectFeatures(grey_.cview(), options_.features, executor, cur_));
     estimate_ = HomographyEstimate{};
     matches_ = 0;
+    model_inliers_ = 0;
+    rejected_reason_.clear();
     if (have_prev_) {
       PARVIS_RETURN_IF_ERROR(MatchFeatures(prev_, cur_, options_.matching, executor, m_));
       matches_ = static_cast<int>(m_.size());
@@ -56,6 +58,20 @@ class HomographyPipeline final : public Pipeline {
         // Matches all at one point: no homography, not an error of the stream.
         if (!st.ok() && st.code() != StatusCode::kInvalidArgument) return st;
         if (!st.ok()) estimate_ = HomographyEstimate{};
+        if (estimate_.found) {
+          // The same acceptance as RegisterImages (docs/homography.md, "Verification"): a
+          // chance consensus between unrelated frames is no homography.
+          RegistrationRejection why = RegistrationRejection::kNone;
+          std::string reason;
+          PARVIS_RETURN_IF_ERROR(VerifyRegistration(
+              pc, estimate_, grey_.width(), grey_.height(), grey_.width(), grey_.height(),
+              options_.ransac.threshold_px, options_.verification, why, reason));
+          if (why != RegistrationRejection::kNone) {
+            model_inliers_ = estimate_.inliers;
+            estimate_ = HomographyEstimate{};
+            rejected_reason_ = reason;
+          }
+        }
       }
     }
     std::swap(prev_, cur_);
@@ -70,8 +86,11 @@ class HomographyPipeline final : public Pipeline {
     if (!have_frame_) {
       return InvalidArgumentError("homography: no frame processed yet, nothing to write");
     }
-    nlohmann::ordered_json h = nlohmann::ordered_json::array();
-    for (double v : estimate_.H) h.push_back(v);
+    nlohmann::ordered_json h;  // null without a homography, never zeros
+    if (estimate_.found) {
+      h = nlohmann::ordered_json::array();
+      for (double v : estimate_.H) h.push_back(v);
+    }
     const nlohmann::ordered_json j = {{"frame", frame_name_},
                                       {"index", frame_index_},
                                       {"found", estimate_.found},
@@ -79,7 +98,12 @@ class HomographyPipeline final : public Pipeline {
                                       {"matches", matches_},
                                       {"inliers", estimate_.inliers},
                                       {"stages", estimate_.stages},
-                                      {"hypotheses", estimate_.hypotheses}};
+                                      {"hypotheses", estimate_.hypotheses},
+                                      {"model_inliers", model_inliers_},
+                                      {"rejected_reason", rejected_reason_.empty()
+                                                              ? nlohmann::ordered_json()
+                                                              : nlohmann::ordered_json(
+                                                                    rejected_reason_)}};
     const std::string path = (std::filesystem::path(dir) / "homography.json").string();
     PARVIS_RETURN_IF_ERROR(WriteFileAtomic(path, j.dump(2) + "\n"));
     return std::vector<std::string>{path};
@@ -92,6 +116,8 @@ class HomographyPipeline final : public Pipeline {
   std::vector<FeatureMatch> m_;
   HomographyEstimate estimate_;
   int matches_ = 0;
+  int model_inliers_ = 0;        // inliers of a model the verification refused
+  std::string rejected_reason_;  // why, or empty
   bool have_frame_ = false, have_prev_ = false;
   std::string frame_name_;
   int64_t frame_index_ = 0;
