@@ -196,7 +196,7 @@ if(PARVIS_BUILD_TESTS)
 
   parvis_test(core_tests
     SOURCES src/core/status_test.cc src/core/image_test.cc src/core/convert_test.cc
-            src/core/image_io_test.cc src/core/executor_test.cc
+            src/core/image_io_test.cc src/core/executor_test.cc src/core/file_read_test.cc
     DEPS parvis::core PNG::PNG JPEG::JPEG)
   parvis_test(stereo_tests
     SOURCES src/stereo/block_match_ref_test.cc src/stereo/evaluation_test.cc src/stereo/cvf_test.cc

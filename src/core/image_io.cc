@@ -12,6 +12,7 @@
 #include <png.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <bit>
 #include <cerrno>
@@ -22,6 +23,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <new>
 #include <string_view>
 #include <type_traits>
@@ -117,6 +119,8 @@ struct PngReader {
   png_uint_32 height;
   int file_bit_depth;
   int file_color_type;
+  int file_channels;  // samples per pixel as stored (palette: 1 index)
+  int interlace_type;
   int channels;   // after transforms
   int bit_depth;  // after transforms
   size_t rowbytes;
@@ -145,7 +149,66 @@ bool PngReadHeader(PngReader* r) {
   r->height = png_get_image_height(r->png, r->info);
   r->file_bit_depth = png_get_bit_depth(r->png, r->info);
   r->file_color_type = png_get_color_type(r->png, r->info);
+  r->file_channels = png_get_channels(r->png, r->info);
+  r->interlace_type = png_get_interlace_type(r->png, r->info);
   return true;
+}
+
+// Deflate cannot expand its input more than 1032:1: the most a code can produce is a 258-byte
+// match, and a match costs at least 2 bits (a length code and a distance code of >= 1 bit
+// each), so 1 bit yields at most 129 bytes (a literal yields 1). zlib states the same limit.
+constexpr uint64_t kDeflateMaxExpansion = 1032;
+
+// Bytes of IDAT chunk data present in the file (a chunk cut by the end of the file counts what
+// is there). The walk only reads chunk lengths and types; libpng checks everything else.
+uint64_t PngIdatBytes(std::string_view bytes) {
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  const uint64_t n = bytes.size();
+  uint64_t pos = 8, idat = 0;  // after the signature
+  while (pos + 8 <= n) {
+    const uint64_t length = uint64_t{b[pos]} << 24 | uint64_t{b[pos + 1]} << 16 |
+                            uint64_t{b[pos + 2]} << 8 | b[pos + 3];
+    const bool is_idat = std::memcmp(b + pos + 4, "IDAT", 4) == 0;
+    const uint64_t data = pos + 8;
+    if (is_idat) idat += std::min(length, n - data);
+    if (std::memcmp(b + pos + 4, "IEND", 4) == 0) break;
+    pos = data + length + 4;  // length < 2^32, so no overflow
+  }
+  return idat;
+}
+
+// The zlib stream's inflated size: one filter byte plus the packed samples per row of each
+// interlace pass (Adam7: 7 sub-images, passes of zero width or height hold no rows).
+uint64_t PngRawBytes(const PngReader& r) {
+  const uint64_t bits_per_pixel = static_cast<uint64_t>(r.file_channels) * r.file_bit_depth;
+  auto image_bytes = [&](uint64_t w, uint64_t h) {
+    return w == 0 || h == 0 ? 0 : h * ((w * bits_per_pixel + 7) / 8 + 1);
+  };
+  if (r.interlace_type != PNG_INTERLACE_ADAM7) return image_bytes(r.width, r.height);
+  static constexpr int kX0[7] = {0, 4, 0, 2, 0, 1, 0}, kDx[7] = {8, 8, 4, 4, 2, 2, 1};
+  static constexpr int kY0[7] = {0, 0, 4, 0, 2, 0, 1}, kDy[7] = {8, 8, 8, 4, 4, 2, 2};
+  uint64_t total = 0;
+  for (int p = 0; p < 7; ++p) {
+    const uint64_t pw =
+        r.width > static_cast<uint64_t>(kX0[p]) ? (r.width - kX0[p] + kDx[p] - 1) / kDx[p] : 0;
+    const uint64_t ph =
+        r.height > static_cast<uint64_t>(kY0[p]) ? (r.height - kY0[p] + kDy[p] - 1) / kDy[p] : 0;
+    total += image_bytes(pw, ph);
+  }
+  return total;
+}
+
+// The rule checked before the pixels are allocated: the declared image must fit in what the
+// IDAT data present can inflate to, so a 69-byte file cannot claim 1.6 GB of pixels.
+Status CheckPngDataBound(const std::string& path, const PngReader& r, std::string_view bytes) {
+  const uint64_t raw = PngRawBytes(r);
+  const uint64_t idat = PngIdatBytes(bytes);
+  if (raw <= kDeflateMaxExpansion * idat) return Status::Ok();
+  return DataLossError(
+      path + ": truncated PNG data: the header declares " + SizeText(r.width, r.height) + " (" +
+      std::to_string(raw) + " bytes of filtered rows), which needs at least " +
+      std::to_string((raw + kDeflateMaxExpansion - 1) / kDeflateMaxExpansion) +
+      " bytes of IDAT data (deflate expands at most 1032:1); the file has " + std::to_string(idat));
 }
 
 bool PngSetUpTransforms(PngReader* r) {
@@ -233,6 +296,7 @@ Result<AnyImage> DecodePng(const std::string& path, std::string_view bytes) {
 
   if (!PngReadHeader(&r)) return PngFailure(path, r);
   PARVIS_RETURN_IF_ERROR(CheckFileImageSize(path, r.width, r.height));
+  PARVIS_RETURN_IF_ERROR(CheckPngDataBound(path, r, bytes));
   if (!PngSetUpTransforms(&r)) return PngFailure(path, r);
 
   AnyImage out;
@@ -365,6 +429,7 @@ struct JpegErrorMgr {
 struct JpegReader {
   jpeg_decompress_struct cinfo;
   JpegErrorMgr err;
+  jpeg_progress_mgr progress;
   bool created;
   bool cmyk;
   const unsigned char* data;
@@ -392,10 +457,30 @@ void JpegEmitMessage(j_common_ptr cinfo, int msg_level) {
 // The library prints nothing.
 void JpegOutputMessage(j_common_ptr /*cinfo*/) {}
 
+// Every scan of a progressive (or multi-scan) file is a pass over the whole coefficient buffer
+// (an AC scan codes a run of up to 32767 empty blocks in a few bits), so a small file with
+// thousands of scans costs thousands of passes. cjpeg -progressive writes 10 scans; even full
+// successive approximation of 3 components stays well under 100. The limit bounds the work to
+// kMaxJpegScans passes over an image whose size CheckJpegDataBound has already bounded.
+constexpr int kMaxJpegScans = 500;
+
+// libjpeg calls this before each chunk of input it absorbs, with the number of the scan being
+// read; the jump is the same one error_exit takes.
+void JpegProgress(j_common_ptr cinfo) {
+  if (!cinfo->is_decompressor) return;
+  const int scan = reinterpret_cast<j_decompress_ptr>(cinfo)->input_scan_number;
+  if (scan <= kMaxJpegScans) return;
+  auto* e = reinterpret_cast<JpegErrorMgr*>(cinfo->err);
+  std::snprintf(e->message, sizeof e->message, "more than %d scans", kMaxJpegScans);
+  std::longjmp(e->jump, 1);
+}
+
 bool JpegReadStart(JpegReader* r) {
   if (setjmp(r->err.jump)) return false;
   jpeg_create_decompress(&r->cinfo);
   r->created = true;
+  r->progress.progress_monitor = JpegProgress;
+  r->cinfo.progress = &r->progress;
   jpeg_mem_src(&r->cinfo, r->data, static_cast<unsigned long>(r->size));
   jpeg_read_header(&r->cinfo, TRUE);
   if (r->cinfo.jpeg_color_space == JCS_CMYK || r->cinfo.jpeg_color_space == JCS_YCCK) {
@@ -425,6 +510,56 @@ Status JpegFailure(const std::string& path, const JpegReader& r, bool error) {
   return DataLossError(
       path + (truncated ? ": truncated JPEG data (libjpeg: " : ": corrupt JPEG data (libjpeg: ") +
       detail + ")");
+}
+
+// Huffman codes are 1 to 16 bits long, and every scan that holds a component's DC codes one
+// per block of it (a DC difference, plus in a sequential scan an end-of-block), so a complete
+// file holds at least 1 bit for each 8x8 block of each component (blocks of the subsampled
+// component planes, MCU padding not counted): at most 8 blocks per byte of file. Arithmetic
+// coding has no such floor (a block can cost far less than a bit) and is refused instead:
+// it is rare (no web browser decodes it) and would leave the declared size unbounded.
+// Checked after the header and before anything is allocated for the pixels.
+Status CheckJpegDataBound(const std::string& path, const JpegReader& r, size_t file_bytes) {
+  const jpeg_decompress_struct& c = r.cinfo;
+  if (c.arith_code) {
+    return DataLossError(path +
+                         ": arithmetic-coded JPEG is not supported (only Huffman coding, "
+                         "whose data size bounds the image size)");
+  }
+  uint64_t blocks = 0;
+  for (int i = 0; i < c.num_components; ++i) {
+    blocks += uint64_t{c.comp_info[i].width_in_blocks} * c.comp_info[i].height_in_blocks;
+  }
+  const uint64_t needed_bytes = (blocks + 7) / 8;
+  if (needed_bytes <= file_bytes) return Status::Ok();
+  return DataLossError(path + ": truncated JPEG data: the header declares " +
+                       SizeText(c.image_width, c.image_height) + " with " +
+                       std::to_string(c.num_components) + " components (" + std::to_string(blocks) +
+                       " 8x8 blocks), which needs at least " + std::to_string(needed_bytes) +
+                       " bytes (1 bit per block); the file has " + std::to_string(file_bytes));
+}
+
+// libjpeg keeps the whole image's DCT coefficients (64 x 2 bytes per block, MCU-padded) for
+// progressive and multi-scan files; it asks jpeg_mem_available before allocating them, and
+// libjpeg-turbo's answer is max_memory_to_use minus what is already allocated (no backing
+// store: more fails with "Backing store not supported"). The limit is what the declared size
+// needs: the coefficients, plus 64 MiB and 512 bytes per column and component for the tables
+// and the few MCU rows of sample buffers allocated before them.
+void LimitJpegMemory(JpegReader* r) {
+  jpeg_decompress_struct& c = r->cinfo;
+  uint64_t coefficient_bytes = 0;
+  for (int i = 0; i < c.num_components; ++i) {
+    const jpeg_component_info& ci = c.comp_info[i];
+    const uint64_t bw =
+        (ci.width_in_blocks + ci.h_samp_factor - 1) / ci.h_samp_factor * ci.h_samp_factor;
+    const uint64_t bh =
+        (ci.height_in_blocks + ci.v_samp_factor - 1) / ci.v_samp_factor * ci.v_samp_factor;
+    coefficient_bytes += bw * bh * sizeof(JBLOCK);
+  }
+  const uint64_t limit =
+      coefficient_bytes + (uint64_t{64} << 20) + uint64_t{512} * c.image_width * c.num_components;
+  c.mem->max_memory_to_use =
+      static_cast<long>(std::min<uint64_t>(limit, std::numeric_limits<long>::max()));
 }
 
 template <typename T>
@@ -459,6 +594,8 @@ Result<AnyImage> DecodeJpeg(const std::string& path, std::string_view bytes) {
   if (!JpegReadStart(&r)) return JpegFailure(path, r, /*error=*/true);
   if (r.cmyk) return DataLossError(path + ": CMYK/YCCK JPEG is not supported");
   PARVIS_RETURN_IF_ERROR(CheckFileImageSize(path, r.cinfo.output_width, r.cinfo.output_height));
+  PARVIS_RETURN_IF_ERROR(CheckJpegDataBound(path, r, bytes.size()));
+  LimitJpegMemory(&r);
 
   AnyImage out;
   out.format = ImageFileFormat::kJpeg;

@@ -25,6 +25,8 @@
 #include <thread>
 #include <vector>
 
+#include "memory_limit.h"
+
 namespace parvis {
 namespace {
 
@@ -312,9 +314,18 @@ struct TestJpegError {
   std::longjmp(reinterpret_cast<TestJpegError*>(c->err)->jump, 1);
 }
 
+// Coding choices beyond the defaults (baseline, Huffman, 4:2:0 chroma).
+struct TestJpegOptions {
+  bool progressive = false;                 // jpeg_simple_progression's 10-scan script
+  bool arithmetic = false;                  // arithmetic coding instead of Huffman
+  bool full_chroma = false;                 // 4:4:4 instead of 4:2:0
+  bool optimize = false;                    // optimal Huffman tables (progressive: always)
+  std::vector<jpeg_scan_info> scan_script;  // a custom script (progressive), if not empty
+};
+
 bool TestJpegEncodeRaw(jpeg_compress_struct* c, TestJpegError* err, const unsigned char* pixels,
                        int w, int h, int components, J_COLOR_SPACE space, int quality,
-                       unsigned char** out, unsigned long* out_size) {
+                       const TestJpegOptions* opt, unsigned char** out, unsigned long* out_size) {
   if (setjmp(err->jump)) return false;
   jpeg_create_compress(c);
   jpeg_mem_dest(c, out, out_size);
@@ -324,6 +335,14 @@ bool TestJpegEncodeRaw(jpeg_compress_struct* c, TestJpegError* err, const unsign
   c->in_color_space = space;
   jpeg_set_defaults(c);
   jpeg_set_quality(c, quality, TRUE);
+  if (opt->progressive) jpeg_simple_progression(c);
+  if (!opt->scan_script.empty()) {
+    c->scan_info = opt->scan_script.data();
+    c->num_scans = static_cast<int>(opt->scan_script.size());
+  }
+  if (opt->arithmetic) c->arith_code = TRUE;
+  if (opt->optimize) c->optimize_coding = TRUE;
+  if (opt->full_chroma) c->comp_info[0].h_samp_factor = c->comp_info[0].v_samp_factor = 1;
   jpeg_start_compress(c, TRUE);
   while (c->next_scanline < c->image_height) {
     JSAMPROW row = const_cast<JSAMPROW>(pixels + size_t(c->next_scanline) * w * components);
@@ -334,15 +353,15 @@ bool TestJpegEncodeRaw(jpeg_compress_struct* c, TestJpegError* err, const unsign
 }
 
 std::string EncodeTestJpeg(const std::vector<unsigned char>& pixels, int w, int h, int components,
-                           J_COLOR_SPACE space, int quality = 95) {
+                           J_COLOR_SPACE space, int quality = 95, const TestJpegOptions& opt = {}) {
   jpeg_compress_struct c{};
   TestJpegError err{};
   c.err = jpeg_std_error(&err.pub);
   err.pub.error_exit = TestJpegErrorExit;
   unsigned char* buf = nullptr;
   unsigned long size = 0;
-  const bool ok =
-      TestJpegEncodeRaw(&c, &err, pixels.data(), w, h, components, space, quality, &buf, &size);
+  const bool ok = TestJpegEncodeRaw(&c, &err, pixels.data(), w, h, components, space, quality, &opt,
+                                    &buf, &size);
   std::string out = ok ? std::string(reinterpret_cast<char*>(buf), size) : std::string();
   jpeg_destroy_compress(&c);
   std::free(buf);
@@ -714,7 +733,8 @@ TEST_F(PngTest, LowBitGreyIsScaledTo8Bits) {
     SCOPED_TRACE("bit depth " + std::to_string(c.depth));
     TestPng t = MakeTestPng(5, 2, c.depth, PNG_COLOR_TYPE_GRAY, 1,
                             [&](int x, int, int) { return c.stored[x]; });
-    const std::string p = WriteBytes("g" + std::to_string(c.depth) + ".png", EncodeTestPng(t));
+    const std::string p =
+        WriteBytes(std::string("g") + std::to_string(c.depth) + ".png", EncodeTestPng(t));
     const Image<uint8_t> want =
         MakeImage<uint8_t>(5, 2, [&](int x, int) { return uint8_t(c.want[x]); });
     ExpectReadImageGives(p, want.cview(), ImageFileFormat::kPng);
@@ -1299,6 +1319,246 @@ TEST_F(JpegTest, RealPhotoDecodes) {
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_EQ(c->width(), 640);
   EXPECT_EQ(c->height(), 480);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Declared sizes are checked against the data present before the pixels are allocated.
+//
+// Each *UnderMemoryLimit test decodes in a child whose address space may grow by only
+// kDecodeHeadroomBytes: the fix refuses the file from its header, while allocating the declared
+// image (0.75-1.6 GB) fails there, with a different message, and libjpeg-turbo would abort
+// (an uncaught allocation failure) or the test would read the wrong error.
+
+constexpr uint64_t kDecodeHeadroomBytes = uint64_t{128} << 20;
+
+class DecodeBoundTest : public IoTempDirTest {
+ protected:
+  void SetUp() override {
+    IoTempDirTest::SetUp();
+    GTEST_FLAG_SET(death_test_style, "threadsafe");
+  }
+};
+
+// 69 bytes: an IHDR declaring 16384 x 16384 16-bit RGB (2^28 pixels, the most parvis allows:
+// 1.6 GB of pixels) and one 12-byte IDAT.
+std::string TinyPngDeclaringHugeImage() {
+  const std::string ihdr = U32Be(16384) + U32Be(16384) + std::string("\x10\x02\x00\x00\x00", 5);
+  return kPngSignature + PngChunk("IHDR", ihdr) + PngChunk("IDAT", std::string(12, 'x')) +
+         PngChunk("IEND", "");
+}
+
+TEST_F(DecodeBoundTest, TinyPngDeclaringHugeImageIsRefusedFromItsHeader) {
+  const std::string bytes = TinyPngDeclaringHugeImage();
+  ASSERT_EQ(bytes.size(), 69u);
+  const std::string p = WriteBytes("tiny.png", bytes);
+  // 16384 rows of 1 filter byte + 16384 * 6 sample bytes = 1610629120 bytes to inflate, which
+  // needs ceil(1610629120 / 1032) = 1560688 bytes of IDAT data.
+  EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kDataLoss, p,
+                      {"truncated PNG", "16384x16384", "1610629120 bytes", "1560688 bytes of IDAT",
+                       "1032:1", "the file has 12"}));
+}
+
+TEST_F(DecodeBoundTest, TinyPngDeclaringHugeImageUnderMemoryLimit) {
+  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  const std::string p = WriteBytes("tiny.png", TinyPngDeclaringHugeImage());
+  EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
+                  kDecodeHeadroomBytes, [&] { return ReadImage(p).status(); }),
+              ::testing::ExitedWithCode(0), "status: DataLoss: .*1032:1");
+}
+
+TEST_F(DecodeBoundTest, PngIdatCutByTheEndOfFileCountsOnlyItsBytes) {
+  // The IDAT chunk claims 10^6 bytes but the file ends 16 bytes into it.
+  const std::string p = WriteBytes("cut.png", PngHeaderOnly(20000, 10000));
+  EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kDataLoss, p,
+                      {"truncated PNG", "20000x10000", "the file has 16"}));
+}
+
+TEST_F(DecodeBoundTest, InterlacedPngRawSizeCountsEveryPass) {
+  // 5x5 8-bit grey with an empty IDAT. Non-interlaced: 5 rows of 1 + 5 bytes = 30. Adam7, per
+  // pass (width x height -> bytes): 1x1 -> 2, 1x1 -> 2, 2x1 -> 3, 1x2 -> 4, 3x1 -> 4, 2x3 -> 9,
+  // 5x2 -> 12: 36.
+  for (const int interlace : {0, 1}) {
+    const std::string ihdr =
+        U32Be(5) + U32Be(5) + std::string("\x08\x00\x00\x00", 4) + char(interlace);
+    const std::string p = WriteBytes("i.png", kPngSignature + PngChunk("IHDR", ihdr) +
+                                                  PngChunk("IDAT", "") + PngChunk("IEND", ""));
+    EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kDataLoss, p,
+                        {interlace ? "(36 bytes of filtered rows)" : "(30 bytes of filtered rows)",
+                         "the file has 0"}));
+  }
+  // And a real interlaced file of that size decodes.
+  TestPng t =
+      MakeTestPng(5, 5, 8, PNG_COLOR_TYPE_GRAY, 1, [](int x, int y, int) { return 10 * x + y; });
+  t.interlace = true;
+  const std::string p = WriteBytes("real.png", EncodeTestPng(t));
+  auto img = ReadGrey8(p);
+  ASSERT_TRUE(img.ok()) << img.status().ToString();
+  EXPECT_EQ((*img)(4, 3), 43);
+}
+
+TEST_F(DecodeBoundTest, MaximallyCompressedPngStillDecodes) {
+  // All-zero rows compress close to deflate's 1032:1 limit: the rule must accept them.
+  const int w = 4096, h = 4096;
+  const Image<uint8_t> zeros = MakeImage<uint8_t>(w, h, [](int, int) { return uint8_t{0}; });
+  ASSERT_TRUE(WritePng(Path("zeros.png"), zeros.cview()).ok());
+  const uint64_t file_bytes = fs::file_size(Path("zeros.png"));
+  EXPECT_GT(uint64_t{h} * (w + 1) / file_bytes, 500u) << "the test image is not compressed enough";
+  auto img = ReadGrey8(Path("zeros.png"));
+  ASSERT_TRUE(img.ok()) << img.status().ToString();
+  EXPECT_TRUE(SameImage(img->cview(), zeros.cview()));
+}
+
+// Writes the JPEG's SOF height and width (any SOFn) in place.
+void PatchJpegSize(std::string* jpeg, uint16_t width, uint16_t height) {
+  for (size_t i = 2; i + 9 < jpeg->size(); ++i) {
+    const auto m = static_cast<unsigned char>((*jpeg)[i + 1]);
+    if ((*jpeg)[i] == '\xff' && m >= 0xc0 && m <= 0xcf && m != 0xc4 && m != 0xc8 && m != 0xcc) {
+      (*jpeg)[i + 5] = char(height >> 8), (*jpeg)[i + 6] = char(height & 0xff);
+      (*jpeg)[i + 7] = char(width >> 8), (*jpeg)[i + 8] = char(width & 0xff);
+      return;
+    }
+  }
+  ADD_FAILURE() << "no SOF marker";
+}
+
+// Noise-like colour content, so the progressive file is tens of kilobytes.
+std::vector<unsigned char> ColourTexture(int w, int h) {
+  std::vector<unsigned char> px;
+  uint32_t x = 12345;
+  for (int i = 0; i < w * h * 3; ++i) {
+    x = x * 1664525u + 1013904223u;
+    px.push_back(static_cast<unsigned char>(x >> 24));
+  }
+  return px;
+}
+
+// A real progressive file of 256x256 whose SOF is patched to 16000x16000 (2^28 - 12M pixels,
+// 768 MB as RGB; 6M blocks at 4:2:0), then cut to 20000 bytes.
+std::string TruncatedProgressiveJpegDeclaringHugeImage() {
+  TestJpegOptions opt;
+  opt.progressive = true;
+  std::string j = EncodeTestJpeg(ColourTexture(256, 256), 256, 256, 3, JCS_RGB, 90, opt);
+  EXPECT_GT(j.size(), 20000u);
+  PatchJpegSize(&j, 16000, 16000);
+  return j.substr(0, 20000);
+}
+
+TEST_F(DecodeBoundTest, TruncatedProgressiveJpegDeclaringHugeImageIsRefused) {
+  const std::string p = WriteBytes("big.jpg", TruncatedProgressiveJpegDeclaringHugeImage());
+  // 2000 x 2000 luma blocks + 2 x 1000 x 1000 chroma blocks = 6000000 blocks -> 750000 bytes.
+  EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kDataLoss, p,
+                      {"truncated JPEG", "16000x16000", "6000000 8x8 blocks", "750000 bytes",
+                       "the file has 20000"}));
+}
+
+TEST_F(DecodeBoundTest, TruncatedProgressiveJpegUnderMemoryLimit) {
+  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  const std::string p = WriteBytes("big.jpg", TruncatedProgressiveJpegDeclaringHugeImage());
+  EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
+                  kDecodeHeadroomBytes, [&] { return ReadImage(p).status(); }),
+              ::testing::ExitedWithCode(0), "status: DataLoss: .*6000000 8x8 blocks");
+}
+
+TEST_F(DecodeBoundTest, ProgressiveAndBaselineJpegsDecode) {
+  // 4:4:4 progressive at 2400x1800: 3 x 67500 blocks of coefficients = 25.9 MB; and a
+  // maximally compressible flat image in both codings, with optimal Huffman tables (1-bit
+  // codes): about 2 bits per block in both (baseline: DC + end of block; progressive: DC first
+  // scan + 1 raw bit of DC refinement, the AC scans being end-of-band runs), within a factor
+  // of 2 of the rule's 1-bit floor, and accepted.
+  const int w = 2400, h = 1800;
+  const std::vector<unsigned char> px = ColourTexture(w, h);
+  for (const bool progressive : {false, true}) {
+    SCOPED_TRACE(progressive ? "progressive" : "baseline");
+    TestJpegOptions opt;
+    opt.progressive = progressive;
+    opt.full_chroma = true;
+    const std::string p = WriteBytes("t.jpg", EncodeTestJpeg(px, w, h, 3, JCS_RGB, 95, opt));
+    auto img = ReadRgb8(p);
+    ASSERT_TRUE(img.ok()) << img.status().ToString();
+    EXPECT_EQ(img->width(), w);
+    EXPECT_EQ(img->height(), h);
+    const std::vector<unsigned char> flat(size_t{w} * h, 128);
+    opt.optimize = true;
+    const std::string flat_jpeg = EncodeTestJpeg(flat, w, h, 1, JCS_GRAYSCALE, 50, opt);
+    const size_t blocks = size_t{w} * h / 64;
+    EXPECT_LT(flat_jpeg.size(), 3 * blocks / 8)
+        << "bits per block: " << 8.0 * flat_jpeg.size() / blocks;
+    const std::string q = WriteBytes("flat.jpg", flat_jpeg);
+    auto g = ReadGrey8(q);
+    ASSERT_TRUE(g.ok()) << g.status().ToString();
+    EXPECT_EQ((*g)(w / 2, h / 2), 128);
+  }
+}
+
+// The whole-image coefficient buffer of a progressive file larger than the 64 MiB allowance
+// for everything else: the memory limit must leave room for it.
+TEST_F(DecodeBoundTest, LargeProgressiveJpegFitsLibjpegMemoryLimit) {
+  const int w = 4000, h = 3000;  // 3 x 187500 blocks x 128 bytes = 72 MB of coefficients
+  TestJpegOptions opt;
+  opt.progressive = true;
+  opt.full_chroma = true;
+  const std::string p =
+      WriteBytes("big.jpg", EncodeTestJpeg(ColourTexture(w, h), w, h, 3, JCS_RGB, 75, opt));
+  auto img = ReadRgb8(p);
+  ASSERT_TRUE(img.ok()) << img.status().ToString();
+  EXPECT_EQ(img->width(), w);
+}
+
+// Grey, DC first, then every AC coefficient alone with successive approximation from bit
+// `top_bit` down: 1 + 63 * (top_bit + 1) scans.
+std::vector<jpeg_scan_info> ManyScans(int top_bit) {
+  std::vector<jpeg_scan_info> s;
+  s.push_back({1, {0}, 0, 0, 0, 0});
+  for (int k = 1; k <= 63; ++k) {
+    s.push_back({1, {0}, k, k, 0, top_bit});
+    for (int b = top_bit; b > 0; --b) s.push_back({1, {0}, k, k, b, b - 1});
+  }
+  return s;
+}
+
+TEST_F(DecodeBoundTest, JpegScanCountIsLimited) {
+  const std::vector<unsigned char> px = GreyRamp(32, 32);
+  TestJpegOptions few;
+  few.scan_script = ManyScans(5);  // 379 scans: accepted
+  ASSERT_EQ(few.scan_script.size(), 379u);
+  const std::string p =
+      WriteBytes("few.jpg", EncodeTestJpeg(px, 32, 32, 1, JCS_GRAYSCALE, 95, few));
+  auto ok = ReadGrey8(p);
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
+  EXPECT_NEAR((*ok)(10, 7), 40 + 2 * 10 + 7, 3);
+  TestJpegOptions many;
+  many.scan_script = ManyScans(8);  // 568 scans: refused
+  const std::string q =
+      WriteBytes("many.jpg", EncodeTestJpeg(px, 32, 32, 1, JCS_GRAYSCALE, 95, many));
+  EXPECT_TRUE(IsError(ReadImage(q).status(), StatusCode::kDataLoss, q, {"more than 500 scans"}));
+}
+
+TEST_F(DecodeBoundTest, ArithmeticCodedJpegIsRefused) {
+  TestJpegOptions opt;
+  opt.arithmetic = true;
+  const std::string p =
+      WriteBytes("a.jpg", EncodeTestJpeg(GreyRamp(32, 32), 32, 32, 1, JCS_GRAYSCALE, 95, opt));
+  EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kDataLoss, p, {"arithmetic-coded"}));
+}
+
+TEST_F(DecodeBoundTest, PnmAndPfmCheckTheDataLengthBeforeAllocating) {
+  // 2^28 pixels of 16-bit samples: 2^29 bytes expected (no overflow in w * h * 2), 8 present.
+  const std::string p =
+      WriteBytes("thin.pgm", std::string("P5\n268435456 1\n65535\n") + std::string(8, 'x'));
+  EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kDataLoss, p,
+                      {"expected 536870912 bytes", "found 8"}));
+  const std::string q =
+      WriteBytes("big.ppm", std::string("P6\n16384 16384\n65535\n") + std::string(8, 'x'));
+  EXPECT_TRUE(IsError(ReadImage(q).status(), StatusCode::kDataLoss, q,
+                      {"expected 1610612736 bytes", "found 8"}));
+  const std::string r =
+      WriteBytes("big.pfm", std::string("PF\n16384 16384\n-1\n") + std::string(8, 'x'));
+  EXPECT_TRUE(IsError(ReadImage(r).status(), StatusCode::kDataLoss, r,
+                      {"expected 3221225472 bytes", "found 8"}));
+  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
+                  kDecodeHeadroomBytes, [&] { return ReadImage(r).status(); }),
+              ::testing::ExitedWithCode(0), "status: DataLoss: .*3221225472");
 }
 
 }  // namespace

@@ -16,7 +16,8 @@ Status CheckJsonLimits(std::string_view text, const JsonLimits& limits,
         in_string = false;
         continue;
       }
-      if (i - string_start > limits.max_string_bytes) {
+      // Bytes of the string so far, up to and including text[i].
+      if (i + 1 - string_start > limits.max_string_bytes) {
         return DataLossError(source + ": a JSON string starting at byte " +
                              std::to_string(string_start) + " is longer than " +
                              std::to_string(limits.max_string_bytes) + " bytes");
@@ -33,7 +34,8 @@ Status CheckJsonLimits(std::string_view text, const JsonLimits& limits,
                              std::to_string(i) + ")");
       }
     } else if (c == ']' || c == '}') {
-      --depth;  // unbalanced brackets are the parser's to report
+      // Unbalanced brackets are the parser's to report; a stray closer must not buy extra depth.
+      if (depth > 0) --depth;
     }
   }
   return Status::Ok();

@@ -9,6 +9,7 @@
 #include <limits>
 #include <vector>
 
+#include "core/checked_alloc.h"
 #include "geometry/homography_internal.h"
 
 #include <hwy/aligned_allocator.h>
@@ -46,16 +47,22 @@ struct Padded {
   size_t n = 0, padded = 0;
   hwy::AlignedFreeUniquePtr<float[]> x1, y1, x2, y2;
 
-  explicit Padded(const PointCorrespondences& m) : n(m.size()) {
+  // The SoA copy of `m`, padded with NaN (never an inlier); Internal when memory runs out.
+  Status Init(const PointCorrespondences& m) {
+    n = m.size();
     padded = (n + kPad - 1) / kPad * kPad;
     const float nan = std::numeric_limits<float>::quiet_NaN();
-    auto copy = [&](const std::vector<float>& v) {
-      auto p = hwy::AllocateAligned<float>(padded);
-      std::copy(v.begin(), v.end(), p.get());
-      std::fill(p.get() + n, p.get() + padded, nan);
-      return p;
+    auto copy = [&](const std::vector<float>& v, hwy::AlignedFreeUniquePtr<float[]>* p) {
+      PARVIS_RETURN_IF_ERROR(
+          internal::AllocateAlignedChecked(padded, "EstimateHomography: point coordinates", p));
+      std::copy(v.begin(), v.end(), p->get());
+      std::fill(p->get() + n, p->get() + padded, nan);
+      return Status::Ok();
     };
-    x1 = copy(m.x1), y1 = copy(m.y1), x2 = copy(m.x2), y2 = copy(m.y2);
+    PARVIS_RETURN_IF_ERROR(copy(m.x1, &x1));
+    PARVIS_RETURN_IF_ERROR(copy(m.y1, &y1));
+    PARVIS_RETURN_IF_ERROR(copy(m.x2, &x2));
+    return copy(m.y2, &y2);
   }
 
   int Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
@@ -79,7 +86,8 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
                           Executor& executor, HomographyEstimate& est) {
   PARVIS_RETURN_IF_ERROR(CheckHomographyInput(matches, o));
   est = HomographyEstimate{};
-  const Padded pts(matches);
+  Padded pts;
+  PARVIS_RETURN_IF_ERROR(pts.Init(matches));
   const int64_t n = static_cast<int64_t>(matches.size());
   const float threshold2 = static_cast<float>(o.threshold_px * o.threshold_px);
   const int M = o.stage_hypotheses;

@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <new>
 #include <string>
 #include <vector>
 
+#include "core/checked_alloc.h"
 #include "stereo/cvf_internal.h"
 
 #undef HWY_TARGET_INCLUDE
@@ -31,14 +33,20 @@ namespace {
 using cvf_internal::CostParams;
 using cvf_internal::PaddedWidth;
 using cvf_internal::ViewPlanes;
+using internal::AllocateAlignedChecked;
+using internal::CheckedMulSize;
 
 std::string Size(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 template <typename T>
-hwy::AlignedFreeUniquePtr<T[]> ZeroedArray(size_t n) {
-  auto p = hwy::AllocateAligned<T>(n);
-  std::fill(p.get(), p.get() + n, T{0});
-  return p;
+Status ZeroedArray(size_t n, const std::string& what, hwy::AlignedFreeUniquePtr<T[]>* out) {
+  PARVIS_RETURN_IF_ERROR(AllocateAlignedChecked(n, what, out));
+  std::fill(out->get(), out->get() + n, T{0});
+  return Status::Ok();
+}
+
+Status SizeOverflow(const std::string& what) {
+  return InternalError("StereoCvf: the size of the " + what + " overflows size_t");
 }
 
 // Sum over the clipped (2r+1)^2 window, in double, by a separable running sum; divided by
@@ -71,27 +79,40 @@ void BoxMeanDouble(int w, int h, int r, F value, double* out) {
 // Lives in the workspace: buffers are reallocated only when the image size changes.
 class ViewBuilder {
  public:
-  // margin: columns each side of the margin planes (>= D + lanes).
-  void Prepare(ImageView<const Rgb8> img, int r, double eps, int margin) {
+  // margin: columns each side of the margin planes (>= D + lanes). A failure (out of memory;
+  // std::bad_alloc from the double planes) leaves the builder to be reset by Reset().
+  Status Prepare(ImageView<const Rgb8> img, int r, double eps, int margin) {
     img_ = img;
     r_ = r;
     eps_ = eps;
     const int w = img.width(), h = img.height();
     ViewPlanes& v = v_;
     if (v.w != w || v.h != h || v.margin < margin) {
-      v.margin = PaddedWidth(margin);
-      v.mstride = w + 2 * v.margin;
-      v.mstorage = hwy::AllocateAligned<float>(static_cast<size_t>(v.mstride) * h * 4);
+      const int new_margin = PaddedWidth(margin);
+      const int mstride = w + 2 * new_margin;
+      size_t floats = 0;
+      if (!CheckedMulSize({static_cast<size_t>(mstride), static_cast<size_t>(h), 4}, &floats)) {
+        return SizeOverflow("margin planes");
+      }
+      PARVIS_RETURN_IF_ERROR(
+          AllocateAlignedChecked(floats, "StereoCvf: margin planes", &v.mstorage));
+      v.margin = new_margin;
+      v.mstride = mstride;
       for (int c = 0; c < 4; ++c) v.mc[c] = v.mstorage.get() + static_cast<size_t>(v.mstride) * h * c;
     }
     if (v.w != w || v.h != h) {
-      v.w = w;
-      v.h = h;
-      v.stride = PaddedWidth(w);
-      const size_t plane = static_cast<size_t>(v.stride) * h;
+      v.w = v.h = 0;  // not ready until every buffer below exists
+      const int stride = PaddedWidth(w);
+      size_t plane = 0, floats = 0;
       // Zeroed once: the padding past w must read as zero and is never written afterwards.
       // Two vectors of slack at the end let the weighted median load whole vectors.
-      v.storage = ZeroedArray<float>(plane * 13 + 2 * cvf_internal::kPadFloats);
+      if (!CheckedMulSize({static_cast<size_t>(stride), static_cast<size_t>(h)}, &plane) ||
+          !CheckedMulSize({plane, 13}, &floats) ||
+          !internal::CheckedAddSize(floats, 2 * cvf_internal::kPadFloats, &floats)) {
+        return SizeOverflow("guide planes");
+      }
+      PARVIS_RETURN_IF_ERROR(ZeroedArray<float>(floats, "StereoCvf: guide planes", &v.storage));
+      v.stride = stride;
       float* p = v.storage.get();
       for (auto& c : v.c) c = p, p += plane;
       v.grad = p, p += plane;
@@ -100,8 +121,13 @@ class ViewBuilder {
       const size_t n = static_cast<size_t>(w) * h;
       for (auto& c : rgb_) c.resize(n);
       for (auto& m : stats_) m.resize(n);
+      v.w = w;
+      v.h = h;
     }
+    return Status::Ok();
   }
+  // Forgets the sizes, so the next Prepare rebuilds every buffer (frees nothing, cannot fail).
+  void Reset() { v_.w = v_.h = v_.margin = 0; }
   const ViewPlanes& planes() const { return v_; }
 
   // Task 0: colour and gradient planes (needed by every other task).
@@ -202,14 +228,29 @@ struct WorkerState {
   bool touched[2] = {false, false};
 };
 
-void AllocateWorker(int w, int h, int r, WorkerState& ws) {
+Status AllocateWorker(int w, int h, int r, WorkerState& ws) {
   const int stride = PaddedWidth(w);
   const int ring = 2 * r + 2;
   const int N = HWY_DYNAMIC_DISPATCH(cvf_internal::LanesPerGroup)();
   cvf_internal::LaneScratch& l = ws.lanes;
   l.lanes = N, l.w = w, l.r = r;
-  const size_t row = static_cast<size_t>(w) * N, vline = static_cast<size_t>(w + 2 * r) * N;
-  l.storage = ZeroedArray<float>(row * ring * 5 + vline * 8 + row * 4 + N);
+  const size_t n = static_cast<size_t>(N);
+  size_t row = 0, vline = 0, rings = 0, vlines = 0, rows = 0, lane_floats = 0, plane = 0,
+         planes = 0;
+  // row * ring * 5 + vline * 8 + row * 4 + N floats, each step checked.
+  if (!CheckedMulSize({static_cast<size_t>(w), n}, &row) ||
+      !CheckedMulSize({static_cast<size_t>(w) + 2 * static_cast<size_t>(r), n}, &vline) ||
+      !CheckedMulSize({row, static_cast<size_t>(ring), 5}, &rings) ||
+      !CheckedMulSize({vline, 8}, &vlines) || !CheckedMulSize({row, 4}, &rows) ||
+      !internal::CheckedAddSize(rings, vlines, &lane_floats) ||
+      !internal::CheckedAddSize(lane_floats, rows, &lane_floats) ||
+      !internal::CheckedAddSize(lane_floats, n, &lane_floats) ||
+      !CheckedMulSize({static_cast<size_t>(stride), static_cast<size_t>(h)}, &plane) ||
+      !CheckedMulSize({plane, 4}, &planes)) {
+    return SizeOverflow("per-worker scratch");
+  }
+  PARVIS_RETURN_IF_ERROR(
+      ZeroedArray<float>(lane_floats, "StereoCvf: per-worker filter rows", &l.storage));
   float* q = l.storage.get();
   l.cost_ring = q, q += row * ring;
   l.ab_ring = q, q += row * ring * 4;
@@ -217,15 +258,14 @@ void AllocateWorker(int w, int h, int r, WorkerState& ws) {
   l.v2 = q, q += vline * 4;
   l.s = q, q += row * 4;
   l.q = q;
-  const size_t plane = static_cast<size_t>(stride) * h;
-  ws.planes = hwy::AllocateAligned<float>(plane * 4);
+  PARVIS_RETURN_IF_ERROR(
+      AllocateAlignedChecked(planes, "StereoCvf: per-worker winner planes", &ws.planes));
   for (int v = 0; v < 2; ++v) {
     ws.best[v] = ws.planes.get() + plane * (2 * v);
     ws.best_d[v] = ws.planes.get() + plane * (2 * v + 1);
   }
+  return Status::Ok();
 }
-
-
 
 std::vector<float> InverseCounts(int n, int padded, int r) {
   std::vector<float> inv(padded, 0.0f);
@@ -251,23 +291,39 @@ struct CvfWorkspace::Impl {
   std::vector<int64_t> bad_per_stripe;
   std::vector<float> spatial;
 
-  void Prepare(int w_, int h_, int r_, int num_workers) {
+  // Vectors may throw std::bad_alloc; StereoCvf catches it and calls Reset().
+  Status Prepare(int w_, int h_, int r_, int num_workers) {
     if (w_ != w || h_ != h || r_ != r) {
-      w = w_, h = h_, r = r_;
+      w = h = r = 0;  // not ready until every buffer below exists
       workers.clear();
-      const int stride = PaddedWidth(w);
-      icx = InverseCounts(w, stride, r);
-      icy = InverseCounts(h, h, r);
-      const size_t n = static_cast<size_t>(w) * h;
+      const int stride = PaddedWidth(w_);
+      icx = InverseCounts(w_, stride, r_);
+      icy = InverseCounts(h_, h_, r_);
+      const size_t n = static_cast<size_t>(w_) * h_;
       for (auto& d : disp) d.resize(n);
       ok.resize(n);
       filled.resize(n);
-      bad_per_stripe.resize((h + 15) / 16);
+      bad_per_stripe.resize((h_ + 15) / 16);
+      w = w_, h = h_, r = r_;
     }
     while (static_cast<int>(workers.size()) < num_workers) {
       workers.emplace_back();
-      AllocateWorker(w, h, r, workers.back());
+      const Status s = AllocateWorker(w, h, r, workers.back());
+      if (!s.ok()) {
+        workers.pop_back();
+        return s;
+      }
     }
+    return Status::Ok();
+  }
+
+  // After a failed frame: the next call rebuilds everything (frees nothing, cannot fail).
+  void Reset() {
+    w = h = r = 0;
+    workers.clear();
+    builders[0].Reset();
+    builders[1].Reset();
+    volume_floats = 0;
   }
 };
 
@@ -317,9 +373,12 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   return StereoCvf(left, right, o, ex, disparity, workspace, stats);
 }
 
+// A function-try-block: every std::vector in the workspace and in the per-stripe scratch may
+// throw std::bad_alloc (the executor hands a worker's exception back to this thread), and the
+// library never throws. The hwy buffers are checked where they are allocated.
 Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const CvfOptions& o,
                  Executor& ex, ImageView<float> disparity, CvfWorkspace& workspace,
-                 CvfStats* stats) {
+                 CvfStats* stats) try {
   if (left.empty()) return InvalidArgumentError("StereoCvf: left image is empty");
   if (right.width() != left.width() || right.height() != left.height()) {
     return InvalidArgumentError("StereoCvf: right image size " + Size(right.width(), right.height()) +
@@ -331,6 +390,8 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
                                 " must equal left image size " + Size(left.width(), left.height()));
   }
   PARVIS_RETURN_IF_ERROR(CheckCvfOptions(o, left.width(), left.height()));
+  // Views are not bounded by Image's limit; with it every int index y * w + x below fits.
+  PARVIS_RETURN_IF_ERROR(CheckImageSize(left.width(), left.height(), "StereoCvf: left image"));
 
   const int w = left.width(), h = left.height(), D = o.num_disparities, r = o.radius;
   const int stride = PaddedWidth(w);
@@ -339,14 +400,19 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
 
   CvfWorkspace::Impl& W = *workspace.impl_;
   const int workers = ex.ActiveWorkers();
-  W.Prepare(w, h, r, workers);
+  // Until the frame's buffers all exist the workspace is not trusted by the next call either.
+  auto fail = [&W](Status s) {
+    W.Reset();
+    return s;
+  };
+  if (Status s = W.Prepare(w, h, r, workers); !s.ok()) return fail(std::move(s));
 
   // 1. Guide statistics of both views, once per frame.
   ViewBuilder& lb = W.builders[0];
   ViewBuilder& rb = W.builders[1];
   const int lanes = HWY_DYNAMIC_DISPATCH(cvf_internal::LanesPerGroup)();
-  lb.Prepare(left, r, o.eps, D + lanes);
-  rb.Prepare(right, r, o.eps, D + lanes);
+  if (Status s = lb.Prepare(left, r, o.eps, D + lanes); !s.ok()) return fail(std::move(s));
+  if (Status s = rb.Prepare(right, r, o.eps, D + lanes); !s.ok()) return fail(std::move(s));
   ViewBuilder* builders[2] = {&lb, &rb};
   const ViewPlanes* vp[2] = {&lb.planes(), &rb.planes()};
   ex.ParallelFor(0, 2, [&](int64_t v, int) { builders[v]->BuildColour(); });
@@ -364,9 +430,18 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   const CostParams cp{o.alpha, o.tc, o.tg,
                       o.color_mode == CvfColorMode::kMean ? 1.0f / 3.0f : 1.0f,
                       o.border == CvfBorder::kTruncated};
-  if (o.subpixel && W.volume_floats < plane * D) {
-    W.volume = hwy::AllocateAligned<float>(plane * D);
-    W.volume_floats = plane * D;
+  size_t volume_floats = 0;
+  if (o.subpixel && !CheckedMulSize({plane, static_cast<size_t>(D)}, &volume_floats)) {
+    return fail(SizeOverflow("cost volume"));
+  }
+  if (o.subpixel && W.volume_floats < volume_floats) {
+    W.volume_floats = 0;
+    if (Status s =
+            AllocateAlignedChecked(volume_floats, "StereoCvf: cost volume for subpixel", &W.volume);
+        !s.ok()) {
+      return fail(std::move(s));
+    }
+    W.volume_floats = volume_floats;
   }
   float* volume = W.volume.get();
   // Tasks are (view, group of `lanes` slices, one per vector lane); the winners do not depend
@@ -496,6 +571,11 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
     }
   });
   return Status::Ok();
+} catch (const std::bad_alloc&) {
+  workspace.impl_->Reset();
+  return InternalError("StereoCvf: out of memory for the workspace of a " +
+                       Size(left.width(), left.height()) + " pair with " +
+                       std::to_string(o.num_disparities) + " disparities");
 }
 
 }  // namespace parvis

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "memory_limit.h"
 #include "parvis/core/image_io.h"
 #include "test_util.h"
 
@@ -830,6 +831,68 @@ TEST(CvfStats, InconsistentPixelsOnTsukubaCrop) {
 
   // A stats pointer is optional.
   EXPECT_TRUE(StereoCvf(*left, *right, opt, *ex, disp.view(), nullptr).ok());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Allocation failures: under an address-space cap (a death-test child, see memory_limit.h) the
+// workspace cannot be allocated; StereoCvf must return an error, not write through a null
+// hwy::AllocateAligned result (SIGSEGV) nor let std::bad_alloc escape (SIGABRT).
+
+TEST(CvfOutOfMemory, EveryAllocationFailureIsAnError) {
+  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  // About 360 bytes of workspace per pixel (guide planes in float and double, winner planes):
+  // 0.7 GB here, so each cap below fails at a different allocation (vectors and hwy buffers).
+  const int w = 1600, h = 1200;
+  const Image<Rgb8> left = RandomTexture(w, h, 1);
+  const Image<Rgb8> right = ShiftedCopy(left.cview(), 5, 2);
+  Image<float> disp = std::move(*Image<float>::Create(w, h));
+  auto ex = MakeExecutor(1);
+  for (const int cap_mib : {8, 24, 40, 64, 100, 160, 250, 350, 500}) {
+    SCOPED_TRACE("cap " + std::to_string(cap_mib) + " MiB");
+    EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
+                    uint64_t(cap_mib) << 20,
+                    [&] {
+                      return StereoCvf(left.cview(), right.cview(), {.num_disparities = 16}, *ex,
+                                       disp.view());
+                    }),
+                ::testing::ExitedWithCode(0), "status: Internal: StereoCvf.*out of memory");
+  }
+}
+
+TEST(CvfOutOfMemory, WorkspaceWorksAgainAfterAFailure) {
+  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  const int w = 320, h = 240;
+  const Image<Rgb8> left = RandomTexture(w, h, 3);
+  const Image<Rgb8> right = ShiftedCopy(left.cview(), 7, 4);
+  const CvfOptions o{.num_disparities = 24, .subpixel = true};
+  auto ex = MakeExecutor(1);
+  Image<float> want = std::move(*Image<float>::Create(w, h));
+  ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), o, *ex, want.view()).ok());
+  // One workspace: a frame that fails part-way (each cap stops it at a different buffer), then,
+  // with the cap lifted, the same frame must give the fresh workspace's answer exactly.
+  for (const int cap_mib : {4, 12, 20, 30}) {
+    SCOPED_TRACE("cap " + std::to_string(cap_mib) + " MiB");
+    // Exit codes: 0 as expected; 2 the cap was too high; 3 setrlimit failed; 4 the second
+    // call failed; 5 it gave a different answer.
+    EXPECT_EXIT(
+        parvis::testing::ExitWithCodeUnderMemoryLimit(
+            uint64_t(cap_mib) << 20,
+            [&] {
+              CvfWorkspace ws;
+              Image<float> got = std::move(*Image<float>::Create(w, h));
+              const Status first = StereoCvf(left.cview(), right.cview(), o, *ex, got.view(), ws);
+              std::fprintf(stderr, "first: %s\n", first.ToString().c_str());
+              if (first.ok()) return 2;
+              if (!parvis::testing::RaiseMemoryLimit()) return 3;
+              const Status again = StereoCvf(left.cview(), right.cview(), o, *ex, got.view(), ws);
+              std::fprintf(stderr, "again: %s\n", again.ToString().c_str());
+              if (!again.ok()) return 4;
+              return BitIdentical(got.cview(), want.cview()) ? 0 : 5;
+            }),
+        ::testing::ExitedWithCode(0), "first: Internal: StereoCvf.*out of memory");
+  }
 }
 
 }  // namespace

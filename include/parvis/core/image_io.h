@@ -11,7 +11,8 @@
 //  - PNG: 1/2/4/8/16-bit grey, palette (expanded to RGB, or to grey when every entry used is a
 //    grey R = G = B, as in the Middlebury masks), RGB; an alpha channel is dropped. Low-bit grey
 //    is scaled to 8 bits as libpng does (1-bit 1 -> 255, 2-bit v -> v * 85, 4-bit v -> v * 17).
-//  - JPEG: 8-bit grey or colour (YCbCr/RGB); CMYK is refused.
+//  - JPEG: 8-bit grey or colour (YCbCr/RGB), baseline or progressive, Huffman-coded; CMYK and
+//    arithmetic coding are refused.
 //  - PNM: P5 (grey) and P6 (RGB) with maxval 1..65535; maxval > 255 means 16-bit big-endian
 //    samples. Samples are returned as stored (not rescaled to the full range).
 //  - PFM: "Pf" (grey) and "PF" (RGB), little-endian (negative scale) or big-endian (positive
@@ -19,6 +20,15 @@
 //    invalid pixel and is kept as +inf.
 //  Refused with InvalidArgument/DataLoss: zero width or height, more than kMaxImagePixels pixels
 //  (checked before any allocation), truncated or corrupt data. A missing file is NotFound.
+//  The declared size must also fit the data present, checked from the header before the
+//  pixels are allocated (DataLoss "truncated ...", naming the declared size, the bytes needed
+//  and the bytes present; reasoning in docs/core.md):
+//   - PNG: the inflated rows (1 filter byte + packed samples per row, per Adam7 pass if
+//     interlaced) <= 1032 x the IDAT bytes present: deflate expands at most 1032:1.
+//   - JPEG: 8x8 blocks of all components <= 8 x the file size: each block costs at least one
+//     1-bit Huffman code. At most 500 scans; libjpeg's memory is capped at what the declared
+//     size needs.
+//   - PNM/PFM: width x height x channels x sample bytes <= the bytes after the header.
 //
 // Writing: to "<path>.tmp.<random>" in the same directory, then renamed over <path>, so a reader
 // never sees a half-written file and a failed write leaves nothing behind (IoError otherwise).

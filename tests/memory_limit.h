@@ -1,0 +1,100 @@
+// Test helper: run a call with the address space capped, inside a gtest death-test child.
+//
+//   EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
+//                   256 << 20, [&] { return ReadImage(path).status(); }),
+//               ::testing::ExitedWithCode(0), "DataLoss: .*1032:1");
+//
+// The child (re-executed with death_test_style "threadsafe", so no other thread's lock is
+// inherited) lowers its soft RLIMIT_AS to its current size plus `extra_bytes`, runs `body`,
+// prints "status: <Status::ToString()>" to stderr and exits 0 if `body` failed, 1 if it
+// succeeded (ExitWithCodeUnderMemoryLimit: `body` returns the exit code itself). A crash (SIGSEGV
+// from a null allocation, SIGABRT from an uncaught bad_alloc) or an allocation above the cap that
+// is not turned into an error fails the EXPECT_EXIT. The soft limit is lowered, not the hard one,
+// so `body` may raise it again (RaiseMemoryLimit).
+//
+// Under AddressSanitizer/ThreadSanitizer the shadow memory reserves terabytes of address space,
+// so RLIMIT_AS cannot be used: MemoryLimitUsable() is false and the tests skip themselves.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+namespace parvis::testing {
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+inline constexpr bool kAddressSpaceSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || \
+    __has_feature(memory_sanitizer)
+inline constexpr bool kAddressSpaceSanitizer = true;
+#else
+inline constexpr bool kAddressSpaceSanitizer = false;
+#endif
+#else
+inline constexpr bool kAddressSpaceSanitizer = false;
+#endif
+
+inline bool MemoryLimitUsable() { return !kAddressSpaceSanitizer; }
+
+// VmSize of this process in bytes (0 if /proc is unreadable).
+inline uint64_t AddressSpaceBytes() {
+  std::ifstream in("/proc/self/status");
+  std::string key;
+  while (in >> key) {
+    if (key == "VmSize:") {
+      uint64_t kib = 0;
+      in >> kib;
+      return kib * 1024;
+    }
+    std::string rest;
+    std::getline(in, rest);
+  }
+  return 0;
+}
+
+// Soft RLIMIT_AS = current size + extra_bytes; false if it could not be set.
+inline bool LimitMemoryGrowth(uint64_t extra_bytes) {
+  const uint64_t now = AddressSpaceBytes();
+  rlimit rl{};
+  if (now == 0 || ::getrlimit(RLIMIT_AS, &rl) != 0) return false;
+  rl.rlim_cur = now + extra_bytes;
+  return ::setrlimit(RLIMIT_AS, &rl) == 0;
+}
+
+// Soft RLIMIT_AS back to the hard limit.
+inline bool RaiseMemoryLimit() {
+  rlimit rl{};
+  if (::getrlimit(RLIMIT_AS, &rl) != 0) return false;
+  rl.rlim_cur = rl.rlim_max;
+  return ::setrlimit(RLIMIT_AS, &rl) == 0;
+}
+
+// Runs `body` (returning the exit code) under the cap, then _exits with that code.
+template <typename F>
+[[noreturn]] void ExitWithCodeUnderMemoryLimit(uint64_t extra_bytes, F body) {
+  if (!LimitMemoryGrowth(extra_bytes)) {
+    std::fprintf(stderr, "setrlimit(RLIMIT_AS) failed\n");
+    std::fflush(stderr);
+    ::_exit(3);
+  }
+  const int code = body();
+  std::fflush(stderr);
+  ::_exit(code);
+}
+
+template <typename F>
+[[noreturn]] void ExitWithStatusUnderMemoryLimit(uint64_t extra_bytes, F body) {
+  ExitWithCodeUnderMemoryLimit(extra_bytes, [&] {
+    const auto status = body();
+    std::fprintf(stderr, "status: %s\n", status.ToString().c_str());
+    return status.ok() ? 1 : 0;
+  });
+}
+
+}  // namespace parvis::testing
