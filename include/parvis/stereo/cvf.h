@@ -92,6 +92,9 @@ class PARVIS_API CvfWorkspace {
 // Fast path: Highway SIMD, parallel over disparity slices with the executor; memory O(W*H)
 // per worker. left, right: same size, >= 1x1; disparity: same size. Results are identical
 // for any worker count. Not thread-safe for concurrent calls on one Executor.
+// Errors: InvalidArgument for what CheckCvfOptions refuses, mismatched sizes, or views of more
+// than 2^28 pixels; Internal "<buffer>: out of memory allocating N bytes" when a buffer cannot
+// be had (never a crash; the workspace is reset and can be used again).
 PARVIS_API Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right,
                             const CvfOptions& options, Executor& executor,
                             ImageView<float> disparity, CvfWorkspace& workspace,
