@@ -2,14 +2,37 @@
 #include "parvis/detect/detection_eval.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
+#include <functional>
 #include <map>
-#include <sstream>
+
+#include "parvis/core/file_read.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis {
 namespace {
+
+constexpr size_t kMaxAnnotatedFileNameBytes = 4096;
+
+enum class NumberParse { kOk, kNotANumber, kNotFinite };
+
+// A whole cell as a double (spaces and tabs around it allowed): kNotFinite for nan, inf and
+// values that overflow a double (1e400), kNotANumber for anything else that is not all number.
+NumberParse ParseFiniteDouble(std::string_view cell, double* out) {
+  const size_t b = cell.find_first_not_of(" \t");
+  if (b == std::string_view::npos) return NumberParse::kNotANumber;
+  const size_t e = cell.find_last_not_of(" \t");
+  const std::string text(cell.substr(b, e - b + 1));
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0') return NumberParse::kNotANumber;
+  if (!std::isfinite(v)) return NumberParse::kNotFinite;
+  *out = v;
+  return NumberParse::kOk;
+}
 
 bool ValidBox(const Box& b) {
   return std::isfinite(b.x) && std::isfinite(b.y) && std::isfinite(b.w) && std::isfinite(b.h) &&
@@ -99,41 +122,74 @@ Result<DetectionMetrics> EvaluateDetections(const std::vector<ImageDetections>& 
   return m;
 }
 
-Result<std::vector<AnnotatedFile>> ReadBoxAnnotations(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) return NotFoundError(path + ": cannot open annotations");
+Result<std::vector<AnnotatedFile>> ParseBoxAnnotations(std::string_view csv_text,
+                                                       const std::string& source) {
   std::vector<AnnotatedFile> files;
-  std::map<std::string, size_t> index;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(f, line)) {
+  std::map<std::string, size_t, std::less<>> index;
+  int64_t line_no = 0;
+  size_t pos = 0;
+  while (pos < csv_text.size()) {
+    size_t eol = csv_text.find('\n', pos);
+    if (eol == std::string_view::npos) eol = csv_text.size();
+    std::string_view line = csv_text.substr(pos, eol - pos);
+    pos = eol + 1;
     ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || (line_no == 1 && line.rfind("file", 0) == 0)) continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) cells.push_back(cell);
-    if (cells.size() != 5 || cells[0].empty()) {
-      return DataLossError(path + ": line " + std::to_string(line_no) +
-                           ": expected file,x,y,w,h, got '" + line + "'");
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line.empty() || (line_no == 1 && line.substr(0, 4) == "file")) continue;
+    const std::string where = source + ": line " + std::to_string(line_no) + ": ";
+    std::string_view cells[5];
+    size_t n = 0, start = 0;
+    for (;;) {
+      const size_t comma = line.find(',', start);
+      const std::string_view cell = line.substr(
+          start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+      if (n < 5) cells[n] = cell;
+      ++n;
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
     }
+    if (n != 5 || cells[0].empty()) {
+      return DataLossError(where + "expected 5 cells file,x,y,w,h, got " + std::to_string(n) +
+                           " in " + QuoteForMessage(line));
+    }
+    if (cells[0].size() > kMaxAnnotatedFileNameBytes ||
+        std::any_of(cells[0].begin(), cells[0].end(),
+                    [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; })) {
+      return DataLossError(where + "the file name must be 1.." +
+                           std::to_string(kMaxAnnotatedFileNameBytes) +
+                           " bytes without control characters, got " + QuoteForMessage(cells[0]));
+    }
+    static constexpr const char* kCell[] = {"x", "y", "w", "h"};
     double v[4];
     for (int i = 0; i < 4; ++i) {
-      char* end = nullptr;
-      v[i] = std::strtod(cells[i + 1].c_str(), &end);
-      if (end == cells[i + 1].c_str() || *end != '\0' || !std::isfinite(v[i]) ||
-          (i >= 2 && v[i] < 0)) {
-        return DataLossError(path + ": line " + std::to_string(line_no) + ": '" + cells[i + 1] +
-                             "' is not a valid " + (i < 2 ? "coordinate" : "size (>= 0)"));
+      const std::string_view cell = cells[i + 1];
+      const NumberParse p = ParseFiniteDouble(cell, &v[i]);
+      if (p == NumberParse::kNotFinite) {
+        return DataLossError(where + kCell[i] + " " + QuoteForMessage(cell) +
+                             " is not a finite number");
+      }
+      if (p == NumberParse::kNotANumber) {
+        return DataLossError(where + kCell[i] + " " + QuoteForMessage(cell) + " is not a number");
+      }
+      if (i >= 2 && v[i] < 0) {
+        return DataLossError(where + kCell[i] + " " + QuoteForMessage(cell) +
+                             " is not a valid size (>= 0)");
       }
     }
-    auto [it, fresh] = index.try_emplace(cells[0], files.size());
-    if (fresh) files.push_back({cells[0], {}});
+    auto it = index.find(cells[0]);
+    if (it == index.end()) {
+      it = index.emplace(std::string(cells[0]), files.size()).first;
+      files.push_back({std::string(cells[0]), {}});
+    }
     files[it->second].boxes.push_back({v[0], v[1], v[2], v[3]});
   }
-  if (f.bad()) return IoError(path + ": read failed");
   return files;
+}
+
+Result<std::vector<AnnotatedFile>> ReadBoxAnnotations(const std::string& path) {
+  Result<std::string> text = ReadFileBounded(path, kMaxTextFileBytes, "annotations file");
+  if (!text.ok()) return text.status();
+  return ParseBoxAnnotations(*text, path);
 }
 
 }  // namespace parvis

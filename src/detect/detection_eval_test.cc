@@ -2,6 +2,7 @@
 #include "parvis/detect/detection_eval.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <fstream>
@@ -67,6 +68,52 @@ TEST(ReadBoxAnnotations, GroupsByFileAndRejectsMalformedRows) {
   parvis::testing::WriteText(dir.File("c.csv"), "a.jpg,1,2,x,4\n");
   EXPECT_EQ(ReadBoxAnnotations(dir.File("c.csv")).status().code(), StatusCode::kDataLoss);
   EXPECT_EQ(ReadBoxAnnotations(dir.File("none.csv")).status().code(), StatusCode::kNotFound);
+}
+
+// Issue 14: NaN said "must hold 4 numbers"-like generic text, a 5 MB bad value was echoed whole,
+// and the reader had no regular-file check or size cap.
+TEST(ParseBoxAnnotations, NonFiniteAndHugeValuesAreNamed) {
+  struct Case {
+    std::string csv;
+    std::vector<std::string> needles;
+  } cases[] = {
+      {"file,x,y,w,h\na.jpg,nan,2,3,4\n", {"a.csv: line 2: x \"nan\" is not a finite number"}},
+      {"a.jpg,1,inf,3,4\n", {"line 1: y \"inf\" is not a finite number"}},
+      {"a.jpg,1,2,1e400,4\n", {"line 1: w \"1e400\" is not a finite number"}},
+      {"a.jpg,1,2,3,-INFINITY\n", {"h \"-INFINITY\" is not a finite number"}},
+      {"a.jpg,1,2,3,x\n", {"h \"x\" is not a number"}},
+      {"a.jpg,1,2,-3,4\n", {"w \"-3\" is not a valid size (>= 0)"}},
+      {"a.jpg,1,2,3\n", {"line 1: expected 5 cells", "got 4"}},
+      {"a.jpg,1,2,3,4,5\n", {"got 6"}},
+      {",1,2,3,4\n", {"expected 5 cells"}},
+      {"a\x1b.jpg,1,2,3,4\n", {"control characters", "\\x1b"}},
+      {"a.jpg,1,2,3," + std::string(5 << 20, '9') + "x\n", {"is not a number", "bytes)"}},
+  };
+  for (const Case& c : cases) {
+    auto a = ParseBoxAnnotations(c.csv, "a.csv");
+    const std::string shown = c.csv.substr(0, 60);
+    ASSERT_FALSE(a.ok()) << shown;
+    EXPECT_EQ(a.status().code(), StatusCode::kDataLoss) << shown;
+    EXPECT_LT(a.status().message().size(), 300u) << shown;
+    for (const std::string& n : c.needles) {
+      EXPECT_NE(a.status().message().find(n), std::string::npos)
+          << shown << ": '" << n << "' not in " << a.status().message();
+    }
+  }
+  // CRLF, blank lines, spaces around numbers, no final newline.
+  auto ok = ParseBoxAnnotations("file,x,y,w,h\r\na.jpg, 1 ,2,3,4\r\n\nb.jpg,0,0,0,0", "a.csv");
+  ASSERT_TRUE(ok.ok()) << ok.status().message();
+  ASSERT_EQ(ok->size(), 2u);
+  EXPECT_EQ((*ok)[0].boxes[0].x, 1);
+  EXPECT_EQ((*ok)[1].file, "b.jpg");
+}
+
+TEST(ReadBoxAnnotations, NotARegularFileIsInvalidArgument) {
+  parvis::testing::TempDir dir;
+  EXPECT_EQ(ReadBoxAnnotations(dir.path().string()).status().code(), StatusCode::kInvalidArgument);
+  ASSERT_EQ(::mkfifo(dir.File("fifo.csv").c_str(), 0600), 0);
+  EXPECT_EQ(ReadBoxAnnotations(dir.File("fifo.csv")).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(ReadBoxAnnotations("/dev/zero").status().code(), StatusCode::kInvalidArgument);
 }
 
 }  // namespace

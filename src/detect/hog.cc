@@ -14,13 +14,15 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "detect/hog_internal.h"
+#include "parvis/core/file_read.h"
+#include "parvis/core/message_text.h"
 #include "parvis_hog_people_default.h"
 
 #undef HWY_TARGET_INCLUDE
@@ -401,11 +403,12 @@ Status CheckModel(const std::string& fn, const HogModel& m) {
 // ---- model ----
 
 Result<HogModel> ParseHogModel(const std::string& text, const std::string& what) {
+  constexpr size_t kNumbers = static_cast<size_t>(kHogDescriptorSize) + 1;
   std::vector<float> values;
-  values.reserve(kHogDescriptorSize + 1);
+  values.reserve(kNumbers);
   std::istringstream in(text);
   std::string line;
-  int line_no = 0;
+  int64_t line_no = 0;
   while (std::getline(in, line)) {
     ++line_no;
     const size_t first = line.find_first_not_of(" \t\r");
@@ -416,16 +419,23 @@ Result<HogModel> ParseHogModel(const std::string& text, const std::string& what)
       errno = 0;
       char* end = nullptr;
       const double v = std::strtod(tok.c_str(), &end);
-      if (end == tok.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v)) {
-        return DataLossError(what + ": line " + std::to_string(line_no) + ": '" + tok +
-                             "' is not a finite number");
+      const std::string at = what + ": line " + std::to_string(line_no) + ": ";
+      // A float weight: a value beyond float's range would become inf in the cast below.
+      if (end == tok.c_str() || *end != '\0' || !std::isfinite(v) ||
+          std::fabs(v) > std::numeric_limits<float>::max()) {
+        return DataLossError(at + QuoteForMessage(tok) + " is not a finite number");
+      }
+      // Stop at the first surplus number: a 64 MiB file of numbers must not become 64 M floats.
+      if (values.size() == kNumbers) {
+        return DataLossError(what + ": a HOG model must have " + std::to_string(kNumbers) +
+                             " numbers (3780 weights of a 64x128 window, then the bias), line " +
+                             std::to_string(line_no) + " holds one more");
       }
       values.push_back(static_cast<float>(v));
     }
   }
-  if (values.size() != static_cast<size_t>(kHogDescriptorSize) + 1) {
-    return DataLossError(what + ": a HOG model must have " +
-                         std::to_string(kHogDescriptorSize + 1) +
+  if (values.size() != kNumbers) {
+    return DataLossError(what + ": a HOG model must have " + std::to_string(kNumbers) +
                          " numbers (3780 weights of a 64x128 window, then the bias), got " +
                          std::to_string(values.size()));
   }
@@ -437,14 +447,9 @@ Result<HogModel> ParseHogModel(const std::string& text, const std::string& what)
 }
 
 Result<HogModel> LoadHogModel(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) {
-    return NotFoundError("HOG model " + path + ": cannot open (no such file or unreadable)");
-  }
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  if (f.bad()) return IoError("HOG model " + path + ": read failed");
-  return ParseHogModel(ss.str(), "HOG model " + path);
+  Result<std::string> text = ReadFileBounded(path, kMaxTextFileBytes, "HOG model");
+  if (!text.ok()) return Status(text.status().code(), "HOG model " + text.status().message());
+  return ParseHogModel(*text, "HOG model " + path);
 }
 
 const HogModel& DefaultPeopleHogModel() {

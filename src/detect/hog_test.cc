@@ -79,7 +79,8 @@ TEST(HogModel, ParseErrors) {
   auto bad = ParseHogModel("# header\n1.0\nabc\n", "m");
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().code(), StatusCode::kDataLoss);
-  EXPECT_NE(bad.status().message().find("'abc' is not a finite number"), std::string::npos);
+  EXPECT_NE(bad.status().message().find("line 3: \"abc\" is not a finite number"),
+            std::string::npos);
   auto nan = ParseHogModel("nan\n", "m");
   EXPECT_EQ(nan.status().code(), StatusCode::kDataLoss);
   std::string text;

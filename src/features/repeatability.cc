@@ -2,20 +2,23 @@
 #include "parvis/features/repeatability.h"
 
 #include <cmath>
-#include <filesystem>
-#include <fstream>
+#include <cstdint>
+#include <cstdlib>
 #include <sstream>
+
+#include "parvis/core/file_read.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis {
 
 Result<Homography> ReadHomography(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    return NotFoundError(path + ": no such homography file");
-  }
-  std::ifstream in(path);
-  if (!in) return IoError(path + ": cannot open");
+  // 9 numbers: 64 KiB leaves room for any formatting and comments-free padding, and bounds what
+  // a wrong --h argument (a FIFO, /dev/zero, a video file) can cost.
+  constexpr uint64_t kMaxHomographyFileBytes = uint64_t{64} << 10;
+  Result<std::string> text = ReadFileBounded(path, kMaxHomographyFileBytes, "homography file");
+  if (!text.ok()) return text.status();
   Homography h{};
+  std::istringstream in(*text);
   std::string token;
   int n = 0;
   while (in >> token) {
@@ -23,7 +26,8 @@ Result<Homography> ReadHomography(const std::string& path) {
     char* end = nullptr;
     const double v = std::strtod(token.c_str(), &end);
     if (end == token.c_str() || *end != '\0' || !std::isfinite(v)) {
-      return DataLossError(path + ": \"" + token + "\" is not a finite number");
+      return DataLossError(path + ": number " + std::to_string(n + 1) + ": " +
+                           QuoteForMessage(token) + " is not a finite number");
     }
     h[n++] = v;
   }

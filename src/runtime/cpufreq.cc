@@ -1,9 +1,9 @@
 #include "parvis/runtime/cpufreq.h"
-#include "runtime/text_util.h"
 
 #include <fcntl.h>
 #include <sched.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/statfs.h>
 #include <unistd.h>
 
@@ -18,6 +18,10 @@
 #include <sstream>
 #include <system_error>
 #include <utility>
+
+#include "parvis/core/file_read.h"
+#include "parvis/core/message_text.h"
+#include "runtime/text_util.h"
 
 namespace parvis::rtm {
 namespace {
@@ -43,9 +47,31 @@ Status ErrnoStatus(int err, const std::string& message) {
 
 class RealFs final : public SysfsFs {
  public:
+  // Bounded like ReadFileBounded (regular files only, at most kMaxSysfsFileBytes) but with the
+  // errno mapping of the SysfsFs contract (EACCES -> PermissionDenied: RAPL's energy_uj needs
+  // it). A --sysfs-root tree is attacker-controlled: a FIFO there would block forever and a
+  // link to /dev/zero never end. sysfs attributes are regular files whose st_size is a page,
+  // so the size is enforced by the read, not by fstat.
   Result<std::string> ReadFile(const std::string& path) override {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
     if (fd < 0) return ErrnoStatus(errno, path + ": cannot open for reading");
+    struct stat st {};
+    if (::fstat(fd, &st) != 0) {
+      const int err = errno;
+      ::close(fd);
+      return ErrnoStatus(err, path + ": cannot stat");
+    }
+    if (!S_ISREG(st.st_mode)) {
+      ::close(fd);
+      return InvalidArgumentError(path + ": is not a regular file (" +
+                                  (S_ISDIR(st.st_mode)    ? std::string("a directory")
+                                   : S_ISFIFO(st.st_mode) ? std::string("a FIFO")
+                                   : S_ISCHR(st.st_mode)  ? std::string("a character device")
+                                                          : std::string("another file type")) +
+                                  "); a sysfs attribute must be one");
+    }
+    const int flags = ::fcntl(fd, F_GETFL);
+    if (flags >= 0) (void)::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
     std::string out;
     char buf[4096];
     for (;;) {
@@ -57,6 +83,12 @@ class RealFs final : public SysfsFs {
         return ErrnoStatus(err, path + ": cannot read");
       }
       if (n == 0) break;
+      if (out.size() + static_cast<size_t>(n) > kMaxSysfsFileBytes) {
+        ::close(fd);
+        return InvalidArgumentError(path + ": longer than the " +
+                                    std::to_string(kMaxSysfsFileBytes) +
+                                    "-byte limit of a sysfs attribute");
+      }
       out.append(buf, static_cast<size_t>(n));
     }
     ::close(fd);
@@ -194,8 +226,21 @@ Result<int> ReadKhz(SysfsFs& fs, const std::string& path) {
   auto r = ReadText(fs, path);
   if (!r.ok()) return r.status();
   auto v = ParseKhz(*r);
-  if (!v) return DataLossError(path + ": expected a frequency in kHz, got \"" + *r + "\"");
+  if (!v) return DataLossError(path + ": expected a frequency in kHz, got " + QuoteForMessage(*r));
   return *v;
+}
+
+// Driver and governor names are echoed in messages and JSON and the governor is written back
+// on restore: only the characters of kernel names are accepted ("acpi-cpufreq", "schedutil").
+Status CheckSysfsName(const std::string& path, const std::string& value) {
+  const bool ok =
+      !value.empty() && value.size() <= 64 && std::all_of(value.begin(), value.end(), [](char c) {
+        return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+               c == '_' || c == '-' || c == '.';
+      });
+  if (ok) return Status::Ok();
+  return DataLossError(path + ": expected a name of 1..64 letters, digits, '_', '-', '.', got " +
+                       QuoteForMessage(value));
 }
 
 Result<std::unique_ptr<SysfsCpufreq::Policy>> ReadPolicy(SysfsFs& fs, const std::string& dir,
@@ -204,12 +249,14 @@ Result<std::unique_ptr<SysfsCpufreq::Policy>> ReadPolicy(SysfsFs& fs, const std:
   p->info.dir = dir;
   auto driver = ReadText(fs, p->File("scaling_driver"));
   if (driver.ok()) {
+    PARVIS_RETURN_IF_ERROR(CheckSysfsName(p->File("scaling_driver"), *driver));
     p->info.driver = *driver;
   } else if (driver.status().code() != StatusCode::kNotFound) {
     return driver.status();
   }
   auto governor = ReadText(fs, p->File("scaling_governor"));
   if (!governor.ok()) return governor.status();
+  PARVIS_RETURN_IF_ERROR(CheckSysfsName(p->File("scaling_governor"), *governor));
   p->info.governor = *governor;
 
   auto governors = ReadText(fs, p->File("scaling_available_governors"));
@@ -225,7 +272,7 @@ Result<std::unique_ptr<SysfsCpufreq::Policy>> ReadPolicy(SysfsFs& fs, const std:
       auto v = ParseKhz(w);
       if (!v || *v == 0) {
         return DataLossError(p->File("scaling_available_frequencies") +
-                             ": expected frequencies in kHz, got \"" + *freqs + "\"");
+                             ": expected frequencies in kHz, got " + QuoteForMessage(*freqs));
       }
       p->info.freq_khz.push_back(*v);
     }
@@ -386,8 +433,9 @@ Status SysfsCpufreq::WriteChecked(const std::string& file, const std::string& va
     for (const auto& p : policies_) {
       if (file.compare(0, p->info.dir.size() + 1, p->info.dir + "/") == 0) driver = p->info.driver;
     }
-    return UnavailableError(file + ": wrote \"" + value + "\" but read back \"" + *back +
-                            "\": the cpufreq driver (" + (driver.empty() ? "unknown" : driver) +
+    return UnavailableError(file + ": wrote \"" + value + "\" but read back " +
+                            QuoteForMessage(*back) + ": the cpufreq driver (" +
+                            (driver.empty() ? "unknown" : driver) +
                             ") ignored the write; intel_pstate and amd-pstate in active mode "
                             "choose frequencies themselves (boot with intel_pstate=passive or "
                             "amd_pstate=passive to control them)");

@@ -15,6 +15,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -28,6 +29,7 @@
 #include <utility>
 #include <vector>
 
+#include "parvis/core/file_read.h"
 #include "test_util.h"
 
 namespace parvis::rtm {
@@ -673,6 +675,65 @@ TEST(CpufreqRealFs, ErrnoMapping) {
     Status st = real->WriteFile(ro, "1");
     EXPECT_EQ(st.code(), StatusCode::kPermissionDenied) << st.ToString();
     EXPECT_NE(st.message().find(ro), std::string::npos);
+  }
+}
+
+// Issue 14: ReadFile read anything whole: a FIFO in a --sysfs-root tree blocked forever,
+// /dev/zero read until memory ran out.
+TEST(CpufreqRealFs, ReadsRegularFilesOnlyAndAtMost64KiB) {
+  auto real = RealSysfs();
+  TempDir t;
+  const std::string fifo = t.File("fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  auto f = real->ReadFile(fifo);
+  EXPECT_EQ(f.status().code(), StatusCode::kInvalidArgument) << f.status().ToString();
+  EXPECT_NE(f.status().message().find("FIFO"), std::string::npos);
+  auto z = real->ReadFile("/dev/zero");
+  EXPECT_EQ(z.status().code(), StatusCode::kInvalidArgument) << z.status().ToString();
+  fs::create_directory(t.path() / "d");
+  EXPECT_EQ(real->ReadFile(t.File("d")).status().code(), StatusCode::kInvalidArgument);
+  WriteText(t.File("max"), std::string(kMaxSysfsFileBytes, '1'));
+  auto max = real->ReadFile(t.File("max"));
+  ASSERT_TRUE(max.ok()) << max.status().ToString();
+  EXPECT_EQ(max->size(), kMaxSysfsFileBytes);
+  WriteText(t.File("big"), std::string(kMaxSysfsFileBytes + 1, '1'));
+  auto big = real->ReadFile(t.File("big"));
+  EXPECT_EQ(big.status().code(), StatusCode::kInvalidArgument) << big.status().ToString();
+  EXPECT_NE(big.status().message().find("65536"), std::string::npos);
+}
+
+TEST(CpufreqArgs, FifoInTheTreeFailsInsteadOfBlocking) {
+  TempDir t;
+  const fs::path dir = MakePolicy(t.path(), 0, FakePolicy{}, {0});
+  fs::remove(dir / "scaling_governor");
+  ASSERT_EQ(::mkfifo((dir / "scaling_governor").c_str(), 0600), 0);
+  auto r = OpenTree(t);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("scaling_governor"), std::string::npos);
+}
+
+TEST(CpufreqArgs, GarbageIsQuotedAndCutInMessages) {
+  TempDir t;
+  const fs::path dir = MakePolicy(t.path(), 0, FakePolicy{}, {0});
+  WriteText((dir / "scaling_max_freq").string(), "fast\x1b[2J" + std::string(5000, 'x') + "\n");
+  auto r = OpenTree(t);
+  EXPECT_EQ(r.status().code(), StatusCode::kDataLoss);
+  EXPECT_EQ(r.status().message().find('\x1b'), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("\"fast\\x1b[2J"), std::string::npos) << r.status().message();
+  EXPECT_LT(r.status().message().size(), 400u);
+}
+
+TEST(CpufreqArgs, DriverAndGovernorNamesMustBeKernelNames) {
+  // They are echoed in messages and JSON, and the governor is written back on restore.
+  for (const char* file : {"scaling_governor", "scaling_driver"}) {
+    TempDir t;
+    const fs::path dir = MakePolicy(t.path(), 0, FakePolicy{}, {0});
+    WriteText((dir / file).string(), "on\ndemand\"; system\n");
+    auto r = OpenTree(t);
+    EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << file;
+    EXPECT_NE(r.status().message().find(file), std::string::npos) << r.status().message();
+    EXPECT_NE(r.status().message().find("\"on\\ndemand\\\"; system\""), std::string::npos)
+        << r.status().message();
   }
 }
 

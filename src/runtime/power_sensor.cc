@@ -1,11 +1,13 @@
 #include "parvis/runtime/power_sensor.h"
-#include "runtime/text_util.h"
 
 #include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <optional>
 #include <utility>
+
+#include "parvis/core/message_text.h"
+#include "runtime/text_util.h"
 
 namespace parvis::rtm {
 namespace {
@@ -57,8 +59,25 @@ Result<T> ReadNumber(SysfsFs& fs, const std::string& path, const char* what) {
   auto r = ReadText(fs, path);
   if (!r.ok()) return r.status();
   auto v = ParseNumber<T>(*r);
-  if (!v) return DataLossError(path + ": expected " + what + ", got \"" + *r + "\"");
+  if (!v) return DataLossError(path + ": expected " + what + ", got " + QuoteForMessage(*r));
   return *v;
+}
+
+// Device and zone names read from sysfs end up in messages, sensor names, plot titles and JSON
+// output, and a --sysfs-root tree may be written by anyone: only the characters kernel drivers
+// use are accepted (hwmon names hold no '-', ' ' or '*'; RAPL zones are "package-0", "dram").
+constexpr size_t kMaxSysfsNameBytes = 64;
+bool PlainSysfsName(const std::string& s) {
+  if (s.empty() || s.size() > kMaxSysfsNameBytes) return false;
+  return std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '-' || c == '.' || c == ':';
+  });
+}
+
+std::string RefusedName(const std::string& name) {
+  return "name " + QuoteForMessage(name) + " refused: not 1.." +
+         std::to_string(kMaxSysfsNameBytes) + " letters, digits, '_', '-', '.', ':'";
 }
 
 // An optional text file: "" when it does not exist.
@@ -118,6 +137,10 @@ Result<std::unique_ptr<RaplSensor>> RaplSensor::Open(const PowerSensorOptions& o
     auto name = ReadOptionalText(fs, z.dir + "/name");
     if (!name.ok()) return name.status();
     z.name = *name;
+    if (!z.name.empty() && !PlainSysfsName(z.name)) {
+      skipped.push_back(entry + " (" + RefusedName(z.name) + ")");
+      continue;
+    }
     if (!z.name.empty() && z.name.rfind("package", 0) != 0) {  // "psys" contains the packages
       skipped.push_back(entry + " (" + z.name + ")");
       continue;
@@ -245,6 +268,10 @@ Result<std::unique_ptr<HwmonSensor>> HwmonSensor::Open(const PowerSensorOptions&
     for (const std::string& dir : {dev, dev + "/device"}) {
       auto name = ReadOptionalText(fs, dir + "/name");
       if (!name.ok()) return name.status();
+      if (!name->empty() && !PlainSysfsName(*name)) {
+        seen.push_back(entry + " (" + RefusedName(*name) + ")");
+        continue;
+      }
       if (!name->empty()) seen.push_back(entry + " (" + *name + ")");
       if (!options.hwmon_name.empty() && *name != options.hwmon_name) continue;
       auto channels = FindChannels(fs, dir);

@@ -5,6 +5,7 @@
 #include "parvis/runtime/power_sensor.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cerrno>
 #include <filesystem>
@@ -348,6 +349,50 @@ TEST(HwmonSensor, GarbageValueIsDataLoss) {
   auto s = HwmonSensor::Open(Opts(t));
   EXPECT_EQ(s.status().code(), StatusCode::kDataLoss);
   EXPECT_NE(s.status().message().find("power1_input"), std::string::npos);
+}
+
+// Issue 14: a hwmon `name` under --sysfs-root reached the plot script; names are now checked
+// where they are read.
+TEST(HwmonSensor, OddDeviceNameIsSkippedAndQuoted) {
+  TempDir t;
+  Put(t.path() / "class/hwmon/hwmon0/name", "inj\nsystem \"touch PWNED\"\n#");
+  Put(t.path() / "class/hwmon/hwmon0/power1_input", "1000000");
+  auto alone = HwmonSensor::Open(Opts(t));
+  ASSERT_FALSE(alone.ok());
+  EXPECT_EQ(alone.status().code(), StatusCode::kUnavailable);
+  EXPECT_NE(alone.status().message().find("refused"), std::string::npos)
+      << alone.status().message();
+  EXPECT_EQ(alone.status().message().find('\n'), std::string::npos) << alone.status().message();
+  Put(t.path() / "class/hwmon/hwmon1/name", "ina3221");
+  Put(t.path() / "class/hwmon/hwmon1/power1_input", "2000000");
+  auto s = HwmonSensor::Open(Opts(t));
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ((*s)->Name(), "hwmon(ina3221: power1)");
+}
+
+TEST(RaplSensor, OddZoneNameIsSkipped) {
+  TempDir t;
+  MakeZone(t.path(), "intel-rapl:0", "package-0\x1b[31m", 1);
+  auto s = RaplSensor::Open(Opts(t));
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kUnavailable);
+  EXPECT_EQ(s.status().message().find('\x1b'), std::string::npos) << s.status().message();
+  EXPECT_NE(s.status().message().find("refused"), std::string::npos) << s.status().message();
+}
+
+TEST(HwmonSensor, FifoOrHugeValueFailsInsteadOfHanging) {
+  TempDir t;
+  const fs::path h = t.path() / "class/hwmon/hwmon0";
+  Put(h / "name", "ina3221");
+  fs::create_directories(h);
+  ASSERT_EQ(::mkfifo((h / "power1_input").c_str(), 0600), 0);
+  auto s = HwmonSensor::Open(Opts(t));
+  EXPECT_EQ(s.status().code(), StatusCode::kInvalidArgument) << s.status().ToString();
+  fs::remove(h / "power1_input");
+  WriteText((h / "power1_input").string(), std::string(1 << 20, '7'));
+  s = HwmonSensor::Open(Opts(t));
+  EXPECT_EQ(s.status().code(), StatusCode::kInvalidArgument) << s.status().ToString();
+  EXPECT_LT(s.status().message().size(), 400u);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -4,12 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
+#include "core/strict_json.h"
+#include "parvis/core/file_read.h"
+#include "parvis/core/message_text.h"
 #include "parvis_platform_xeon_phi.h"
 
 namespace parvis::rtm {
@@ -30,6 +30,8 @@ constexpr double kMaxSettleMs = 10000.0;
 constexpr double kMaxSeconds = 3600.0;
 constexpr double kMaxGcycles = 1e6;
 constexpr double kMaxWatts = 1e6;
+constexpr size_t kMaxNameBytes = 64;
+constexpr size_t kMaxDescriptionBytes = 1024;
 
 std::string Num(double v) {
   char buf[64];
@@ -43,10 +45,9 @@ std::string LevelsText(const std::vector<int>& khz) {
   return s + "}";
 }
 
-std::string TypeName(const Json& v) {
-  if (v.is_number_integer()) return "integer";
-  if (v.is_number()) return "number";
-  return v.type_name();
+bool HasControlByte(const std::string& s) {
+  return std::any_of(s.begin(), s.end(),
+                     [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; });
 }
 
 // ---- JSON reading: presence, type, unknown keys. Range rules live in ValidatePlatformModel. ----
@@ -57,7 +58,8 @@ class Reader {
 
   Status TypeError(const std::string& key, const char* want, const Json& v) const {
     return InvalidArgumentError(source_ + ": key '" + key + "' must be " + want + ", got " +
-                                v.dump() + " (" + TypeName(v) + ")");
+                                internal::JsonForMessage(v) + " (" + internal::JsonTypeName(v) +
+                                ")");
   }
 
   Status CheckKeys(const Json& obj, const std::string& prefix,
@@ -68,8 +70,8 @@ class Reader {
       if (!found) {
         std::string list;
         for (const char* k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-        return InvalidArgumentError(source_ + ": unknown key '" + prefix + key +
-                                    "' (known: " + list + ")");
+        return InvalidArgumentError(source_ + ": unknown key " + QuoteForMessage(prefix + key) +
+                                    " (known: " + list + ")");
       }
     }
     return Status::Ok();
@@ -101,15 +103,16 @@ class Reader {
     if (!v.ok()) return v.status();
     const Json& j = **v;
     if (!j.is_number_integer()) return TypeError(prefix + key, "an integer", j);
-    const int64_t x = j.get<int64_t>();
-    // Values that do not fit an int are rejected here, naming the file's value; the rest by
-    // ValidatePlatformModel.
-    *out = static_cast<int>(std::clamp<int64_t>(x, -1, int64_t{kMaxCores} + 1));
-    if (x != *out) {
+    // Range-checked before any conversion (get<int>() of 4294967297 would wrap to 1): values
+    // that do not fit [1, kMaxCores] are refused here naming the file's value; the finer rules
+    // (usable_cores <= core_count) are ValidatePlatformModel's.
+    int64_t x = 0;
+    if (!internal::JsonInteger(j, 1, kMaxCores, &x)) {
       return InvalidArgumentError(source_ + ": key '" + prefix + key +
                                   "' must be an integer in [1, " + std::to_string(kMaxCores) +
-                                  "], got " + j.dump());
+                                  "], got " + internal::JsonForMessage(j));
     }
+    *out = static_cast<int>(x);
     return Status::Ok();
   }
 
@@ -150,6 +153,17 @@ Status ReadModel(const Json& root, const Reader& r, PlatformModel* m) {
        "core_types", "latency", "power", "noise", "transition"}));
   PARVIS_RETURN_IF_ERROR(r.String(root, "", "name", &m->name, true));
   PARVIS_RETURN_IF_ERROR(r.String(root, "", "description", &m->description, false));
+  // Checked here, not only in ValidatePlatformModel, so the value is echoed cut and quoted.
+  if (m->name.empty() || m->name.size() > kMaxNameBytes || HasControlByte(m->name)) {
+    return InvalidArgumentError(
+        r.source() + ": key 'name' must be 1.." + std::to_string(kMaxNameBytes) +
+        " bytes without control characters, got " + QuoteForMessage(m->name));
+  }
+  if (m->description.size() > kMaxDescriptionBytes || HasControlByte(m->description)) {
+    return InvalidArgumentError(
+        r.source() + ": key 'description' must be at most " + std::to_string(kMaxDescriptionBytes) +
+        " bytes without control characters, got " + QuoteForMessage(m->description));
+  }
   PARVIS_RETURN_IF_ERROR(r.Integer(root, "", "core_count", &m->core_count));
   PARVIS_RETURN_IF_ERROR(r.Integer(root, "", "usable_cores", &m->usable_cores));
 
@@ -168,7 +182,7 @@ Status ReadModel(const Json& root, const Reader& r, PlatformModel* m) {
     const double mhz = v.get<double>();
     if (!(mhz > 0 && mhz <= kMaxFreqMhz)) {
       return InvalidArgumentError(r.source() + ": key '" + key + "' must be in (0, " +
-                                  Num(kMaxFreqMhz) + "] MHz, got " + v.dump());
+                                  Num(kMaxFreqMhz) + "] MHz, got " + internal::JsonForMessage(v));
     }
     m->freq_khz.push_back(static_cast<int>(std::lround(mhz * 1000.0)));
   }
@@ -347,32 +361,30 @@ double Clamp(double z) { return std::clamp(z, -kNoiseClamp, kNoiseClamp); }
 
 // ---- loading ----
 
-Result<PlatformModel> ParsePlatformModel(const std::string& json_text, const std::string& source) {
-  Json root;
-  try {
-    root = Json::parse(json_text);
-  } catch (const Json::parse_error& e) {
-    return DataLossError(source + ": not valid JSON (" + e.what() + ")");
+Result<PlatformModel> ParsePlatformModel(std::string_view json_text, const std::string& source) {
+  Result<Json> root = internal::ParseStrictJson(json_text, source);
+  if (!root.ok()) return root.status();
+  if (!root->is_object()) {
+    return DataLossError(source + ": must hold a JSON object, got " +
+                         internal::JsonTypeName(*root));
   }
-  if (!root.is_object()) return DataLossError(source + ": must hold a JSON object");
   PlatformModel m;
-  PARVIS_RETURN_IF_ERROR(ReadModel(root, Reader(source), &m));
+  // The reader only calls non-throwing accessors on checked types; the catch is the last line
+  // of defence so that no nlohmann exception ever leaves the library.
+  try {
+    PARVIS_RETURN_IF_ERROR(ReadModel(*root, Reader(source), &m));
+  } catch (const std::exception& e) {
+    return InvalidArgumentError(
+        source + ": cannot read the platform model: " + QuoteForMessage(e.what(), 160));
+  }
   PARVIS_RETURN_IF_ERROR(ValidatePlatformModel(m, source));
   return m;
 }
 
 Result<PlatformModel> LoadPlatformModel(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return NotFoundError(path + ": not found");
-  if (std::filesystem::is_directory(path, ec)) {
-    return InvalidArgumentError(path + ": is a directory, not a platform file");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return IoError(path + ": cannot open for reading");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return IoError(path + ": read failed");
-  return ParsePlatformModel(ss.str(), path);
+  Result<std::string> text = ReadFileBounded(path, kMaxJsonFileBytes, "platform file");
+  if (!text.ok()) return text.status();
+  return ParsePlatformModel(*text, path);
 }
 
 std::vector<std::string> BuiltinPlatformNames() { return {"xeon-phi"}; }
@@ -401,7 +413,10 @@ Status ValidatePlatformModel(const PlatformModel& m, const std::string& source) 
                 Num(v));
   };
 
-  if (m.name.empty()) return fail("name", "a non-empty string", "\"\"");
+  if (m.name.empty() || m.name.size() > kMaxNameBytes || HasControlByte(m.name)) {
+    return fail("name", "1.." + std::to_string(kMaxNameBytes) + " bytes without control characters",
+                QuoteForMessage(m.name));
+  }
   if (m.core_count < 1 || m.core_count > kMaxCores) {
     return fail("core_count", "an integer in [1, " + std::to_string(kMaxCores) + "]",
                 std::to_string(m.core_count));

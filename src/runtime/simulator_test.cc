@@ -1,9 +1,9 @@
 // Tests of the simulated platforms: calibration against the paper, shape of the ground truth,
 // noise, energy accounting, the knob and sensor views, and the file validation.
 #include "parvis/runtime/simulator.h"
-#include "parvis/runtime/scenario.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "parvis/runtime/scenario.h"
 #include "test_util.h"
 
 namespace parvis::rtm {
@@ -562,7 +563,7 @@ TEST(SimLoad, CoreCounts) {
 
 TEST(SimLoad, UnknownKeyAndBadJson) {
   SimExpectLoadError("\"fixed_s\": 0.0,", "\"fixed_s\": 0.0, \"fixed_ms\": 1,",
-                     StatusCode::kInvalidArgument, {"unknown key 'latency.fixed_ms'"});
+                     StatusCode::kInvalidArgument, {"unknown key \"latency.fixed_ms\""});
   SimExpectLoadError("\"roofline_sharpness\": 4,", "\"roofline_sharpness\": 4,,",
                      StatusCode::kDataLoss, {"not valid JSON"});
   TempDir dir;
@@ -572,6 +573,100 @@ TEST(SimLoad, UnknownKeyAndBadJson) {
   Result<PlatformModel> missing = LoadPlatformModel(dir.File("nope.json"));
   EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
   EXPECT_NE(missing.status().message().find("nope.json"), std::string::npos);
+}
+
+// Issue 14: a number no double holds used to escape as nlohmann::out_of_range (std::terminate).
+TEST(SimLoad, HugeNumbersAreErrorsNotExceptions) {
+  SimExpectLoadError("\"static_w\": 1.0", "\"static_w\": 1e400", StatusCode::kDataLoss,
+                     {"not valid JSON", "1e400"});
+  SimExpectLoadError("\"static_w\": 1.0", "\"static_w\": -1e400", StatusCode::kDataLoss,
+                     {"not valid JSON"});
+  // Integers beyond int range are refused before any conversion, the file's value echoed.
+  SimExpectLoadError("\"core_count\": 61", "\"core_count\": 4294967357",
+                     StatusCode::kInvalidArgument, {"'core_count'", "[1, 4096]", "4294967357"});
+  SimExpectLoadError("\"core_count\": 61", "\"core_count\": 18446744073709551615",
+                     StatusCode::kInvalidArgument, {"'core_count'", "18446744073709551615"});
+  SimExpectLoadError("\"core_count\": 61", "\"core_count\": -9223372036854775808",
+                     StatusCode::kInvalidArgument, {"'core_count'", "-9223372036854775808"});
+  SimExpectLoadError("\"core_count\": 61", "\"core_count\": 1e300", StatusCode::kInvalidArgument,
+                     {"'core_count'", "an integer"});
+  SimExpectLoadError("\"seed\": 1", "\"seed\": 18446744073709551616", StatusCode::kInvalidArgument,
+                     {"'noise.seed'"});
+}
+
+TEST(SimLoad, DuplicateKeysAreRefused) {
+  SimExpectLoadError("\"static_w\": 1.0", "\"static_w\": 1.0, \"static_w\": 2.0",
+                     StatusCode::kDataLoss, {"\"static_w\"", "twice"});
+  SimExpectLoadError("\"usable_cores\": 60,", "\"usable_cores\": 60, \"usable_cores\": 60,",
+                     StatusCode::kDataLoss, {"\"usable_cores\"", "twice"});
+  // The same key in two different objects is fine: core_types entries each have "count".
+  SimBadFile f;
+  SimWriteVariant(&f, "\"usable_cores\": 60,",
+                  "\"usable_cores\": 60, \"core_types\": [{\"count\": 30, \"speed\": 1, "
+                  "\"power\": 1}, {\"count\": 30, \"speed\": 1, \"power\": 1}],");
+  Result<PlatformModel> m = LoadPlatformModel(f.path);
+  EXPECT_TRUE(m.ok()) << m.status().ToString();
+}
+
+TEST(SimLoad, DeepNestingAndLongStringsAreRefusedBeforeParsing) {
+  // 100k levels used to overflow the stack in the error message's dump().
+  const std::string deep =
+      "{\"name\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
+  Result<PlatformModel> m = ParsePlatformModel(deep, "deep.json");
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(m.status().message().find("deep.json"), std::string::npos);
+  EXPECT_LT(m.status().message().size(), 300u) << m.status().message();
+  const std::string long_string = "{\"name\": \"" + std::string(5 << 20, 'x') + "\"}";
+  m = ParsePlatformModel(long_string, "long.json");
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.status().code(), StatusCode::kDataLoss);
+  EXPECT_LT(m.status().message().size(), 300u);
+}
+
+TEST(SimLoad, NamesAndEchoedValuesAreCappedAndPrintable) {
+  SimExpectLoadError("\"name\": \"xeon-phi\"", "\"name\": \"a\\nsystem \\\"touch PWNED\\\"\"",
+                     StatusCode::kInvalidArgument, {"'name'", "control characters", "\\n"});
+  SimExpectLoadError("\"name\": \"xeon-phi\"", "\"name\": \"" + std::string(65, 'n') + "\"",
+                     StatusCode::kInvalidArgument, {"'name'", "1..64 bytes", "(65 bytes)"});
+  SimExpectLoadError("\"name\": \"xeon-phi\"", "\"name\": \"\"", StatusCode::kInvalidArgument,
+                     {"'name'"});
+  // A 4000-byte bad value and key are cut in the message, not echoed whole.
+  const std::string big(4000, 'v');
+  SimBadFile f;
+  SimWriteVariant(&f, "\"static_w\": 1.0", "\"static_w\": \"" + big + "\"");
+  Result<PlatformModel> m = LoadPlatformModel(f.path);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("(4002 bytes)"), std::string::npos) << m.status().message();
+  EXPECT_LT(m.status().message().size(), 400u);
+  SimWriteVariant(&f, "\"static_w\": 1.0", "\"static_w\": 1.0, \"" + big + "\": 1");
+  m = LoadPlatformModel(f.path);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("unknown key"), std::string::npos);
+  EXPECT_LT(m.status().message().size(), 400u);
+  // Invalid UTF-8 in a string: a parse error (DataLoss), not an exception out of dump().
+  SimWriteVariant(&f, "\"static_w\": 1.0", "\"static_w\": \"\xff\xfe\"");
+  m = LoadPlatformModel(f.path);
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.status().code(), StatusCode::kDataLoss) << m.status().ToString();
+  EXPECT_NE(m.status().message().find("UTF-8"), std::string::npos) << m.status().message();
+  EXPECT_EQ(m.status().message().find('\n'), std::string::npos);
+}
+
+TEST(SimLoad, NotARegularFileIsInvalidArgument) {
+  TempDir dir;
+  Result<PlatformModel> d = LoadPlatformModel(dir.path().string());
+  EXPECT_EQ(d.status().code(), StatusCode::kInvalidArgument) << d.status().ToString();
+  EXPECT_NE(d.status().message().find("directory"), std::string::npos);
+  // A FIFO with no writer: refused at once instead of blocking forever.
+  const std::string fifo = dir.File("fifo.json");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  Result<PlatformModel> p = LoadPlatformModel(fifo);
+  EXPECT_EQ(p.status().code(), StatusCode::kInvalidArgument) << p.status().ToString();
+  EXPECT_NE(p.status().message().find("FIFO"), std::string::npos);
+  // A character device that never ends.
+  Result<PlatformModel> z = LoadPlatformModel("/dev/zero");
+  EXPECT_EQ(z.status().code(), StatusCode::kInvalidArgument) << z.status().ToString();
 }
 
 TEST(SimLoad, OptionalKeysDefault) {

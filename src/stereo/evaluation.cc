@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/strict_json.h"
+#include "parvis/core/file_read.h"
 #include "parvis/core/image_io.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis {
 namespace {
@@ -23,36 +25,130 @@ bool SameSize(const A& a, const B& b) {
   return a.width() == b.width() && a.height() == b.height();
 }
 
-// Reads meta.json into a json object, naming the file in every error.
-Result<nlohmann::json> ReadMeta(const std::string& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) return NotFoundError(path + ": not found");
-  std::ifstream in(path);
-  if (!in) return IoError(path + ": cannot open for reading");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return DataLossError(path + ": not valid JSON");
-  if (!j.is_object()) return DataLossError(path + ": must hold a JSON object");
-  return j;
+constexpr int kMaxMasks = 16;
+constexpr size_t kMaxMaskNameBytes = 64;
+constexpr size_t kMaxMaskFileBytes = 255;
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
 }
 
-Result<double> MetaNumber(const nlohmann::json& j, const std::string& path, const char* key,
-                          double def, double lo, double hi, bool required, bool integer) {
-  if (!j.contains(key)) {
-    if (required) return InvalidArgumentError(path + ": missing required key \"" + key + "\"");
-    return def;
-  }
-  const auto& v = j[key];
-  const bool ok_type = integer ? v.is_number_integer() : v.is_number();
-  if (!ok_type || v.get<double>() < lo || v.get<double>() > hi) {
-    std::ostringstream rule;
-    rule << path << ": \"" << key << "\" must be " << (integer ? "an integer" : "a number")
-         << " in [" << lo << ", " << hi << "], got " << v.dump();
-    return InvalidArgumentError(rule.str());
-  }
-  return v.get<double>();
+// [A-Za-z0-9_.-]: safe in a path, a message, a table and a JSON key without any quoting.
+bool PlainName(const std::string& s, size_t max_bytes) {
+  if (s.empty() || s.size() > max_bytes) return false;
+  return std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '.' || c == '-';
+  });
 }
+
+// One meta.json key: presence, type and range, the value echoed capped.
+class MetaReader {
+ public:
+  MetaReader(const nlohmann::json& j, const std::string& source) : j_(j), source_(source) {}
+
+  Status Fail(const std::string& key, const std::string& rule, const nlohmann::json& v) const {
+    return InvalidArgumentError(source_ + ": key \"" + key + "\" must be " + rule + ", got " +
+                                internal::JsonForMessage(v) + " (" + internal::JsonTypeName(v) +
+                                ")");
+  }
+
+  const nlohmann::json* Find(const char* key) const {
+    auto it = j_.find(key);
+    return it == j_.end() ? nullptr : &*it;
+  }
+
+  Status Number(const char* key, double lo, double hi, double* out) const {
+    const nlohmann::json* v = Find(key);
+    if (v == nullptr) return Status::Ok();
+    const std::string rule = "a number in [" + Num(lo) + ", " + Num(hi) + "]";
+    if (!v->is_number()) return Fail(key, rule, *v);
+    const double x = v->get<double>();
+    if (!(x >= lo && x <= hi)) return Fail(key, rule, *v);
+    *out = x;
+    return Status::Ok();
+  }
+
+  Status Integer(const char* key, int64_t lo, int64_t hi, bool required, int64_t* out) const {
+    const nlohmann::json* v = Find(key);
+    const std::string rule =
+        "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    if (v == nullptr) {
+      if (!required) return Status::Ok();
+      return InvalidArgumentError(source_ + ": missing required key \"" + key + "\" (" + rule +
+                                  ")");
+    }
+    if (!internal::JsonInteger(*v, lo, hi, out)) return Fail(key, rule, *v);
+    return Status::Ok();
+  }
+
+ private:
+  const nlohmann::json& j_;
+  const std::string& source_;
+};
+
+}  // namespace
+
+Result<StereoSceneMeta> ParseStereoSceneMeta(std::string_view json_text,
+                                             const std::string& source) {
+  Result<nlohmann::json> parsed = internal::ParseStrictJson(json_text, source);
+  if (!parsed.ok()) return parsed.status();
+  const nlohmann::json& j = *parsed;
+  if (!j.is_object()) {
+    return DataLossError(source + ": must hold a JSON object, got " + internal::JsonTypeName(j));
+  }
+  static constexpr const char* kKeys[] = {"gt_scale", "max_disp",           "invalid",
+                                          "masks",    "mask_counted_value", "bad_threshold_px"};
+  for (const auto& [key, value] : j.items()) {
+    if (std::find(std::begin(kKeys), std::end(kKeys), key) == std::end(kKeys)) {
+      std::string known;
+      for (const char* k : kKeys) known += (known.empty() ? "" : ", ") + std::string(k);
+      return InvalidArgumentError(source + ": unknown key " + QuoteForMessage(key) +
+                                  " (known: " + known + ")");
+    }
+  }
+  StereoSceneMeta meta;
+  const MetaReader r(j, source);
+  int64_t max_disp = 0, counted = meta.mask_counted_value;
+  PARVIS_RETURN_IF_ERROR(r.Integer("max_disp", 1, 1024, /*required=*/true, &max_disp));
+  PARVIS_RETURN_IF_ERROR(r.Number("gt_scale", 1e-6, 1e6, &meta.gt_scale));
+  PARVIS_RETURN_IF_ERROR(r.Number("invalid", -1e9, 1e9, &meta.invalid));
+  PARVIS_RETURN_IF_ERROR(r.Integer("mask_counted_value", 0, 255, false, &counted));
+  PARVIS_RETURN_IF_ERROR(r.Number("bad_threshold_px", 0, 1e6, &meta.bad_threshold_px));
+  meta.max_disp = static_cast<int>(max_disp);
+  meta.mask_counted_value = static_cast<uint8_t>(counted);
+
+  if (const nlohmann::json* masks = r.Find("masks")) {
+    if (!masks->is_object()) {
+      return r.Fail("masks", "an object of name: file", *masks);
+    }
+    if (masks->size() > static_cast<size_t>(kMaxMasks)) {
+      return InvalidArgumentError(source + ": key \"masks\" must hold at most " +
+                                  std::to_string(kMaxMasks) + " masks, got " +
+                                  std::to_string(masks->size()));
+    }
+    for (const auto& [name, file] : masks->items()) {
+      if (!PlainName(name, kMaxMaskNameBytes)) {
+        return InvalidArgumentError(source + ": mask name " + QuoteForMessage(name) +
+                                    " must be 1.." + std::to_string(kMaxMaskNameBytes) +
+                                    " bytes of letters, digits, '_', '.', '-'");
+      }
+      if (!file.is_string() || !PlainName(file.get_ref<const std::string&>(), kMaxMaskFileBytes) ||
+          file.get_ref<const std::string&>()[0] == '.') {
+        return r.Fail("masks." + name,
+                      "a file name in the scene folder (1.." + std::to_string(kMaxMaskFileBytes) +
+                          " bytes of letters, digits, '_', '.', '-', not starting with '.')",
+                      file);
+      }
+      meta.masks.push_back({name, file.get<std::string>()});
+    }
+  }
+  return meta;
+}
+
+namespace {
 
 // Ground truth in pixels from a PNG (grey, 8 or 16 bit) or PFM file.
 Result<Image<float>> ReadGroundTruth(const std::string& path, double gt_scale, double invalid) {
@@ -135,27 +231,19 @@ Result<StereoScene> LoadStereoScene(const std::string& dir) {
   if (!fs::is_directory(dir, ec)) return NotFoundError(dir + ": scene folder not found");
   const fs::path root(dir);
   const std::string meta_path = (root / "meta.json").string();
-  Result<nlohmann::json> meta = ReadMeta(meta_path);
+  Result<std::string> meta_text = ReadFileBounded(meta_path, kMaxJsonFileBytes, "scene meta file");
+  if (!meta_text.ok()) return meta_text.status();
+  Result<StereoSceneMeta> meta = ParseStereoSceneMeta(*meta_text, meta_path);
   if (!meta.ok()) return meta.status();
-  const nlohmann::json& j = *meta;
 
   StereoScene scene;
   scene.dir = dir;
   fs::path norm = fs::path(dir).lexically_normal();
   if (norm.filename().empty()) norm = norm.parent_path();  // "a/teddy/" -> "a/teddy"
   scene.name = norm.filename().string();
-
-  auto gt_scale = MetaNumber(j, meta_path, "gt_scale", 1, 1e-6, 1e6, false, false);
-  auto max_disp = MetaNumber(j, meta_path, "max_disp", 0, 1, 1024, true, true);
-  auto invalid = MetaNumber(j, meta_path, "invalid", 0, -1e9, 1e9, false, false);
-  auto counted = MetaNumber(j, meta_path, "mask_counted_value", 255, 0, 255, false, true);
-  auto thr = MetaNumber(j, meta_path, "bad_threshold_px", 1.0, 0, 1e6, false, false);
-  for (const auto* r : {&gt_scale, &max_disp, &invalid, &counted, &thr}) {
-    if (!r->ok()) return r->status();
-  }
-  scene.max_disp = static_cast<int>(*max_disp);
-  scene.bad_threshold_px = *thr;
-  scene.mask_counted_value = static_cast<uint8_t>(*counted);
+  scene.max_disp = meta->max_disp;
+  scene.bad_threshold_px = meta->bad_threshold_px;
+  scene.mask_counted_value = meta->mask_counted_value;
 
   auto left = ReadRgb8((root / "left.png").string());
   if (!left.ok()) return left.status();
@@ -180,7 +268,7 @@ Result<StereoScene> LoadStereoScene(const std::string& dir) {
   if (!fs::exists(gt_path, ec)) {
     return NotFoundError(dir + ": ground truth not found (disp_left.png or disp_left.pfm)");
   }
-  auto gt = ReadGroundTruth(gt_path, *gt_scale, *invalid);
+  auto gt = ReadGroundTruth(gt_path, meta->gt_scale, meta->invalid);
   if (!gt.ok()) return gt.status();
   if (!SameSize(*gt, scene.left)) {
     return InvalidArgumentError(gt_path + ": size " + SizeString(gt->width(), gt->height()) +
@@ -189,30 +277,21 @@ Result<StereoScene> LoadStereoScene(const std::string& dir) {
   }
   scene.gt_px = std::move(*gt);
 
-  if (j.contains("masks")) {
-    if (!j["masks"].is_object()) {
-      return InvalidArgumentError(meta_path + ": \"masks\" must be an object of name: file");
+  for (const StereoSceneMaskFile& m : meta->masks) {
+    const std::string mask_path = (root / m.file).string();
+    auto mask = ReadGrey8(mask_path);
+    if (!mask.ok()) return mask.status();
+    if (!SameSize(*mask, scene.left)) {
+      return InvalidArgumentError(
+          mask_path + ": size " + SizeString(mask->width(), mask->height()) +
+          " must equal left.png size " + SizeString(scene.left.width(), scene.left.height()));
     }
-    for (const auto& [name, file] : j["masks"].items()) {
-      if (!file.is_string()) {
-        return InvalidArgumentError(meta_path + ": mask \"" + name + "\" must be a file name");
-      }
-      const std::string mask_path = (root / file.get<std::string>()).string();
-      auto mask = ReadGrey8(mask_path);
-      if (!mask.ok()) return mask.status();
-      if (!SameSize(*mask, scene.left)) {
-        return InvalidArgumentError(mask_path + ": size " +
-                                    SizeString(mask->width(), mask->height()) +
-                                    " must equal left.png size " +
-                                    SizeString(scene.left.width(), scene.left.height()));
-      }
-      scene.masks.push_back({name, std::move(*mask)});
-    }
-    std::stable_sort(scene.masks.begin(), scene.masks.end(), [](const auto& a, const auto& b) {
-      return MaskOrder(a.name) != MaskOrder(b.name) ? MaskOrder(a.name) < MaskOrder(b.name)
-                                                    : a.name < b.name;
-    });
+    scene.masks.push_back({m.name, std::move(*mask)});
   }
+  std::stable_sort(scene.masks.begin(), scene.masks.end(), [](const auto& a, const auto& b) {
+    return MaskOrder(a.name) != MaskOrder(b.name) ? MaskOrder(a.name) < MaskOrder(b.name)
+                                                  : a.name < b.name;
+  });
   return scene;
 }
 

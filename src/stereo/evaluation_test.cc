@@ -1,10 +1,13 @@
 #include "parvis/stereo/evaluation.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "parvis/core/image_io.h"
 #include "test_util.h"
@@ -187,6 +190,127 @@ TEST_F(SceneTest, BadMetaAndFilesAreNamed) {
   expect(R"({"max_disp": 3})", StatusCode::kNotFound, "ground truth");
   std::filesystem::remove(dir_.File("right.png"));
   expect(R"({"max_disp": 3})", StatusCode::kNotFound, "right.png");
+}
+
+TEST(StereoSceneMeta, ParsesEveryKey) {
+  auto m = ParseStereoSceneMeta(
+      R"({"gt_scale": 4, "max_disp": 60, "invalid": 3,
+          "masks": {"nonocc": "nonocc.png", "all": "all.png", "disc": "disc.png"},
+          "mask_counted_value": 128, "bad_threshold_px": 0.5})",
+      "m.json");
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_EQ(m->gt_scale, 4);
+  EXPECT_EQ(m->max_disp, 60);
+  EXPECT_EQ(m->invalid, 3);
+  EXPECT_EQ(m->mask_counted_value, 128);
+  EXPECT_EQ(m->bad_threshold_px, 0.5);
+  ASSERT_EQ(m->masks.size(), 3u);
+  EXPECT_EQ(m->masks[0].name, "all");  // by name
+  EXPECT_EQ(m->masks[0].file, "all.png");
+  // Defaults.
+  auto d = ParseStereoSceneMeta(R"({"max_disp": 1})", "m.json");
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(d->gt_scale, 1);
+  EXPECT_EQ(d->invalid, 0);
+  EXPECT_EQ(d->mask_counted_value, 255);
+  EXPECT_EQ(d->bad_threshold_px, 1.0);
+  EXPECT_TRUE(d->masks.empty());
+}
+
+// Issue 14: meta.json was not validated (a misspelt key was ignored, 4294967312 became 16,
+// a repeated key kept its last value, 1e400 or deep nesting could end in an exception).
+TEST(StereoSceneMeta, StrictSchema) {
+  struct Case {
+    std::string json;
+    StatusCode code;
+    std::vector<std::string> needles;
+  } cases[] = {
+      {R"({"gt_sclae": 4, "max_disp": 60})",
+       StatusCode::kInvalidArgument,
+       {"m.json", "unknown key \"gt_sclae\"", "gt_scale"}},
+      {R"({"max_disp": 4294967312})",
+       StatusCode::kInvalidArgument,
+       {"\"max_disp\"", "[1, 1024]", "4294967312"}},
+      {R"({"max_disp": 18446744073709551615})",
+       StatusCode::kInvalidArgument,
+       {"18446744073709551615"}},
+      {R"({"max_disp": -9223372036854775808})",
+       StatusCode::kInvalidArgument,
+       {"-9223372036854775808"}},
+      {R"({"max_disp": 1e300})", StatusCode::kInvalidArgument, {"an integer"}},
+      {R"({"max_disp": 60, "mask_counted_value": 4294967551})",
+       StatusCode::kInvalidArgument,
+       {"\"mask_counted_value\"", "[0, 255]", "4294967551"}},
+      {R"({"max_disp": 60, "max_disp": 16})", StatusCode::kDataLoss, {"\"max_disp\"", "twice"}},
+      {R"({"max_disp": 60, "masks": {"all": "a.png", "all": "b.png"}})",
+       StatusCode::kDataLoss,
+       {"\"all\"", "twice"}},
+      {R"({"max_disp": 60, "gt_scale": 1e400})", StatusCode::kDataLoss, {"not valid JSON"}},
+      {R"({"max_disp": "60"})", StatusCode::kInvalidArgument, {"\"max_disp\"", "string"}},
+      {R"({"max_disp": 60, "gt_scale": "4"})", StatusCode::kInvalidArgument, {"\"gt_scale\""}},
+      {R"({"max_disp": 60, "gt_scale": null})", StatusCode::kInvalidArgument, {"null"}},
+      {R"({"max_disp": 60, "invalid": 1e10})", StatusCode::kInvalidArgument, {"\"invalid\""}},
+      {R"({"max_disp": 60, "bad_threshold_px": -1})",
+       StatusCode::kInvalidArgument,
+       {"\"bad_threshold_px\""}},
+      {R"({"max_disp": 60, "masks": {"all": "../all.png"}})",
+       StatusCode::kInvalidArgument,
+       {"masks.all", "file name in the scene folder"}},
+      {R"({"max_disp": 60, "masks": {"all": "/dev/zero"}})",
+       StatusCode::kInvalidArgument,
+       {"masks.all"}},
+      {R"({"max_disp": 60, "masks": {"all": ".hidden"}})",
+       StatusCode::kInvalidArgument,
+       {"masks.all"}},
+      {R"({"max_disp": 60, "masks": {"a\nb": "all.png"}})",
+       StatusCode::kInvalidArgument,
+       {"mask name \"a\\nb\""}},
+      {R"({"max_disp": 60, "masks": {"all": 3}})", StatusCode::kInvalidArgument, {"masks.all"}},
+      {"{\"max_disp\": 60, \"masks\": " + std::string(100000, '[') + std::string(100000, ']') + "}",
+       StatusCode::kDataLoss,
+       {"m.json"}},
+      {"{\"max_disp\": \"" + std::string(5 << 20, 'x') + "\"}", StatusCode::kDataLoss, {"m.json"}},
+      {"", StatusCode::kDataLoss, {"m.json"}},
+      {"{} {}", StatusCode::kDataLoss, {"m.json"}},
+  };
+  for (const Case& c : cases) {
+    auto m = ParseStereoSceneMeta(c.json, "m.json");
+    const std::string shown = c.json.substr(0, 80);
+    ASSERT_FALSE(m.ok()) << shown;
+    EXPECT_EQ(m.status().code(), c.code) << shown << " -> " << m.status().ToString();
+    EXPECT_LT(m.status().message().size(), 400u) << shown;
+    for (const std::string& n : c.needles) {
+      EXPECT_NE(m.status().message().find(n), std::string::npos)
+          << shown << ": '" << n << "' not in " << m.status().message();
+    }
+  }
+  // A 4000-byte string value is echoed cut, not whole.
+  auto big = ParseStereoSceneMeta("{\"max_disp\": \"" + std::string(4000, 'v') + "\"}", "m.json");
+  ASSERT_FALSE(big.ok());
+  EXPECT_NE(big.status().message().find("(4002 bytes)"), std::string::npos)
+      << big.status().message();
+  EXPECT_LT(big.status().message().size(), 300u);
+}
+
+TEST_F(SceneTest, MetaThatIsNotARegularFileIsInvalidArgument) {
+  std::filesystem::create_directory(dir_.File("meta.json"));
+  auto scene = LoadStereoScene(dir_.path().string());
+  EXPECT_EQ(scene.status().code(), StatusCode::kInvalidArgument) << scene.status().ToString();
+  std::filesystem::remove(dir_.File("meta.json"));
+  ASSERT_EQ(::mkfifo(dir_.File("meta.json").c_str(), 0600), 0);
+  scene = LoadStereoScene(dir_.path().string());  // used to block forever
+  EXPECT_EQ(scene.status().code(), StatusCode::kInvalidArgument) << scene.status().ToString();
+  EXPECT_NE(scene.status().message().find("FIFO"), std::string::npos);
+}
+
+TEST_F(SceneTest, MisspeltKeyNoLongerScoresEverythingBad) {
+  // gt_scale misspelt: before, the key was ignored, ground truth read at scale 1 (8 px instead
+  // of 2) and every pixel came out bad with success.
+  Meta(R"({"gt_sclae": 4, "max_disp": 3})");
+  auto scene = LoadStereoScene(dir_.path().string());
+  ASSERT_FALSE(scene.ok());
+  EXPECT_EQ(scene.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(scene.status().message().find("gt_sclae"), std::string::npos);
 }
 
 TEST(StereoScenes, ListsSceneFoldersSorted) {

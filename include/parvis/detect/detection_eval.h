@@ -14,6 +14,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "parvis/core/export.h"
@@ -53,12 +54,20 @@ PARVIS_API double BoxIou(const Box& a, const Box& b);
 PARVIS_API Result<DetectionMetrics> EvaluateDetections(const std::vector<ImageDetections>& images,
                                                        double iou_threshold = 0.5);
 
-// Reads `file,x,y,w,h` rows (a header line starting with "file" is skipped): for each file the
-// list of its boxes, files in order of first appearance. DataLoss on a malformed row.
+// Annotations CSV: `file,x,y,w,h` rows (a first line starting with "file" is a header and
+// skipped; blank lines skipped; "\r\n" accepted): for each file the list of its boxes, files in
+// order of first appearance. Rules: exactly 5 cells; file 1..4096 bytes, no control characters;
+// x, y, w, h finite numbers (strtod syntax, spaces around allowed), w, h >= 0. DataLoss on a
+// broken rule, naming `source`, the line, the cell and its value (quoted, cut at 64 bytes);
+// NaN, inf and overflowing values are "not a finite number". Never throws; thread-safe.
 struct AnnotatedFile {
   std::string file;
   std::vector<Box> boxes;
 };
+PARVIS_API Result<std::vector<AnnotatedFile>> ParseBoxAnnotations(std::string_view csv_text,
+                                                                  const std::string& source);
+// ReadFileBounded(csv_path, kMaxTextFileBytes) then ParseBoxAnnotations: NotFound for a missing
+// file, InvalidArgument for one that is not a regular file or too large.
 PARVIS_API Result<std::vector<AnnotatedFile>> ReadBoxAnnotations(const std::string& csv_path);
 
 }  // namespace parvis

@@ -57,7 +57,8 @@ struct HogModel {
 // names the source in messages. DataLoss on a token that is not a finite number or on the
 // wrong count (the message gives the count found and the count expected).
 PARVIS_API Result<HogModel> ParseHogModel(const std::string& text, const std::string& what);
-// Reads and parses a model file (NotFound / IoError / DataLoss).
+// Reads (ReadFileBounded, kMaxTextFileBytes) and parses a model file: NotFound, InvalidArgument
+// (not a regular file, over 64 MiB), IoError, DataLoss (ParseHogModel).
 PARVIS_API Result<HogModel> LoadHogModel(const std::string& path);
 // The Dalal-Triggs INRIA people detector as shipped with OpenCV (embedded in the library).
 PARVIS_API const HogModel& DefaultPeopleHogModel();

@@ -21,8 +21,10 @@ namespace parvis {
 // (0-based pixel coordinates, docs/harris.md).
 using Homography = std::array<double, 9>;
 
-// Reads 9 numbers (whitespace separated) from a text file. NotFound, or DataLoss naming the
-// path when there are not exactly 9 finite numbers or H[8] is 0.
+// Reads 9 numbers (whitespace separated) from a text file (ReadFileBounded, at most 64 KiB).
+// NotFound; InvalidArgument when the path is not a regular file or too large; DataLoss naming
+// the path when there are not exactly 9 finite numbers (a bad token is quoted, cut at 64 bytes)
+// or H[8] is 0.
 PARVIS_API Result<Homography> ReadHomography(const std::string& path);
 
 struct Repeatability {

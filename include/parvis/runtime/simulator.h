@@ -21,6 +21,7 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "parvis/core/export.h"
@@ -93,14 +94,20 @@ struct PlatformModel {
   TransitionParams transition;
 };
 
-// Reads and validates a platform file. NotFound (missing file), IoError (unreadable), DataLoss
-// (not JSON, or not an object), InvalidArgument (missing or unknown key, wrong type, value out of
-// range); messages name the file, the key, the rule and the value, e.g.
-// "p.json: key 'latency.parallel_gcycles' must be > 0, got -3".
+// Reads and validates a platform file: ReadFileBounded(path, kMaxJsonFileBytes), then
+// ParsePlatformModel. NotFound (missing file), InvalidArgument (not a regular file: a folder,
+// a FIFO; larger than 4 MiB), IoError (unreadable), then ParsePlatformModel's errors.
 PARVIS_API Result<PlatformModel> LoadPlatformModel(const std::string& path);
 
 // Parses platform JSON text; `source` names it in error messages (a path, "built-in ...").
-PARVIS_API Result<PlatformModel> ParsePlatformModel(const std::string& json_text,
+// DataLoss: not JSON, nested deeper than 32 or a string longer than 4096 bytes
+// (CheckJsonLimits), a number a double cannot hold (1e400), a key given twice in one object, or
+// not an object. InvalidArgument: missing or unknown key, wrong type, value out of range;
+// messages name the source, the key, the rule and the value (values and keys cut at 64 bytes),
+// e.g. "p.json: key 'latency.parallel_gcycles' must be in (0, 1e+06], got -3". `name` must be
+// 1..64 bytes and `description` at most 1024, both without control characters (they end up in
+// messages, plots and JSON output). Never throws; thread-safe.
+PARVIS_API Result<PlatformModel> ParsePlatformModel(std::string_view json_text,
                                                     const std::string& source);
 
 // A platform compiled into the library: "xeon-phi" (data/platforms/xeon-phi.json). Unknown

@@ -13,9 +13,24 @@
 // non-finite value (PFM) marks unknown ground truth. Masks and their keys are optional
 // (defaults: no masks, mask_counted_value 255, bad_threshold_px 1.0, invalid 0, gt_scale 1);
 // max_disp (the number of disparity levels D, searched 0..D-1) is required.
+//
+// meta.json schema (strict, like the platform files; docs/stereo-evaluation.md):
+//   key                 type                 range                  default
+//   max_disp            integer              [1, 1024]              required
+//   gt_scale            number               [1e-6, 1e6]            1
+//   invalid             number               [-1e9, 1e9]            0
+//   mask_counted_value  integer              [0, 255]               255
+//   bad_threshold_px    number               [0, 1e6]               1.0
+//   masks               object name -> file  at most 16 entries     none
+// Mask names: 1..64 bytes of [A-Za-z0-9_.-]; mask files: a file name in the scene folder,
+// 1..255 bytes of [A-Za-z0-9_.-], not starting with '.' (no path: a meta.json cannot point
+// outside its folder). Unknown keys and keys given twice are refused; integers are
+// range-checked before any conversion; the text is at most 4 MiB and nested at most 32 deep.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "parvis/core/export.h"
@@ -33,6 +48,28 @@ PARVIS_API Result<double> BadPixelPercent(ImageView<const float> disparity,
                                           ImageView<const uint8_t> mask, uint8_t counted_value,
                                           double threshold_px, int64_t* counted = nullptr);
 
+struct StereoSceneMaskFile {
+  std::string name;  // "nonocc", "all", "disc", ...
+  std::string file;  // a file name inside the scene folder
+};
+
+// Every key of meta.json, parsed and range-checked (the schema above).
+struct StereoSceneMeta {
+  double gt_scale = 1;
+  int max_disp = 0;  // D: disparity levels 0..D-1; required
+  double invalid = 0;
+  std::vector<StereoSceneMaskFile> masks;  // sorted by name (JSON object order is not kept)
+  uint8_t mask_counted_value = 255;
+  double bad_threshold_px = 1.0;
+};
+
+// Parses meta.json text; `source` names it in messages (the path). Errors: DataLoss for text
+// that is not JSON, breaks the nesting/string limits or repeats a key; InvalidArgument for a
+// schema rule (unknown or missing key, wrong type, value out of range), naming the key, the
+// rule and the value. Never throws; thread-safe.
+PARVIS_API Result<StereoSceneMeta> ParseStereoSceneMeta(std::string_view json_text,
+                                                        const std::string& source);
+
 struct StereoSceneMask {
   std::string name;  // "nonocc", "all", "disc", ...
   Image<uint8_t> mask;
@@ -49,8 +86,9 @@ struct StereoScene {
   std::vector<StereoSceneMask> masks;  // nonocc, all, disc first (if present), then the rest by name
 };
 
-// Loads and checks one scene folder: all images the same size, meta.json valid. Errors name
-// the file and the rule (e.g. "teddy/meta.json: max_disp must be an integer in [1, 1024]").
+// Loads and checks one scene folder: all images the same size, meta.json valid (read with
+// ReadFileBounded, kMaxJsonFileBytes, then ParseStereoSceneMeta). Errors name the file and the
+// rule (e.g. "teddy/meta.json: key \"max_disp\" must be an integer in [1, 1024], got 0").
 PARVIS_API Result<StereoScene> LoadStereoScene(const std::string& dir);
 
 // The scene folders under root (sub-folders holding meta.json), sorted by name; root itself if

@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
-#include <fstream>
-#include <nlohmann/json.hpp>
-#include <sstream>
 
+#include "parvis/core/file_read.h"
 #include "parvis/core/image_io.h"
+#include "parvis/stereo/evaluation.h"
 
 namespace parvis::cli {
 namespace {
@@ -45,23 +44,18 @@ std::optional<std::string> SceneFile(const fs::path& dir, const std::string& ste
   return std::nullopt;
 }
 
+// max_disp of dir/meta.json when the file exists, parsed by the stereo evaluation's strict
+// schema (one meta.json format for `eval stereo` and `run`); a meta.json that is not a regular
+// file, too large or invalid is an error, not ignored.
 Result<std::optional<int>> ReadMetaMaxDisp(const fs::path& dir) {
   const fs::path meta = dir / "meta.json";
   std::error_code ec;
-  if (!fs::is_regular_file(meta, ec)) return std::optional<int>();
-  std::ifstream in(meta);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object()) {
-    return DataLossError(meta.string() + ": not a JSON object");
-  }
-  if (!j.contains("max_disp")) return std::optional<int>();
-  if (!j["max_disp"].is_number_integer()) {
-    return DataLossError(meta.string() + ": max_disp must be an integer, got " +
-                         j["max_disp"].dump());
-  }
-  return std::optional<int>(j["max_disp"].get<int>());
+  if (!fs::exists(fs::symlink_status(meta, ec))) return std::optional<int>();
+  Result<std::string> text = ReadFileBounded(meta.string(), kMaxJsonFileBytes, "scene meta file");
+  if (!text.ok()) return text.status();
+  Result<StereoSceneMeta> parsed = ParseStereoSceneMeta(*text, meta.string());
+  if (!parsed.ok()) return parsed.status();
+  return std::optional<int>(parsed->max_disp);
 }
 
 std::string SizeText(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }

@@ -1,6 +1,7 @@
 #include "run/frame_source.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 
@@ -55,10 +56,38 @@ TEST(DiscoverInput, SceneNeedsBothImagesAndAValidMeta) {
   ASSERT_TRUE(scene.ok()) << scene.status().message();
   EXPECT_EQ(scene->kind, InputKind::kScene);
   EXPECT_EQ(scene->meta_max_disp, 12);
+  // meta.json goes through the stereo evaluation's strict schema (ParseStereoSceneMeta).
   WriteText(dir.File("meta.json"), "{\"max_disp\": \"many\"}");
-  EXPECT_EQ(DiscoverInput(dir.path().string()).status().code(), StatusCode::kDataLoss);
+  EXPECT_EQ(DiscoverInput(dir.path().string()).status().code(), StatusCode::kInvalidArgument);
   WriteText(dir.File("meta.json"), "not json");
   EXPECT_EQ(DiscoverInput(dir.path().string()).status().code(), StatusCode::kDataLoss);
+}
+
+// Issue 14: the run's own meta.json reader wrapped 4294967312 to 16 (get<int>), ignored
+// unknown keys, kept the last of two equal keys and blocked on a FIFO.
+TEST(DiscoverInput, MetaIsReadWithTheStereoSchema) {
+  TempDir dir;
+  WriteFrame(dir.File("left.png"), 4, 3, 1);
+  WriteFrame(dir.File("right.png"), 4, 3, 2);
+  auto expect = [&](const std::string& json, StatusCode code, const std::string& needle) {
+    WriteText(dir.File("meta.json"), json);
+    auto in = DiscoverInput(dir.path().string());
+    ASSERT_FALSE(in.ok()) << json << " gave max_disp " << in->meta_max_disp.value_or(-1);
+    EXPECT_EQ(in.status().code(), code) << in.status().ToString();
+    EXPECT_NE(in.status().message().find(needle), std::string::npos) << in.status().message();
+    EXPECT_NE(in.status().message().find("meta.json"), std::string::npos);
+  };
+  expect("{\"max_disp\": 4294967312}", StatusCode::kInvalidArgument, "4294967312");
+  expect("{\"max_disp\": 12, \"max_disp\": 16}", StatusCode::kDataLoss, "twice");
+  expect("{\"max_disp\": 12, \"maxdisp\": 16}", StatusCode::kInvalidArgument, "maxdisp");
+  fs::remove(dir.File("meta.json"));
+  ASSERT_EQ(::mkfifo(dir.File("meta.json").c_str(), 0600), 0);
+  auto fifo = DiscoverInput(dir.path().string());
+  EXPECT_EQ(fifo.status().code(), StatusCode::kInvalidArgument) << fifo.status().ToString();
+  fs::remove(dir.File("meta.json"));
+  auto none = DiscoverInput(dir.path().string());  // no meta.json: no max_disp, no error
+  ASSERT_TRUE(none.ok()) << none.status().ToString();
+  EXPECT_FALSE(none->meta_max_disp.has_value());
 }
 
 TEST(DiscoverInput, StereoAndMonoSequences) {

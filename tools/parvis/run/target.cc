@@ -1,9 +1,14 @@
 #include "run/target.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
-#include <fstream>
+#include <cstdlib>
 #include <sstream>
+#include <vector>
+
+#include "parvis/core/file_read.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis::cli {
 namespace {
@@ -16,36 +21,51 @@ std::string Num(double v) {
 
 }  // namespace
 
-Result<TargetSchedule> ParseTargetSchedule(const std::string& text, const std::string& source) {
+Result<TargetSchedule> ParseTargetSchedule(std::string_view text, const std::string& source) {
   TargetSchedule out;
-  std::istringstream in(text);
-  std::string line;
-  for (int line_no = 1; std::getline(in, line); ++line_no) {
+  size_t pos = 0;
+  for (int64_t line_no = 1; pos < text.size(); ++line_no) {
+    size_t eol = text.find('\n', pos);
+    if (eol == std::string_view::npos) eol = text.size();
+    std::string line(text.substr(pos, eol - pos));
+    pos = eol + 1;
     if (const size_t hash = line.find('#'); hash != std::string::npos) line.resize(hash);
     std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream fields(line);
-    std::string a, b, extra;
-    if (!(fields >> a)) continue;  // blank or comment only
+    std::vector<std::string> fields;
+    {
+      std::istringstream words(line);
+      for (std::string w; fields.size() < 3 && words >> w;) fields.push_back(std::move(w));
+    }
+    if (fields.empty()) continue;  // blank or comment only
     const std::string where = source + ":" + std::to_string(line_no) + ": ";
-    if (!(fields >> b) || (fields >> extra)) {
-      return InvalidArgumentError(where + "expected \"TIME_S FPS\", got \"" + line + "\"");
+    if (fields.size() != 2) {
+      return InvalidArgumentError(where + "expected \"TIME_S FPS\", got " + QuoteForMessage(line));
     }
-    double t = 0, fps = 0;
-    size_t used_a = 0, used_b = 0;
-    try {
-      t = std::stod(a, &used_a);
-      fps = std::stod(b, &used_b);
-    } catch (const std::exception&) {
-      return InvalidArgumentError(where + "expected two numbers \"TIME_S FPS\", got \"" + line +
-                                  "\"");
+    double v[2] = {0, 0};
+    static constexpr const char* kWhat[] = {"time", "target"};
+    for (int i = 0; i < 2; ++i) {
+      const std::string& f = fields[i];
+      char* end = nullptr;
+      errno = 0;
+      v[i] = std::strtod(f.c_str(), &end);
+      if (end == f.c_str() || *end != '\0') {
+        return InvalidArgumentError(where + "expected two numbers \"TIME_S FPS\", the " + kWhat[i] +
+                                    " " + QuoteForMessage(f) + " is not a number");
+      }
+      if (!std::isfinite(v[i])) {
+        return InvalidArgumentError(where + "the " + kWhat[i] + " " + QuoteForMessage(f) +
+                                    " is not a finite number");
+      }
     }
-    if (used_a != a.size() || used_b != b.size()) {
-      return InvalidArgumentError(where + "expected two numbers \"TIME_S FPS\", got \"" + line +
-                                  "\"");
+    const double t = v[0], fps = v[1];
+    if (!(t >= 0 && t <= kMaxScheduleTimeS)) {
+      return InvalidArgumentError(where + "the time must be in [0, " + Num(kMaxScheduleTimeS) +
+                                  "] s, got " + QuoteForMessage(fields[0]));
     }
-    if (!std::isfinite(t) || !std::isfinite(fps) || fps <= 0) {
-      return InvalidArgumentError(where + "time must be finite and the target finite and > 0, "
-                                  "got " + Num(t) + " s, " + Num(fps) + " fps");
+    if (!(fps >= kMinScheduleFps && fps <= kMaxScheduleFps)) {
+      return InvalidArgumentError(where + "the target must be in [" + Num(kMinScheduleFps) + ", " +
+                                  Num(kMaxScheduleFps) + "] fps, got " +
+                                  QuoteForMessage(fields[1]));
     }
     if (out.empty() && t != 0) {
       return InvalidArgumentError(where + "the first time must be 0, got " + Num(t));
@@ -53,6 +73,10 @@ Result<TargetSchedule> ParseTargetSchedule(const std::string& text, const std::s
     if (!out.empty() && t <= out.back().time_s) {
       return InvalidArgumentError(where + "times must increase strictly, got " + Num(t) +
                                   " after " + Num(out.back().time_s));
+    }
+    if (out.size() >= kMaxSchedulePoints) {
+      return InvalidArgumentError(where + "more than " + std::to_string(kMaxSchedulePoints) +
+                                  " points in the target schedule");
     }
     out.push_back({t, fps});
   }
@@ -63,11 +87,11 @@ Result<TargetSchedule> ParseTargetSchedule(const std::string& text, const std::s
 }
 
 Result<TargetSchedule> ReadTargetSchedule(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFoundError("--target-schedule " + path + ": cannot open the file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ParseTargetSchedule(ss.str(), path);
+  Result<std::string> text = ReadFileBounded(path, kMaxTextFileBytes, "target schedule");
+  if (!text.ok()) {
+    return Status(text.status().code(), "--target-schedule " + text.status().message());
+  }
+  return ParseTargetSchedule(*text, path);
 }
 
 double TargetAt(const TargetSchedule& schedule, double time_s) {

@@ -1,9 +1,13 @@
 #include "run/target.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <limits>
+#include <string>
+
+#include "test_util.h"
 
 namespace parvis::cli {
 namespace {
@@ -31,10 +35,18 @@ TEST(TargetSchedule, RefusesBrokenLinesNamingThem) {
       {"1 10\n", "t.txt:1: the first time must be 0"},
       {"0 10\n0 12\n", "t.txt:2: times must increase"},
       {"0 10\n5 12\n3 1\n", "t.txt:3: times must increase"},
-      {"0 0\n", "t.txt:1: time must be finite and the target finite and > 0"},
-      {"0 -3\n", "t.txt:1:"},
-      {"0 nan\n", "t.txt:1:"},
-      {"0 inf\n", "t.txt:1:"},
+      {"0 0\n", "t.txt:1: the target must be in [0.001, 1e+06] fps, got \"0\""},
+      {"0 -3\n", "t.txt:1: the target must be in"},
+      {"0 nan\n", "t.txt:1: the target \"nan\" is not a finite number"},
+      {"0 inf\n", "t.txt:1: the target \"inf\" is not a finite number"},
+      {"nan 10\n", "t.txt:1: the time \"nan\" is not a finite number"},
+      {"0 1e400\n", "t.txt:1: the target \"1e400\" is not a finite number"},
+      // Issue 14: 1e-300 fps used to overflow the deadline arithmetic downstream.
+      {"0 1e-300\n", "t.txt:1: the target must be in [0.001, 1e+06] fps, got \"1e-300\""},
+      {"0 10\n5 0.0009\n", "t.txt:2: the target must be in"},
+      {"0 1e7\n", "t.txt:1: the target must be in"},
+      {"0 10\n-1 5\n", "t.txt:2: the time must be in [0, 1e+07] s"},
+      {"0 10\n1e8 5\n", "t.txt:2: the time must be in [0, 1e+07] s"},
       {"0\n", "t.txt:1: expected \"TIME_S FPS\""},
       {"0 10 3\n", "t.txt:1: expected \"TIME_S FPS\""},
       {"0 ten\n", "t.txt:1: expected two numbers"},
@@ -47,6 +59,53 @@ TEST(TargetSchedule, RefusesBrokenLinesNamingThem) {
     EXPECT_NE(s.status().message().find(c.expect), std::string::npos)
         << c.text << " -> " << s.status().message();
   }
+}
+
+TEST(TargetSchedule, RangeEndsAreAcceptedAndHugeValuesEchoedCut) {
+  auto s = ParseTargetSchedule("0 0.001\n1 1e6\n10000000 1\n", "t.txt");
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  EXPECT_EQ((*s)[0].target_fps, kMinScheduleFps);
+  EXPECT_EQ((*s)[1].target_fps, kMaxScheduleFps);
+  EXPECT_EQ((*s)[2].time_s, kMaxScheduleTimeS);
+  // A 5 MB bad value is quoted and cut, not echoed whole.
+  auto big = ParseTargetSchedule("0 " + std::string(5 << 20, '7') + "x\n", "t.txt");
+  ASSERT_FALSE(big.ok());
+  EXPECT_LT(big.status().message().size(), 300u);
+  EXPECT_NE(big.status().message().find("bytes)"), std::string::npos) << big.status().message();
+  auto line = ParseTargetSchedule("0 10 " + std::string(5 << 20, 'z') + "\n", "t.txt");
+  ASSERT_FALSE(line.ok());
+  EXPECT_LT(line.status().message().size(), 300u);
+  // A control byte in a value is escaped: the message stays one line.
+  auto ctl = ParseTargetSchedule("0 1\x1b[2J\n", "t.txt");
+  ASSERT_FALSE(ctl.ok());
+  EXPECT_EQ(ctl.status().message().find('\x1b'), std::string::npos);
+}
+
+TEST(TargetSchedule, TooManyPointsAreRefused) {
+  std::string text;
+  for (size_t i = 0; i <= kMaxSchedulePoints; ++i) text += std::to_string(i) + " 10\n";
+  auto s = ParseTargetSchedule(text, "t.txt");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("more than 100000 points"), std::string::npos)
+      << s.status().message();
+}
+
+TEST(TargetSchedule, NotARegularFileIsInvalidArgument) {
+  parvis::testing::TempDir dir;
+  auto d = ReadTargetSchedule(dir.path().string());
+  EXPECT_EQ(d.status().code(), StatusCode::kInvalidArgument) << d.status().ToString();
+  EXPECT_NE(d.status().message().find("--target-schedule"), std::string::npos);
+  const std::string fifo = dir.File("fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  auto f = ReadTargetSchedule(fifo);  // used to block forever
+  EXPECT_EQ(f.status().code(), StatusCode::kInvalidArgument) << f.status().ToString();
+  auto z = ReadTargetSchedule("/dev/zero");  // used to read until memory ran out
+  EXPECT_EQ(z.status().code(), StatusCode::kInvalidArgument) << z.status().ToString();
+  parvis::testing::WriteText(dir.File("t.txt"), "0 5\n2 1e-300\n");
+  auto bad = ReadTargetSchedule(dir.File("t.txt"));
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find(dir.File("t.txt") + ":2:"), std::string::npos)
+      << bad.status().message();
 }
 
 TEST(TargetSchedule, MissingFileIsNotFound) {
