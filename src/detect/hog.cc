@@ -448,7 +448,12 @@ Result<HogModel> ParseHogModel(const std::string& text, const std::string& what)
 
 Result<HogModel> LoadHogModel(const std::string& path) {
   Result<std::string> text = ReadFileBounded(path, kMaxTextFileBytes, "HOG model");
-  if (!text.ok()) return Status(text.status().code(), "HOG model " + text.status().message());
+  if (!text.ok()) {
+    if (text.status().code() == StatusCode::kNotFound) {
+      return NotFoundError("HOG model " + path + ": cannot open (no such file)");
+    }
+    return Status(text.status().code(), "HOG model " + text.status().message());
+  }
   return ParseHogModel(*text, "HOG model " + path);
 }
 
