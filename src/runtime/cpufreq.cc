@@ -230,6 +230,10 @@ Result<int> ReadKhz(SysfsFs& fs, const std::string& path) {
   return *v;
 }
 
+// Frequency levels built from a cpuinfo_min_freq..cpuinfo_max_freq range at most (a real CPU
+// spans a few GHz: 10000 levels is 10 GHz at the smallest 1000 kHz step).
+constexpr long long kMaxFallbackLevels = 10000;
+
 // Driver and governor names are echoed in messages and JSON and the governor is written back
 // on restore: only the characters of kernel names are accepted ("acpi-cpufreq", "schedutil").
 Status CheckSysfsName(const std::string& path, const std::string& value) {
@@ -289,6 +293,15 @@ Result<std::unique_ptr<SysfsCpufreq::Policy>> ReadPolicy(SysfsFs& fs, const std:
       return DataLossError(dir + ": cpuinfo_min_freq " + std::to_string(*lo) +
                            " and cpuinfo_max_freq " + std::to_string(*hi) +
                            " kHz do not form a range");
+    }
+    // The two values come from files: bound the list they span before building it (1 kHz to
+    // 2^31 kHz at a 1000 kHz step would be 2 million levels per policy).
+    const long long levels = (static_cast<long long>(*hi) - *lo) / step_khz + 2;
+    if (levels > kMaxFallbackLevels) {
+      return DataLossError(dir + ": cpuinfo_min_freq " + std::to_string(*lo) +
+                           " and cpuinfo_max_freq " + std::to_string(*hi) + " kHz at a " +
+                           std::to_string(step_khz) + " kHz step give " + std::to_string(levels) +
+                           " levels, more than " + std::to_string(kMaxFallbackLevels));
     }
     p->info.freq_from_fallback = true;
     p->info.freq_khz.push_back(*lo);

@@ -723,6 +723,24 @@ TEST(CpufreqArgs, GarbageIsQuotedAndCutInMessages) {
   EXPECT_LT(r.status().message().size(), 400u);
 }
 
+TEST(CpufreqPstate, AbsurdCpuinfoRangeIsDataLossNotMillionsOfLevels) {
+  TempDir t;
+  FakePolicy p = PstateActive();
+  p.cpuinfo_min = 1;
+  p.cpuinfo_max = 2147483647;
+  p.min = 1;
+  p.max = 2147483647;
+  MakePolicy(t.path(), 0, p, {0});
+  CpufreqOptions o;
+  o.sysfs_root = t.path().string();
+  o.fallback_step_khz = 1000;
+  auto r = SysfsCpufreq::Open(o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("2147485 levels, more than 10000"), std::string::npos)
+      << r.status().message();
+}
+
 TEST(CpufreqArgs, DriverAndGovernorNamesMustBeKernelNames) {
   // They are echoed in messages and JSON, and the governor is written back on restore.
   for (const char* file : {"scaling_governor", "scaling_driver"}) {
