@@ -202,11 +202,13 @@ if(PARVIS_BUILD_TESTS)
     SOURCES src/stereo/block_match_ref_test.cc src/stereo/evaluation_test.cc src/stereo/cvf_test.cc
             src/stereo/ssd_test.cc
     DEPS parvis::stereo)
-  parvis_test(features_tests SOURCES src/features/harris_test.cc DEPS parvis::features hwy::hwy)
+  parvis_test(features_tests SOURCES src/features/harris_test.cc src/features/repeatability_test.cc
+    DEPS parvis::features hwy::hwy)
   parvis_test(geometry_tests
     SOURCES src/geometry/homography_test.cc src/geometry/registration_test.cc
     DEPS parvis::geometry hwy::hwy)
-  parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/detection_eval_test.cc
+  parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/hog_model_test.cc
+            src/detect/detection_eval_test.cc
     DEPS parvis::detect hwy::hwy)
   parvis_test(runtime_tests
     SOURCES src/runtime/cpufreq_test.cc src/runtime/power_sensor_test.cc
