@@ -89,13 +89,8 @@ class MetaReader {
   const std::string& source_;
 };
 
-}  // namespace
-
-Result<StereoSceneMeta> ParseStereoSceneMeta(std::string_view json_text,
-                                             const std::string& source) {
-  Result<nlohmann::json> parsed = internal::ParseStrictJson(json_text, source);
-  if (!parsed.ok()) return parsed.status();
-  const nlohmann::json& j = *parsed;
+// The schema of ParseStereoSceneMeta on a parsed document.
+Result<StereoSceneMeta> ReadMeta(const nlohmann::json& j, const std::string& source) {
   if (!j.is_object()) {
     return DataLossError(source + ": must hold a JSON object, got " + internal::JsonTypeName(j));
   }
@@ -146,6 +141,22 @@ Result<StereoSceneMeta> ParseStereoSceneMeta(std::string_view json_text,
     }
   }
   return meta;
+}
+
+}  // namespace
+
+Result<StereoSceneMeta> ParseStereoSceneMeta(std::string_view json_text,
+                                             const std::string& source) {
+  Result<nlohmann::json> parsed = internal::ParseStrictJson(json_text, source);
+  if (!parsed.ok()) return parsed.status();
+  // ReadMeta only uses accessors that cannot throw on the types it checked; the catch keeps the
+  // library's no-exception promise should that ever change (or memory run out).
+  try {
+    return ReadMeta(*parsed, source);
+  } catch (const std::exception& e) {
+    return InvalidArgumentError(
+        source + ": cannot read the scene meta data: " + QuoteForMessage(e.what(), 160));
+  }
 }
 
 namespace {
