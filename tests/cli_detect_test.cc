@@ -105,7 +105,7 @@ TEST(CliDetect, BadInputsExitTwoWithoutOutput) {
   } cases[] = {
       {"detect " + dir.File("small.png") + " -o " + out, "image 60x100"},
       {"detect " + dir.File("ok.png") + " --model " + dir.File("malformed.txt") + " -o " + out,
-       "'zebra' is not a finite number"},
+       "\"zebra\" is not a finite number"},
       {"detect " + dir.File("ok.png") + " --model " + dir.File("short.txt") + " -o " + out,
        "3781 numbers (3780 weights of a 64x128 window, then the bias), got 1000"},
       {"detect " + dir.File("ok.png") + " --model " + dir.File("none.txt"), "cannot open"},

@@ -6,7 +6,8 @@
 // The result is one printable line of bounded length whatever the input: it is double-quoted,
 // '"' and '\' are escaped, control bytes and DEL become \n, \t, \r or \xNN, and text past
 // `max_bytes` input bytes is cut with `..." (N bytes)` appended, so a 5 MB bad value in a file
-// does not flood the terminal and a newline in it cannot fake a second message line.
+// does not flood the terminal and a newline in it cannot fake a second message line. Bytes of
+// 0x80 and above pass through unchanged, so UTF-8 names stay readable.
 #pragma once
 
 #include <cstddef>

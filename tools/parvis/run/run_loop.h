@@ -65,13 +65,8 @@ const char* RunPolicyName(RunPolicy p);
 // "rtm", "dvfs-only", "performance", "powersave", "fixed"; InvalidArgument otherwise.
 Result<RunPolicy> ParseRunPolicy(const std::string& name);
 
-// Targets a run accepts. A slot is 1000 / fps ms and deadlines are slot starts plus that on a
-// nanosecond clock: below 1e-3 fps (a frame every 17 minutes) nobody runs a frame loop, and a
-// target like 1e-300 fps would overflow the deadline arithmetic; above 1e6 fps a slot is shorter
-// than the clock's reading.
-inline constexpr double kMinTargetFps = 1e-3;
-inline constexpr double kMaxTargetFps = 1e6;
-bool InTargetFpsRange(double fps);  // false for NaN
+// Whether a target is in [kMinTargetFps, kMaxTargetFps] (run/target.h); false for NaN.
+bool InTargetFpsRange(double fps);
 std::string TargetFpsRangeText();   // "[0.001, 1e+06] fps"
 
 // Exactly one source of the target: fps (constant), schedule (time -> fps) or depth (content).

@@ -62,9 +62,9 @@ Result<TargetSchedule> ParseTargetSchedule(std::string_view text, const std::str
       return InvalidArgumentError(where + "the time must be in [0, " + Num(kMaxScheduleTimeS) +
                                   "] s, got " + QuoteForMessage(fields[0]));
     }
-    if (!(fps >= kMinScheduleFps && fps <= kMaxScheduleFps)) {
-      return InvalidArgumentError(where + "the target must be in [" + Num(kMinScheduleFps) + ", " +
-                                  Num(kMaxScheduleFps) + "] fps, got " +
+    if (!(fps >= kMinTargetFps && fps <= kMaxTargetFps)) {
+      return InvalidArgumentError(where + "the target must be in [" + Num(kMinTargetFps) + ", " +
+                                  Num(kMaxTargetFps) + "] fps, got " +
                                   QuoteForMessage(fields[1]));
     }
     if (out.empty() && t != 0) {

@@ -26,18 +26,19 @@ struct TargetPoint {
 };
 using TargetSchedule = std::vector<TargetPoint>;
 
-// Ranges of a schedule's values. A target of 1e-300 fps would ask for a 1e300 s frame period,
+// Ranges of every target (--target-fps, a schedule's values, the depth rule's). A target of
+// 1e-300 fps would ask for a 1e300 s frame period,
 // which overflows the deadline arithmetic of the pacing loop (seconds -> clock ticks); 1e6 fps
 // is far beyond any kernel here. Times up to 1e7 s (115 days) keep every deadline exact in
 // nanoseconds of an int64 clock.
-inline constexpr double kMinScheduleFps = 1e-3;
-inline constexpr double kMaxScheduleFps = 1e6;
+inline constexpr double kMinTargetFps = 1e-3;
+inline constexpr double kMaxTargetFps = 1e6;
 inline constexpr double kMaxScheduleTimeS = 1e7;
 inline constexpr size_t kMaxSchedulePoints = 100000;
 
 // One point per line: "TIME_S FPS" (whitespace or a comma between), '#' starts a comment,
 // blank lines are skipped. The first time must be 0, times strictly increasing and in
-// [0, kMaxScheduleTimeS], targets in [kMinScheduleFps, kMaxScheduleFps]; NaN, inf and
+// [0, kMaxScheduleTimeS], targets in [kMinTargetFps, kMaxTargetFps]; NaN, inf and
 // overflowing numbers are "not a finite number"; at most kMaxSchedulePoints points. `source`
 // names the file in messages ("f.txt:3: ..."), values are echoed quoted and cut at 64 bytes.
 // InvalidArgument on any broken rule (naming the line), or when there is no point at all.

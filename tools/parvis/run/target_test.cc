@@ -64,8 +64,8 @@ TEST(TargetSchedule, RefusesBrokenLinesNamingThem) {
 TEST(TargetSchedule, RangeEndsAreAcceptedAndHugeValuesEchoedCut) {
   auto s = ParseTargetSchedule("0 0.001\n1 1e6\n10000000 1\n", "t.txt");
   ASSERT_TRUE(s.ok()) << s.status().message();
-  EXPECT_EQ((*s)[0].target_fps, kMinScheduleFps);
-  EXPECT_EQ((*s)[1].target_fps, kMaxScheduleFps);
+  EXPECT_EQ((*s)[0].target_fps, kMinTargetFps);
+  EXPECT_EQ((*s)[1].target_fps, kMaxTargetFps);
   EXPECT_EQ((*s)[2].time_s, kMaxScheduleTimeS);
   // A 5 MB bad value is quoted and cut, not echoed whole.
   auto big = ParseTargetSchedule("0 " + std::string(5 << 20, '7') + "x\n", "t.txt");
