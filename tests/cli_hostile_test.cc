@@ -102,16 +102,21 @@ TEST(CliHostile, PlotDoesNotRunTextFromDataAsCommands) {
   EXPECT_TRUE(IsPng(t.File("y.png"))) << r.err;
   EXPECT_FALSE(Pwned(t.path()));
 
-  // The platform file's name, through `rtm simulate --plot`.
+  // The platform file's name, through `rtm simulate --plot`: a name with a control byte is
+  // refused where it is read; one that tries to close the quote and chain a command is drawn.
   const std::string platform =
       ReadWholeFile(std::string(PARVIS_SOURCE_DIR) + "/data/platforms/xeon-phi.json");
   nlohmann::json j = nlohmann::json::parse(platform);
   j["name"] = "p'\nsystem \"touch PWNED4\"\n#";
   WriteText(t.File("p.json"), j.dump());
-  r = ParvisProcess({"rtm", "simulate", "--scenario", "paper-fig9", "--platform",
-                     t.File("p.json"), "--plot", "s.png"},
-                    t.path().string())
-          .Run();
+  const std::vector<std::string> simulate = {"rtm", "simulate", "--scenario", "paper-fig9",
+                                             "--platform", t.File("p.json"), "--plot", "s.png"};
+  r = ParvisProcess(simulate, t.path().string()).Run();
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("control characters"), std::string::npos) << r.err;
+  j["name"] = "p'; system \"touch PWNED5\"; '";
+  WriteText(t.File("p.json"), j.dump());
+  r = ParvisProcess(simulate, t.path().string()).Run();
   EXPECT_EQ(r.rc, 0) << r.err;
   EXPECT_TRUE(IsPng(t.File("s.png"))) << r.err;
   EXPECT_FALSE(Pwned(t.path()));
