@@ -265,3 +265,37 @@ if(PARVIS_BUILD_BENCHMARKS)
   parvis_bench(bench_hog_oracle bench/hog_opencv_oracle.cc)
   parvis_bench(bench_rtm bench/rtm_bench.cc)
 endif()
+
+# ---- fuzzers (libFuzzer; the `fuzz` preset, clang only; docs/fuzzing.md) ----
+option(PARVIS_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang + libFuzzer)" OFF)
+if(PARVIS_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "PARVIS_BUILD_FUZZERS needs clang (libFuzzer); use `cmake --preset fuzz`")
+  endif()
+  # The libraries must carry the coverage instrumentation libFuzzer steers by; only the fuzz
+  # executables link libFuzzer's main (-fsanitize=fuzzer).
+  if(NOT PARVIS_SANITIZE MATCHES "fuzzer-no-link")
+    message(FATAL_ERROR "PARVIS_BUILD_FUZZERS needs PARVIS_SANITIZE to hold fuzzer-no-link "
+                        "(it is \"${PARVIS_SANITIZE}\"); use `cmake --preset fuzz`")
+  endif()
+  add_custom_target(parvis_fuzzers)
+  # parvis_fuzzer(NAME [SOURCES ...] DEPS ...) -> executable fuzz_NAME from fuzz/fuzz_NAME.cc
+  function(parvis_fuzzer name)
+    cmake_parse_arguments(F "" "" "SOURCES;DEPS" ${ARGN})
+    add_executable(fuzz_${name} fuzz/fuzz_${name}.cc ${F_SOURCES})
+    target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/fuzz
+                               ${PROJECT_SOURCE_DIR}/tools/parvis)
+    target_link_libraries(fuzz_${name} PRIVATE ${F_DEPS} parvis_warnings)
+    target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+    add_dependencies(parvis_fuzzers fuzz_${name})
+  endfunction()
+  parvis_fuzzer(png DEPS parvis::core)
+  parvis_fuzzer(jpeg DEPS parvis::core)
+  parvis_fuzzer(pnm DEPS parvis::core)
+  parvis_fuzzer(platform_json DEPS parvis::runtime)
+  # The schedule parser alone (not all of parvis_cli_run: its pipelines add minutes to the build).
+  parvis_fuzzer(target_schedule SOURCES tools/parvis/run/target.cc DEPS parvis::core)
+  parvis_fuzzer(hog_model DEPS parvis::detect)
+  parvis_fuzzer(sysfs DEPS parvis::runtime)
+endif()

@@ -1,0 +1,52 @@
+// Helpers shared by the libFuzzer targets in fuzz/ (docs/fuzzing.md).
+//
+// A target calls one parser on the fuzzer's bytes and checks the parser's contract with
+// FUZZ_CHECK: a broken invariant prints what broke and aborts, which libFuzzer reports as a crash
+// and saves the input, exactly like a sanitizer report.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <string_view>
+
+#include "parvis/core/status.h"
+
+#define FUZZ_CHECK(cond, what)                                                          \
+  do {                                                                                  \
+    if (!(cond)) ::parvis::fuzz::Fail(__FILE__, __LINE__, #cond, std::string(what));    \
+  } while (0)
+
+namespace parvis::fuzz {
+
+// Longest error message a parser may produce for a fuzz input (at most a few KiB): messages echo
+// untrusted values through QuoteForMessage (64 bytes), so a long message means raw input echoed.
+inline constexpr size_t kMaxMessageBytes = 1024;
+
+[[noreturn]] inline void Fail(const char* file, int line, const char* cond,
+                              const std::string& what) {
+  std::fprintf(stderr, "\n==== parvis fuzz invariant broken at %s:%d\n  check: %s\n  %s\n", file,
+               line, cond, what.c_str());
+  std::abort();
+}
+
+inline std::string_view AsText(const uint8_t* data, size_t size) {
+  return {reinterpret_cast<const char*>(data), size};
+}
+
+// The contract every failed parse must meet: an error code, a non-empty one-line message of
+// bounded length that names the source it was given.
+inline void CheckError(const Status& st, std::string_view source) {
+  FUZZ_CHECK(!st.ok(), "CheckError on an ok status");
+  const std::string& m = st.message();
+  FUZZ_CHECK(!m.empty(), "empty error message, code " + std::to_string(static_cast<int>(st.code())));
+  FUZZ_CHECK(m.size() <= kMaxMessageBytes,
+             "error message of " + std::to_string(m.size()) + " bytes: " + m.substr(0, 200));
+  FUZZ_CHECK(m.find(source) != std::string::npos,
+             "error message does not name the source '" + std::string(source) + "': " + m);
+  FUZZ_CHECK(m.find('\n') == std::string::npos, "error message spans several lines: " + m);
+}
+
+}  // namespace parvis::fuzz
