@@ -93,8 +93,12 @@ void FuzzCpufreq(const std::shared_ptr<FakeSysfs>& fs) {
       const std::string file = p.dir + "/" + name;
       if (!fs->Written(file)) continue;
       auto v = fs->ReadFile(file);
-      FUZZ_CHECK(v.ok() && Trim(*v) == std::to_string(want),
-                 file + " not restored to " + std::to_string(want));
+      // Compared as numbers: a file the driver never changed (!ignore) may spell it "0714000".
+      const std::string got = v.ok() ? Trim(*v) : "";
+      long long n = -1;
+      auto [end, ec] = std::from_chars(got.data(), got.data() + got.size(), n);
+      FUZZ_CHECK(ec == std::errc() && end == got.data() + got.size() && n == want,
+                 file + " not restored to " + std::to_string(want) + ": holds \"" + got + "\"");
     }
   }
   const int writes = fs->writes();

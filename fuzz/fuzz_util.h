@@ -36,17 +36,29 @@ inline std::string_view AsText(const uint8_t* data, size_t size) {
   return {reinterpret_cast<const char*>(data), size};
 }
 
+// PARVIS_FUZZ_LAX_MESSAGES=1 in the environment skips the message-shape checks (length, one
+// line), to look past a known message bug for deeper ones; CI and scripts/fuzz.sh never set it.
+inline bool LaxMessages() {
+  static const bool lax = [] {
+    const char* v = std::getenv("PARVIS_FUZZ_LAX_MESSAGES");
+    return v != nullptr && std::string_view(v) == "1";
+  }();
+  return lax;
+}
+
 // The contract every failed parse must meet: an error code, a non-empty one-line message of
 // bounded length that names the source it was given.
 inline void CheckError(const Status& st, std::string_view source) {
   FUZZ_CHECK(!st.ok(), "CheckError on an ok status");
   const std::string& m = st.message();
   FUZZ_CHECK(!m.empty(), "empty error message, code " + std::to_string(static_cast<int>(st.code())));
-  FUZZ_CHECK(m.size() <= kMaxMessageBytes,
-             "error message of " + std::to_string(m.size()) + " bytes: " + m.substr(0, 200));
   FUZZ_CHECK(m.find(source) != std::string::npos,
              "error message does not name the source '" + std::string(source) + "': " + m);
-  FUZZ_CHECK(m.find('\n') == std::string::npos, "error message spans several lines: " + m);
+  if (LaxMessages()) return;
+  FUZZ_CHECK(m.size() <= kMaxMessageBytes,
+             "error message of " + std::to_string(m.size()) + " bytes: " + m.substr(0, 200));
+  FUZZ_CHECK(m.find('\n') == std::string::npos,
+             "error message spans several lines: " + m.substr(0, 200));
 }
 
 }  // namespace parvis::fuzz

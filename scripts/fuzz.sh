@@ -67,7 +67,8 @@ shared_seeds() {
     platform_json) find -L "$data" -path '*platforms*' -type f -name '*.json' ;;
     hog_model) find -L "$data" -type f -name 'hog_people_*.txt' ;;
     annotations_csv) find -L "$data" -type f -name 'annotations.csv' ;;
-    matches_csv) find -L "$data" -type f -name 'matches.csv' ;;
+    # The homography pairs' matches.txt ("x1 y1 1 x2 y2 1 flag" rows), converted to the CSV.
+    matches_csv) find -L "$data" -type f \( -name 'matches.csv' -o -name 'matches.txt' \) ;;
     *) ;;
   esac
 }
@@ -115,7 +116,12 @@ run_target() {
   local n_shared=0 f
   while IFS= read -r f; do
     [ -n "$f" ] || continue
-    cp "$f" "$dir/corpus/shared_$n_shared.$(basename "$f" | sed 's/.*\.//')"
+    if [ "$t" = matches_csv ] && [ "${f##*/}" = matches.txt ]; then
+      { echo "x1,y1,x2,y2"; awk 'NF >= 5 { print $1 "," $2 "," $4 "," $5 }' "$f"; } \
+        > "$dir/corpus/shared_$n_shared.csv"
+    else
+      cp "$f" "$dir/corpus/shared_$n_shared.${f##*.}"
+    fi
     n_shared=$((n_shared + 1))
   done < <(shared_seeds "$t" | xargs -d '\n' -r stat -c '%s %n' | sort -n -k1,1 -k2 |
            head -n "${FUZZ_SHARED_SEEDS:-16}" | cut -d' ' -f2-)

@@ -1,0 +1,51 @@
+// libFuzzer target: the homography matches CSV (ParseMatchesCsv, include/parvis/geometry/
+// matches_csv.h). Parsed points are finite single-precision values, at most kMaxMatchesCsvRows,
+// and writing them back as CSV (%.9g, exact for floats) and parsing that gives the same bits.
+// docs/fuzzing.md.
+#include <cfloat>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "fuzz_util.h"
+#include "parvis/geometry/matches_csv.h"
+
+namespace {
+
+bool SameBits(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static const std::string kSource = "fuzz-matches.csv";
+  auto m = parvis::ParseMatchesCsv(parvis::fuzz::AsText(data, size), kSource);
+  if (!m.ok()) {
+    parvis::fuzz::CheckError(m.status(), kSource);
+    return 0;
+  }
+  const parvis::PointCorrespondences& p = *m;
+  const size_t n = p.size();
+  FUZZ_CHECK(p.y1.size() == n && p.x2.size() == n && p.y2.size() == n,
+             "coordinate arrays of different lengths");
+  FUZZ_CHECK(n <= parvis::kMaxMatchesCsvRows, "rows: " + std::to_string(n));
+  std::string csv = "x1,y1,x2,y2\n";
+  for (size_t i = 0; i < n; ++i) {
+    for (float v : {p.x1[i], p.y1[i], p.x2[i], p.y2[i]}) {
+      FUZZ_CHECK(std::isfinite(v) && std::fabs(v) <= FLT_MAX,
+                 "row " + std::to_string(i) + " holds a non-finite value");
+    }
+    char row[128];
+    std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g,%.9g\n", p.x1[i], p.y1[i], p.x2[i], p.y2[i]);
+    csv += row;
+  }
+  auto again = parvis::ParseMatchesCsv(csv, kSource);
+  FUZZ_CHECK(again.ok(), "re-parsing the written CSV failed: " + again.status().message());
+  FUZZ_CHECK(SameBits(p.x1, again->x1) && SameBits(p.y1, again->y1) &&
+                 SameBits(p.x2, again->x2) && SameBits(p.y2, again->y2),
+             "round trip changed a value");
+  return 0;
+}
