@@ -10,6 +10,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   bytes[0] = '\xff';
   if (bytes.size() >= 2) bytes[1] = '\xd8';
   parvis::fuzz::DecodeAndCheck(bytes, parvis::ImageFileFormat::kJpeg,
-                               parvis::ImageFileFormat::kJpeg);
+                               parvis::ImageFileFormat::kJpeg, /*max_alloc_per_byte=*/0);
   return 0;
 }

@@ -15,6 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     bytes[1] = kTypes[static_cast<unsigned char>(bytes[1]) % 4];
   }
   parvis::fuzz::DecodeAndCheck(bytes, parvis::ImageFileFormat::kPnm,
-                               parvis::ImageFileFormat::kPfm);
+                               parvis::ImageFileFormat::kPfm,
+                               // Raw samples: at most one 64-byte aligned row per sample byte.
+                               /*max_alloc_per_byte=*/256);
   return 0;
 }

@@ -14,6 +14,13 @@
 
 #include "parvis/core/status.h"
 
+#if defined(__has_include)
+#if __has_include(<sanitizer/allocator_interface.h>)
+#include <sanitizer/allocator_interface.h>
+#define PARVIS_FUZZ_HAVE_MALLOC_HOOKS 1
+#endif
+#endif
+
 #define FUZZ_CHECK(cond, what)                                                          \
   do {                                                                                  \
     if (!(cond)) ::parvis::fuzz::Fail(__FILE__, __LINE__, #cond, std::string(what));    \
@@ -60,5 +67,36 @@ inline void CheckError(const Status& st, std::string_view source) {
   FUZZ_CHECK(m.find('\n') == std::string::npos,
              "error message spans several lines: " + m.substr(0, 200));
 }
+
+// The largest single allocation made while a LargestAllocation object lives (sanitizer malloc
+// hooks; 0 where the sanitizer runtime has none). A decoder that allocates for the size a header
+// declares before it has seen the data shows up here even when the allocation stays under
+// libFuzzer's -malloc_limit_mb (a 161-byte PNG that asks for 1 GB).
+class LargestAllocation {
+ public:
+  LargestAllocation() {
+    Install();
+    largest_ = 0;
+    armed_ = true;
+  }
+  ~LargestAllocation() { armed_ = false; }
+  LargestAllocation(const LargestAllocation&) = delete;
+  LargestAllocation& operator=(const LargestAllocation&) = delete;
+  size_t bytes() const { return largest_; }
+
+ private:
+  static void OnMalloc(const volatile void*, size_t size) {
+    if (armed_ && size > largest_) largest_ = size;
+  }
+  static void OnFree(const volatile void*) {}
+  static void Install() {
+#ifdef PARVIS_FUZZ_HAVE_MALLOC_HOOKS
+    static const bool installed = __sanitizer_install_malloc_and_free_hooks(OnMalloc, OnFree) > 0;
+    (void)installed;
+#endif
+  }
+  static inline bool armed_ = false;  // the targets are single-threaded
+  static inline size_t largest_ = 0;
+};
 
 }  // namespace parvis::fuzz

@@ -79,11 +79,23 @@ void CheckRoundTrip(const Image<T>& img, ImageFileFormat format) {
   }
 }
 
-// `bytes` with its first bytes already set to the magic of `expected`.
+// `bytes` with its first bytes already set to the magic of `expected`. max_alloc_per_byte > 0:
+// no single allocation during the decode may exceed 16 MiB + max_alloc_per_byte * bytes.size(),
+// i.e. memory must be backed by data (0: no such bound, for JPEG, where progressive end-of-band
+// runs let a few bytes stand for any number of blocks).
 inline void DecodeAndCheck(std::string_view bytes, ImageFileFormat expected,
-                           ImageFileFormat expected_alt) {
+                           ImageFileFormat expected_alt, uint64_t max_alloc_per_byte) {
   static const std::string kName = "fuzz-input.img";
-  Result<AnyImage> r = DecodeImage(bytes, kName);
+  Result<AnyImage> r = [&] {
+    LargestAllocation largest;
+    Result<AnyImage> decoded = DecodeImage(bytes, kName);
+    const uint64_t bound = (uint64_t{16} << 20) + max_alloc_per_byte * bytes.size();
+    FUZZ_CHECK(max_alloc_per_byte == 0 || largest.bytes() <= bound,
+               "decoding " + std::to_string(bytes.size()) + " bytes allocated " +
+                   std::to_string(largest.bytes()) + " bytes at once (bound " +
+                   std::to_string(bound) + ")");
+    return decoded;
+  }();
   if (!r.ok()) {
     CheckError(r.status(), kName);
     FUZZ_CHECK(r.status().message().rfind(kName, 0) == 0,
