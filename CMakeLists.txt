@@ -286,18 +286,24 @@ if(PARVIS_BUILD_FUZZERS)
     cmake_parse_arguments(F "" "" "SOURCES;DEPS" ${ARGN})
     add_executable(fuzz_${name} fuzz/fuzz_${name}.cc ${F_SOURCES})
     target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/fuzz
-                               ${PROJECT_SOURCE_DIR}/tools/parvis)
+                               ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tools/parvis)
     target_link_libraries(fuzz_${name} PRIVATE ${F_DEPS} parvis_warnings)
     target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
     target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
     add_dependencies(parvis_fuzzers fuzz_${name})
   endfunction()
+  # Where a parser lives in its own file, the target compiles that file instead of linking its
+  # module: the SIMD kernels beside it (CVF, SSD, homography scoring, Harris, the CLI pipelines)
+  # are the slowest compiles of the sanitizer build and no parser calls them.
   parvis_fuzzer(png DEPS parvis::core)
   parvis_fuzzer(jpeg DEPS parvis::core)
   parvis_fuzzer(pnm DEPS parvis::core)
   parvis_fuzzer(platform_json DEPS parvis::runtime)
-  # The schedule parser alone (not all of parvis_cli_run: its pipelines add minutes to the build).
+  parvis_fuzzer(meta_json SOURCES src/stereo/evaluation.cc
+                DEPS parvis::core nlohmann_json::nlohmann_json)
   parvis_fuzzer(target_schedule SOURCES tools/parvis/run/target.cc DEPS parvis::core)
+  parvis_fuzzer(matches_csv SOURCES src/geometry/matches_csv.cc DEPS parvis::core)
   parvis_fuzzer(hog_model DEPS parvis::detect)
+  parvis_fuzzer(annotations_csv SOURCES src/detect/detection_eval.cc DEPS parvis::core)
   parvis_fuzzer(sysfs DEPS parvis::runtime)
 endif()

@@ -113,7 +113,9 @@ void FuzzPowerSensor(const std::shared_ptr<FakeSysfs>& fs) {
   o.fs = fs;
   auto clock = std::make_shared<double>(100.0);
   o.now_s = [clock] { return *clock += 0.25; };
-  o.hwmon_name = Trim(fs->Option("hwmon_name"));
+  // An option from the command line, not a sysfs value: one line (the messages echo it).
+  const std::string hwmon_name = Trim(fs->Option("hwmon_name"));
+  o.hwmon_name = hwmon_name.substr(0, hwmon_name.find('\n'));
   auto sensor = parvis::rtm::DiscoverPowerSensor(o);
   if (!sensor.ok()) {
     CheckError(sensor.status(), FakeSysfs::kRoot);
