@@ -17,7 +17,8 @@
 #   FUZZ_BUILD_DIR    the fuzz build (default: build/fuzz, from `cmake --preset fuzz`)
 #   FUZZ_NO_BUILD=1   do not configure/build; use the binaries in FUZZ_BUILD_DIR as they are
 #   FUZZ_KEEP_GOING=1 for long runs: libFuzzer's fork mode with -ignore_crashes=1, so a crash is
-#                     recorded and fuzzing goes on (every distinct crash is saved); exit 1 still
+#                     recorded and fuzzing goes on (every distinct crash is saved), and failing
+#                     regression inputs do not stop the fuzzing; exit 1 still
 #   FUZZ_SHARED_SEEDS how many of the smallest matching files of ../shared/data to add (default 16)
 #   FUZZ_JOBS         parallel build jobs (default 2)
 set -euo pipefail
@@ -103,11 +104,14 @@ run_target() {
   if [ -d "fuzz/regressions/$t" ]; then
     mapfile -t regressions < <(find "fuzz/regressions/$t" -type f ! -name '*.md' | sort)
   fi
+  local regressions_failed=0
   if [ ${#regressions[@]} -gt 0 ]; then
     if ! TMPDIR=$dir/tmp "$bin" "${opts[@]}" "${regressions[@]}" > "$dir/regressions.log" 2>&1; then
       echo "fuzz: $t: a regression input fails again (log: $dir/regressions.log)"
-      tail -n 30 "$dir/regressions.log"
-      return 1
+      grep -m 5 -E 'Running: |ERROR: |runtime error:|invariant broken|check:|terminate called' \
+        "$dir/regressions.log" || tail -n 20 "$dir/regressions.log"
+      [ "${FUZZ_KEEP_GOING:-0}" = 1 ] || return 1
+      regressions_failed=1
     fi
   fi
 
@@ -145,14 +149,28 @@ run_target() {
   printf 'fuzz: %-16s seconds %6.1f  executions %10s  seeds %3d (+%d shared)  crashes %d  exit %d\n' \
     "$t" "$(awk -v a="$start" -v b="$end" 'BEGIN { print b - a }')" "${execs:-?}" \
     "$(find "fuzz/corpus/$t" -type f 2> /dev/null | wc -l)" "$n_shared" "$crashes" "$rc"
+  [ "$regressions_failed" -eq 0 ] || echo "fuzz: $t: regression inputs failed (see above)"
   if [ "$rc" -ne 0 ] || [ "$crashes" -ne 0 ]; then
     echo "fuzz: $t: crash inputs in $dir/artifacts/ (log: $dir/fuzz.log); once fixed, copy" \
          "each into fuzz/regressions/$t/"
     grep -m 5 -E 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|invariant broken|check:|terminate called|what\(\):' \
       "$dir/fuzz.log" || true
+    if [ "${FUZZ_KEEP_GOING:-0}" = 1 ]; then
+      # Fork mode keeps no per-crash report: replay each input once and print what it does.
+      local a what
+      mkdir -p "$dir/replays"
+      for a in "$dir"/artifacts/*; do
+        [ -s "$a" ] || continue
+        TMPDIR=$dir/tmp "$bin" -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10 "$a" \
+          > "$dir/replays/${a##*/}.log" 2>&1 && what="does not fail when replayed" ||
+          what=$(grep -m 1 -E -A2 'invariant broken|runtime error:|ERROR: (AddressSanitizer|libFuzzer)|terminate called' \
+                 "$dir/replays/${a##*/}.log" | grep -v -E '^ *#[0-9]|^--' | tr '\n' ' ' | cut -c1-300)
+        echo "fuzz: $t: $(basename "$a"): $what"
+      done
+    fi
     return 1
   fi
-  return 0
+  return "$regressions_failed"
 }
 
 [ $# -ge 1 ] || usage
