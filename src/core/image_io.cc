@@ -143,6 +143,16 @@ bool PngReadHeader(PngReader* r) {
   // pixel-count rule (CheckImageSize) is applied by the caller, before PngSetUpTransforms lets
   // libpng allocate row buffers.
   png_set_user_limits(r->png, PNG_UINT_31_MAX, PNG_UINT_31_MAX);
+  // libpng allocates the length an ancillary chunk declares before it reads the chunk: 161 bytes
+  // with an iTXt claiming 0x40404040 bytes took 1 GB (fuzz/regressions/png/). The chunks parvis
+  // never uses (text, ICC profile, suggested palettes, Exif) are skipped unread, and no chunk
+  // buffer may be larger than the file, which cannot hold a longer chunk.
+  static constexpr png_byte kSkippedChunks[] = {
+      'i', 'T', 'X', 't', '\0', 'z', 'T', 'X', 't', '\0', 't', 'E', 'X', 't', '\0',
+      'i', 'C', 'C', 'P', '\0', 's', 'P', 'L', 'T', '\0', 'e', 'X', 'I', 'f', '\0'};
+  png_set_keep_unknown_chunks(r->png, PNG_HANDLE_CHUNK_NEVER, kSkippedChunks,
+                              static_cast<int>(sizeof kSkippedChunks / 5));
+  png_set_chunk_malloc_max(r->png, std::max<png_alloc_size_t>(r->size, 1 << 16));
   png_set_read_fn(r->png, r, PngReadFn);
   png_read_info(r->png, r->info);
   r->width = png_get_image_width(r->png, r->info);

@@ -1366,6 +1366,40 @@ TEST_F(DecodeBoundTest, TinyPngDeclaringHugeImageUnderMemoryLimit) {
               ::testing::ExitedWithCode(0), "status: DataLoss: .*1032:1");
 }
 
+// libpng buffered what an ancillary chunk declared before reading it (fuzz_png found 46..161-byte
+// files taking 64 MB - 1.6 GB; fuzz/regressions/png/ fails fuzz_png's allocation bound without
+// the fix). Text, ICC, sPLT and Exif chunks are now skipped unread: a file holding each of them,
+// one with a bad CRC and one with a bogus zTXt stream, decodes to the same pixels as without.
+TEST_F(DecodeBoundTest, PngAncillaryChunksAreSkippedUnread) {
+  TestPng t = MakeTestPng(3, 2, 8, PNG_COLOR_TYPE_GRAY, 1,
+                          [](int x, int y, int) { return 40 * x + 7 * y; });
+  const std::string plain = EncodeTestPng(t);
+  const size_t after_ihdr = 8 + 25;
+  ASSERT_EQ(plain.substr(12, 4), "IHDR");
+  std::string bad_crc = PngChunk("tEXt", std::string("Title\0x", 7));
+  bad_crc[bad_crc.size() - 1] ^= 0x55;
+  const std::string chunks =
+      PngChunk("tEXt", std::string("Comment\0hello", 13)) +
+      PngChunk("zTXt", std::string("Comment\0\0not deflate", 21)) +
+      PngChunk("iTXt", std::string("Comment\0\0\0en\0\0text", 18)) +
+      PngChunk("iCCP", std::string("icc\0\0\x78\x9c\x03\x00", 9)) +
+      PngChunk("sPLT", std::string("p\0\x08", 3)) + PngChunk("eXIf", "MM\0*") + bad_crc;
+  const std::string with = plain.substr(0, after_ihdr) + chunks + plain.substr(after_ihdr);
+  auto a = ReadGrey8(WriteBytes("plain.png", plain));
+  auto b = ReadGrey8(WriteBytes("chunks.png", with));
+  ASSERT_TRUE(a.ok()) << a.status().ToString();
+  ASSERT_TRUE(b.ok()) << b.status().ToString();
+  ASSERT_EQ(b->width(), 3);
+  ASSERT_EQ(b->height(), 2);
+  for (int y = 0; y < 2; ++y) {
+    for (int x = 0; x < 3; ++x) EXPECT_EQ((*b)(x, y), (*a)(x, y)) << x << "," << y;
+  }
+  // A chunk whose declared length runs past the end is a truncated file, not a huge buffer.
+  const std::string cut = plain.substr(0, after_ihdr) + U32Be(0x40404040) + "iTXt" + "abc";
+  const std::string p = WriteBytes("cut.png", cut);
+  EXPECT_EQ(ReadImage(p).status().code(), StatusCode::kDataLoss);
+}
+
 TEST_F(DecodeBoundTest, PngIdatCutByTheEndOfFileCountsOnlyItsBytes) {
   // The IDAT chunk claims 10^6 bytes but the file ends 16 bytes into it.
   const std::string p = WriteBytes("cut.png", PngHeaderOnly(20000, 10000));
