@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
+#include <sys/mman.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -623,7 +624,7 @@ TEST(CpufreqSignal, SigintInChildRestoresClampedLimitsOfEveryPolicy) {
 }
 
 // A child that changes the knob and then dies of a fault, not of a signal sent from outside.
-enum class ChildDeath { kAbort, kNullWrite, kStackOverflow };
+enum class ChildDeath { kAbort, kBadWrite, kStackOverflow };
 
 volatile int g_recursion_limit = 1 << 30;  // volatile: the compiler cannot see it never ends
 
@@ -646,9 +647,12 @@ int RunChildAndDie(const std::string& root, int freq_khz, ChildDeath death) {
     if (!(*knob)->SetKhz(freq_khz).ok()) _exit(12);
     switch (death) {
       case ChildDeath::kAbort: std::abort();
-      case ChildDeath::kNullWrite: {
-        volatile int* volatile p = nullptr;
-        *p = 1;
+      case ChildDeath::kBadWrite: {
+        // A write to a page without access: a real SIGSEGV, and no undefined behaviour for
+        // UBSan to stop at first (a null store would be).
+        void* page = ::mmap(nullptr, 4096, PROT_NONE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+        if (page == MAP_FAILED) _exit(13);
+        *static_cast<volatile int*>(page) = 1;
         break;
       }
       case ChildDeath::kStackOverflow: _exit(Recurse(0) == 0 ? 14 : 15);
@@ -662,7 +666,7 @@ int RunChildAndDie(const std::string& root, int freq_khz, ChildDeath death) {
 
 TEST(CpufreqSignal, FatalSignalsInChildRestoreTheKnob) {
   const std::pair<ChildDeath, int> cases[] = {{ChildDeath::kAbort, SIGABRT},
-                                              {ChildDeath::kNullWrite, SIGSEGV},
+                                              {ChildDeath::kBadWrite, SIGSEGV},
                                               {ChildDeath::kStackOverflow, SIGSEGV}};
   for (const auto& [death, sig] : cases) {
     SCOPED_TRACE(strsignal(sig));
