@@ -39,24 +39,6 @@ void WriteMonoFrames(const fs::path& dir, int n) {
   }
 }
 
-// A fake cpufreq policy (governor ondemand, userspace offered) under root.
-fs::path MakeFakeCpufreq(const fs::path& root) {
-  const fs::path policy = root / "devices/system/cpu/cpufreq/policy0";
-  fs::create_directories(policy);
-  auto put = [](const fs::path& p, const std::string& v) { WriteText(p.string(), v + "\n"); };
-  put(policy / "scaling_driver", "acpi-cpufreq");
-  put(policy / "scaling_governor", "ondemand");
-  put(policy / "scaling_available_governors", "ondemand userspace performance");
-  put(policy / "scaling_available_frequencies", "2400000 1600000 800000");
-  put(policy / "cpuinfo_min_freq", "800000");
-  put(policy / "cpuinfo_max_freq", "2400000");
-  put(policy / "scaling_min_freq", "800000");
-  put(policy / "scaling_max_freq", "2400000");
-  put(policy / "scaling_setspeed", "<unsupported>");
-  put(policy / "scaling_cur_freq", "1600000");
-  return policy;
-}
-
 std::string Governor(const fs::path& policy) {
   std::string g = ReadWholeFile((policy / "scaling_governor").string());
   while (!g.empty() && (g.back() == '\n' || g.back() == ' ')) g.pop_back();
@@ -137,7 +119,7 @@ TEST(CliHostile, HugeRepeatIsRefused) {
 TEST(CliHostile, MissingTmpdirFailsCleanlyAndRestoresTheKnob) {
   TempDir t;
   WriteMonoFrames(t.path() / "in", 1);
-  const fs::path policy = MakeFakeCpufreq(t.path() / "sys");
+  const fs::path policy = parvis::testing::MakeFakeCpufreqPolicy(t.path() / "sys");
   auto r = ParvisProcess({"run", "harris", "--input", t.File("in"), "--loop", "--frames", "3",
                           "--target-fps", "50", "--sysfs-root", t.File("sys"), "--plot",
                           t.File("a.png")},
@@ -175,7 +157,7 @@ TEST(CliHostile, OutputsUnderARegularFileAreBadInput) {
 TEST(CliHostile, SigtermWritesEverythingAndExits143) {
   TempDir t;
   WriteMonoFrames(t.path() / "in", 2);
-  const fs::path policy = MakeFakeCpufreq(t.path() / "sys");
+  const fs::path policy = parvis::testing::MakeFakeCpufreqPolicy(t.path() / "sys");
   const std::string trace = t.File("t.csv");
   ParvisProcess p({"run", "harris", "--input", t.File("in"), "--loop", "--target-fps", "4",
                    "--policy", "performance", "--sysfs-root", t.File("sys"), "--trace", trace,

@@ -60,6 +60,27 @@ inline std::string ReadWholeFile(const std::string& path) {
   return ss.str();
 }
 
+// A fake cpufreq policy under `sysfs_root` (acpi-cpufreq, governor ondemand with userspace
+// offered, levels 800/1600/2400 MHz); returns the policy folder.
+inline std::filesystem::path MakeFakeCpufreqPolicy(const std::filesystem::path& sysfs_root) {
+  const std::filesystem::path policy = sysfs_root / "devices/system/cpu/cpufreq/policy0";
+  std::filesystem::create_directories(policy);
+  auto put = [&](const char* name, const std::string& v) {
+    WriteText((policy / name).string(), v + "\n");
+  };
+  put("scaling_driver", "acpi-cpufreq");
+  put("scaling_governor", "ondemand");
+  put("scaling_available_governors", "ondemand userspace performance");
+  put("scaling_available_frequencies", "2400000 1600000 800000");
+  put("cpuinfo_min_freq", "800000");
+  put("cpuinfo_max_freq", "2400000");
+  put("scaling_min_freq", "800000");
+  put("scaling_max_freq", "2400000");
+  put("scaling_setspeed", "<unsupported>");
+  put("scaling_cur_freq", "1600000");
+  return policy;
+}
+
 struct CliResult {
   int rc = -1;
   std::string out, err;
