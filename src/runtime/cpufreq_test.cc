@@ -26,6 +26,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
@@ -549,14 +550,21 @@ TEST(CpufreqRestore, DestructorRestoresEveryPolicyTouched) {
 // ---------------------------------------------------------------------------------------------
 // Signals: a child opens the knob, changes it, installs the handlers and is killed.
 
-// Runs in the forked child; never returns. Exit codes 10.. mean a step failed.
-[[noreturn]] void ChildChangeThenWait(const std::string& root, int freq_khz, int ready_fd) {
+// In the forked child: opens the knob on the tree, installs the handlers and changes it. Exit
+// codes 10..12 mean a step failed. The knob is returned so it lives until the child dies.
+std::unique_ptr<SysfsCpufreq> ChildOpenInstallAndChange(const std::string& root, int freq_khz) {
   CpufreqOptions o;
   o.sysfs_root = root;
   auto knob = SysfsCpufreq::Open(o);
   if (!knob.ok()) _exit(10);
   if (!InstallRestoreOnSignal(knob->get()).ok()) _exit(11);
   if (!(*knob)->SetKhz(freq_khz).ok()) _exit(12);
+  return std::move(*knob);
+}
+
+// Runs in the forked child; never returns. Exit codes 10.. mean a step failed.
+[[noreturn]] void ChildChangeThenWait(const std::string& root, int freq_khz, int ready_fd) {
+  const auto knob = ChildOpenInstallAndChange(root, freq_khz);
   const char c = 'r';
   if (::write(ready_fd, &c, 1) != 1) _exit(13);
   for (;;) ::pause();
@@ -639,12 +647,7 @@ volatile int g_recursion_limit = 1 << 30;  // volatile: the compiler cannot see 
 int RunChildAndDie(const std::string& root, int freq_khz, ChildDeath death) {
   const pid_t pid = ::fork();
   if (pid == 0) {
-    CpufreqOptions o;
-    o.sysfs_root = root;
-    auto knob = SysfsCpufreq::Open(o);
-    if (!knob.ok()) _exit(10);
-    if (!InstallRestoreOnSignal(knob->get()).ok()) _exit(11);
-    if (!(*knob)->SetKhz(freq_khz).ok()) _exit(12);
+    const auto knob = ChildOpenInstallAndChange(root, freq_khz);
     switch (death) {
       case ChildDeath::kAbort: std::abort();
       case ChildDeath::kBadWrite: {
