@@ -1,5 +1,7 @@
 #include "parvis/core/file_read.h"
 
+#include "core/errno_text.h"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -12,14 +14,7 @@
 namespace parvis {
 namespace {
 
-// GNU strerror_r returns the message, XSI strerror_r fills the buffer; accept either.
-[[maybe_unused]] const char* StrerrorResult(int /*rc*/, const char* buf) { return buf; }
-[[maybe_unused]] const char* StrerrorResult(const char* msg, const char* /*buf*/) { return msg; }
-
-std::string ErrnoText(int err) {
-  char buf[256] = "";
-  return StrerrorResult(strerror_r(err, buf, sizeof buf), buf);
-}
+using internal::ErrnoText;
 
 const char* FileTypeName(mode_t mode) {
   if (S_ISDIR(mode)) return "a directory";

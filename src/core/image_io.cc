@@ -1,6 +1,7 @@
 #include "parvis/core/image_io.h"
 
 #include "parvis/core/file_read.h"
+#include "core/errno_text.h"
 
 // <cstdio> must precede <jpeglib.h>, which uses FILE and size_t without including anything.
 #include <cstdio>
@@ -38,16 +39,7 @@ namespace {
 
 constexpr bool kHostLittleEndian = std::endian::native == std::endian::little;
 
-// GNU strerror_r returns the message, XSI strerror_r fills the buffer; accept either, because
-// plain strerror is not thread-safe and these functions promise reentrancy.
-[[maybe_unused]] const char* StrerrorResult(int /*rc*/, const char* buf) { return buf; }
-[[maybe_unused]] const char* StrerrorResult(const char* msg, const char* /*buf*/) { return msg; }
-
-std::string ErrnoMessage(int err) {
-  if (err == 0) return "unknown error";
-  char buf[256] = "";
-  return StrerrorResult(strerror_r(err, buf, sizeof buf), buf);
-}
+using internal::ErrnoText;
 
 std::string SizeText(int64_t w, int64_t h) { return std::to_string(w) + "x" + std::to_string(h); }
 
@@ -1136,13 +1128,13 @@ Status WriteFileAtomic(const std::string& path, const std::string& bytes) {
     if (fd < 0 && err != EEXIST) break;
   }
   if (fd < 0) {
-    return IoError(path + ": cannot create the temporary file " + tmp + ": " + ErrnoMessage(err));
+    return IoError(path + ": cannot create the temporary file " + tmp + ": " + ErrnoText(err));
   }
   auto fail = [&](const char* step) {
     const int e = errno;
     if (fd >= 0) ::close(fd);
     ::unlink(tmp.c_str());
-    return IoError(path + ": " + step + " failed: " + ErrnoMessage(e));
+    return IoError(path + ": " + step + " failed: " + ErrnoText(e));
   };
   size_t done = 0;
   while (done < bytes.size()) {
