@@ -135,6 +135,7 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 # trace, plot): a tools-only library (not installed) so their unit tests can link them. It is
 # the one place that depends on both the runtime and the kernels.
 add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/colormap.cc
+            tools/parvis/kernel_targets.cc
             tools/parvis/plot.cc tools/parvis/run/frame_source.cc tools/parvis/run/target.cc
             tools/parvis/run/run_loop.cc tools/parvis/harris_pipeline.cc
             tools/parvis/ssd_pipeline.cc tools/parvis/homography_pipeline.cc
@@ -188,10 +189,20 @@ if(PARVIS_BUILD_TESTS)
     add_executable(${name} ${T_SOURCES})
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
     target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main parvis_warnings)
+    # The test code itself only sets up inputs and compares: -O1 halves its compile time (GCC 12:
+    # image_io_test.cc 25.4 s at -O3, 12.9 s at -O1) while the libraries under test keep their
+    # own flags. No IEEE result depends on the level (ISO mode: no FMA contraction).
+    target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)
     target_compile_definitions(${name} PRIVATE
       PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       PARVIS_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
       PARVIS_CLI_PATH="$<TARGET_FILE:parvis_cli>")
+    # Cross builds: the tests start the CLI through the emulator CTest runs them with (its
+    # words joined by spaces; test_util.h splits them again).
+    if(CMAKE_CROSSCOMPILING_EMULATOR)
+      list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " emulator_words)
+      target_compile_definitions(${name} PRIVATE PARVIS_CLI_EMULATOR="${emulator_words}")
+    endif()
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
   endfunction()
 
@@ -212,6 +223,7 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/hog_model_test.cc
             src/detect/detection_eval_test.cc
     DEPS parvis::detect hwy::hwy)
+  parvis_test(dispatch_tests SOURCES tests/simd_dispatch_test.cc DEPS parvis::parvis hwy::hwy)
   parvis_test(runtime_tests
     SOURCES src/runtime/cpufreq_test.cc src/runtime/power_sensor_test.cc
             src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc

@@ -21,6 +21,7 @@
 #                     regression inputs do not stop the fuzzing; exit 1 still
 #   FUZZ_SHARED_SEEDS how many of the smallest matching files of ../shared/data to add (default 16)
 #   FUZZ_JOBS         parallel build jobs (default 2)
+#   FUZZ_PARALLEL     targets fuzzed at once by `all` (default 1; .ci/run uses 2, one per core)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -196,9 +197,30 @@ work=${FUZZ_WORK_DIR:-$(mktemp -d "${TMPDIR:-/tmp}/parvis-fuzz.XXXXXX")}
 mkdir -p "$work"
 echo "fuzz: scratch folder $work"
 failed=()
-for t in "${list[@]}"; do
-  run_target "$t" "$secs" || failed+=("$t")
-done
+parallel=${FUZZ_PARALLEL:-1}
+[[ $parallel =~ ^[1-9][0-9]*$ ]] || { echo "fuzz: FUZZ_PARALLEL must be a positive integer, got '$parallel'" >&2; exit 2; }
+if [ "$parallel" -eq 1 ]; then
+  for t in "${list[@]}"; do
+    run_target "$t" "$secs" || failed+=("$t")
+  done
+else
+  # Up to $parallel targets at once (each libFuzzer process is single-threaded); every target's
+  # lines are kept in its folder and printed in order once all have finished.
+  for t in "${list[@]}"; do
+    while [ "$(jobs -rp | wc -l)" -ge "$parallel" ]; do wait -n || true; done
+    mkdir -p "$work/$t"
+    (
+      rc=0
+      run_target "$t" "$secs" > "$work/$t/summary.txt" 2>&1 || rc=$?
+      echo "$rc" > "$work/$t/summary.rc"
+    ) &
+  done
+  wait
+  for t in "${list[@]}"; do
+    cat "$work/$t/summary.txt"
+    [ "$(cat "$work/$t/summary.rc" 2>/dev/null)" = 0 ] || failed+=("$t")
+  done
+fi
 if [ ${#failed[@]} -gt 0 ]; then
   echo "fuzz: FAILED: ${failed[*]}"
   exit 1

@@ -57,10 +57,12 @@ TEST(CliSsd, EveryMethodFindsTheShiftAndPrintsTheCvfJsonKeys) {
     const auto j = nlohmann::ordered_json::parse(r.out);
     std::vector<std::string> keys;
     for (const auto& [key, value] : j.items()) keys.push_back(key);
-    const std::vector<std::string> expected = {"width", "height",    "max_disp", "method",
-                                               "threads", "simd_target", "repeat", "median_ms",
-                                               "fps",   "mpds",      "outputs"};
+    const std::vector<std::string> expected = {
+        "width",  "height",    "max_disp", "method", "threads", "simd_target", "kernel_targets",
+        "repeat", "median_ms", "fps",      "mpds",   "outputs"};
     EXPECT_EQ(keys, expected);
+    // Every kernel is compiled for every target, so the SSD kernel runs the best one.
+    EXPECT_EQ(j["kernel_targets"], nlohmann::ordered_json({{"ssd", j["simd_target"]}}));
     EXPECT_EQ(j["method"], method);
     EXPECT_EQ(j["max_disp"], 12);
     auto d = ReadPfm(pfm);

@@ -127,9 +127,11 @@ TEST_F(CliStereoTsukuba, JsonKeysAndValues) {
   std::vector<std::string> keys;
   for (const auto& [key, value] : j.items()) keys.push_back(key);
   const std::vector<std::string> expected = {
-      "width",     "height", "max_disp", "method",  "threads",        "simd_target",  "repeat",
-      "median_ms", "fps",    "mpds",     "outputs", "png_disp_scale", "png_bit_depth"};
+      "width",   "height",         "max_disp",      "method", "threads",
+      "simd_target", "kernel_targets", "repeat",    "median_ms", "fps",
+      "mpds",    "outputs",        "png_disp_scale", "png_bit_depth"};
   EXPECT_EQ(keys, expected);
+  EXPECT_EQ(j["kernel_targets"], nlohmann::ordered_json({{"cvf", j["simd_target"]}}));
   EXPECT_EQ(j["width"], 384);
   EXPECT_EQ(j["height"], 288);
   EXPECT_EQ(j["max_disp"], 16);

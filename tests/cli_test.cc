@@ -37,9 +37,23 @@ TEST(Cli, HelpAndVersion) {
   EXPECT_EQ(RunCli("--version").rc, 0);
   RunResult info = RunCli("info --json");
   ASSERT_EQ(info.rc, 0) << info.err;
-  auto j = nlohmann::json::parse(info.out);
+  auto j = nlohmann::ordered_json::parse(info.out);
   EXPECT_TRUE(j["simd_target"].is_string());
   EXPECT_GE(j["cpus"].get<int>(), 1);
+  // Each kernel's own dispatch: every one is compiled for every target, so all run the best.
+  std::vector<std::string> kernels;
+  for (const auto& [name, target] : j["kernel_targets"].items()) {
+    kernels.push_back(name);
+    EXPECT_EQ(target, j["simd_target"]) << name;
+  }
+  EXPECT_EQ(kernels, (std::vector<std::string>{"cvf", "ssd", "harris", "homography", "hog"}));
+  RunResult text = RunCli("info");
+  ASSERT_EQ(text.rc, 0) << text.err;
+  const std::string t = j["simd_target"].get<std::string>();
+  EXPECT_NE(text.out.find("kernel targets: cvf " + t + ", ssd " + t + ", harris " + t +
+                          ", homography " + t + ", hog " + t),
+            std::string::npos)
+      << text.out;
 }
 
 TEST(Cli, BadUsageExitsTwo) {
@@ -111,8 +125,13 @@ TEST(Cli, EvalStereoJsonOnBundledScene) {
 }
 
 TEST(Cli, EvalStereoIsIdenticalForOneTwoAndFourThreads) {
+  // Under qemu (scripts/test-aarch64.sh) one run takes 20 s with the emulated SVE target: 1 and
+  // 4 threads there (the kernels' own tests compare 1, 2 and 4 workers on every target).
+  const std::vector<int> thread_counts = parvis::testing::kUnderEmulation
+                                             ? std::vector<int>{1, 4}
+                                             : std::vector<int>{1, 2, 4};
   std::vector<nlohmann::json> scenes;
-  for (int threads : {1, 2, 4}) {
+  for (int threads : thread_counts) {
     RunResult r = RunCli("eval stereo " + kBundled + " --json --threads " + std::to_string(threads));
     ASSERT_EQ(r.rc, 0) << r.err;
     auto j = nlohmann::json::parse(r.out);
@@ -121,8 +140,9 @@ TEST(Cli, EvalStereoIsIdenticalForOneTwoAndFourThreads) {
     s.erase("ms");
     scenes.push_back(s);
   }
-  EXPECT_EQ(scenes[0], scenes[1]);
-  EXPECT_EQ(scenes[0], scenes[2]);
+  for (size_t i = 1; i < scenes.size(); ++i) {
+    EXPECT_EQ(scenes[i], scenes[0]) << thread_counts[i] << " threads";
+  }
 }
 
 TEST(Cli, HumanReadableTable) {

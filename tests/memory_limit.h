@@ -13,10 +13,12 @@
 // so `body` may raise it again (RaiseMemoryLimit).
 //
 // Under AddressSanitizer/ThreadSanitizer the shadow memory reserves terabytes of address space,
-// so RLIMIT_AS cannot be used: MemoryLimitUsable() is false and the tests skip themselves.
+// and qemu-user does not apply RLIMIT_AS: there MemoryLimitUsable() is false and the tests skip
+// themselves, naming MemoryLimitUnusableReason().
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -40,7 +42,6 @@ inline constexpr bool kAddressSpaceSanitizer = false;
 inline constexpr bool kAddressSpaceSanitizer = false;
 #endif
 
-inline bool MemoryLimitUsable() { return !kAddressSpaceSanitizer; }
 
 // VmSize of this process in bytes (0 if /proc is unreadable).
 inline uint64_t AddressSpaceBytes() {
@@ -74,6 +75,34 @@ inline bool RaiseMemoryLimit() {
   rl.rlim_cur = rl.rlim_max;
   return ::setrlimit(RLIMIT_AS, &rl) == 0;
 }
+
+// Why RLIMIT_AS cannot cap this process's allocations here, or "" where it can. Probed once:
+// the soft limit is set to the current size + 64 MiB, a 512 MiB mapping must then fail, and the
+// limit is restored. qemu-user accepts setrlimit(RLIMIT_AS) but does not apply it (the limit
+// would bind the emulator itself), so the ARM tests under emulation see the probe's mapping
+// succeed. Tests that need the cap skip themselves with this reason.
+inline const std::string& MemoryLimitUnusableReason() {
+  static const std::string reason = [] () -> std::string {
+    if (kAddressSpaceSanitizer) {
+      return "RLIMIT_AS is unusable under ASan/TSan/MSan (shadow memory reserves terabytes)";
+    }
+    constexpr size_t kProbeBytes = size_t{512} << 20;
+    rlimit before{};
+    if (::getrlimit(RLIMIT_AS, &before) != 0) return "getrlimit(RLIMIT_AS) failed";
+    if (!LimitMemoryGrowth(uint64_t{64} << 20)) return "setrlimit(RLIMIT_AS) failed";
+    void* p = ::mmap(nullptr, kProbeBytes, PROT_NONE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE,
+                     -1, 0);
+    const bool enforced = p == MAP_FAILED;
+    if (!enforced) ::munmap(p, kProbeBytes);
+    if (::setrlimit(RLIMIT_AS, &before) != 0) return "setrlimit(RLIMIT_AS) could not be restored";
+    return enforced ? std::string()
+                    : "RLIMIT_AS is not enforced here (a 512 MiB mapping above the limit "
+                      "succeeded; qemu-user ignores the limit)";
+  }();
+  return reason;
+}
+
+inline bool MemoryLimitUsable() { return MemoryLimitUnusableReason().empty(); }
 
 // Runs `body` (returning the exit code) under the cap, then _exits with that code.
 template <typename F>

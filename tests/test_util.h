@@ -86,12 +86,35 @@ struct CliResult {
   std::string out, err;
 };
 
+// Whether the tests run under an emulator (a cross build: scripts/test-aarch64.sh runs the ARM
+// build under qemu-aarch64), where a few of the slowest inputs are trimmed, each saying so.
+#ifdef PARVIS_CLI_EMULATOR
+inline constexpr bool kUnderEmulation = true;
+inline constexpr const char* kEmulatorName = PARVIS_CLI_EMULATOR;
+#else
+inline constexpr bool kUnderEmulation = false;
+inline constexpr const char* kEmulatorName = "";
+#endif
+
 #ifdef PARVIS_CLI_PATH
+// The words that start the CLI: its path, after the emulator's words in a cross build
+// (PARVIS_CLI_EMULATOR, e.g. "/usr/bin/qemu-aarch64 -L /", from CMAKE_CROSSCOMPILING_EMULATOR).
+inline std::vector<std::string> ParvisCommandWords() {
+  std::vector<std::string> words;
+#ifdef PARVIS_CLI_EMULATOR
+  std::istringstream emulator(PARVIS_CLI_EMULATOR);
+  for (std::string w; emulator >> w;) words.push_back(w);
+#endif
+  words.push_back(PARVIS_CLI_PATH);
+  return words;
+}
+
 // Runs `parvis <args>` (the built CLI) and captures its exit code, stdout and stderr.
 inline CliResult RunParvis(const std::string& args) {
   TempDir tmp;
-  const std::string cmd = std::string(PARVIS_CLI_PATH) + " " + args + " >" + tmp.File("out") +
-                          " 2>" + tmp.File("err");
+  std::string cmd;
+  for (const std::string& w : ParvisCommandWords()) cmd += w + " ";
+  cmd += args + " >" + tmp.File("out") + " 2>" + tmp.File("err");
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
@@ -119,7 +142,7 @@ class ParvisProcess {
   ParvisProcess& operator=(const ParvisProcess&) = delete;
 
   bool Start() {
-    std::vector<std::string> argv_s = {PARVIS_CLI_PATH};
+    std::vector<std::string> argv_s = ParvisCommandWords();
     argv_s.insert(argv_s.end(), args_.begin(), args_.end());
     std::vector<char*> argv;
     for (std::string& a : argv_s) argv.push_back(a.data());

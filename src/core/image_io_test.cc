@@ -1359,7 +1359,9 @@ TEST_F(DecodeBoundTest, TinyPngDeclaringHugeImageIsRefusedFromItsHeader) {
 }
 
 TEST_F(DecodeBoundTest, TinyPngDeclaringHugeImageUnderMemoryLimit) {
-  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  if (!parvis::testing::MemoryLimitUsable()) {
+    GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
+  }
   const std::string p = WriteBytes("tiny.png", TinyPngDeclaringHugeImage());
   EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
                   kDecodeHeadroomBytes, [&] { return ReadImage(p).status(); }),
@@ -1486,7 +1488,9 @@ TEST_F(DecodeBoundTest, TruncatedProgressiveJpegDeclaringHugeImageIsRefused) {
 }
 
 TEST_F(DecodeBoundTest, TruncatedProgressiveJpegUnderMemoryLimit) {
-  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  if (!parvis::testing::MemoryLimitUsable()) {
+    GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
+  }
   const std::string p = WriteBytes("big.jpg", TruncatedProgressiveJpegDeclaringHugeImage());
   EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
                   kDecodeHeadroomBytes, [&] { return ReadImage(p).status(); }),
@@ -1589,7 +1593,9 @@ TEST_F(DecodeBoundTest, PnmAndPfmCheckTheDataLengthBeforeAllocating) {
       WriteBytes("big.pfm", std::string("PF\n16384 16384\n-1\n") + std::string(8, 'x'));
   EXPECT_TRUE(IsError(ReadImage(r).status(), StatusCode::kDataLoss, r,
                       {"expected 3221225472 bytes", "found 8"}));
-  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  if (!parvis::testing::MemoryLimitUsable()) {
+    GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
+  }
   EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
                   kDecodeHeadroomBytes, [&] { return ReadImage(r).status(); }),
               ::testing::ExitedWithCode(0), "status: DataLoss: .*3221225472");

@@ -25,6 +25,10 @@ namespace hn = hwy::HWY_NAMESPACE;
 using DF = hn::ScalableTag<float>;
 using DI = hn::RebindToSigned<DF>;
 
+// The target this copy of the bodies is compiled for; dispatching it names the target every
+// other export of the file dispatches to.
+int64_t CompiledTarget() { return HWY_TARGET; }
+
 int LanesF32() { return static_cast<int>(hn::Lanes(DF())); }
 
 // rows[r][c]: row r in {0 = y-1, 1 = y, 2 = y+1} of channel c, pointing at column 0, with

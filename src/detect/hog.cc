@@ -38,6 +38,7 @@ namespace hog_internal {
 HWY_EXPORT(LanesF32);
 HWY_EXPORT(GradientRow);
 HWY_EXPORT(ScoreWindowRow);
+HWY_EXPORT(CompiledTarget);
 }  // namespace hog_internal
 
 namespace {
@@ -914,6 +915,10 @@ Status ResizeBilinear(ImageView<const Rgb8> src, ImageView<Rgb8> dst) {
     ResizedRow(src, L, y, s, [&](int i, int32_t v) { row[i] = static_cast<uint8_t>(v); });
   }
   return Status::Ok();
+}
+
+const char* HogSimdTarget() {
+  return hwy::TargetName(HWY_DYNAMIC_DISPATCH(hog_internal::CompiledTarget)());
 }
 
 }  // namespace parvis

@@ -5,6 +5,7 @@
 // Tolerances (also in docs/hog.md): fast vs ref descriptor 1e-4 per value, window score 1e-3;
 // either vs OpenCV 4.6 descriptor 1e-3 per value, SVM score 1e-2.
 #include "parvis/detect/hog.h"
+#include "test_util.h"
 
 #include <gtest/gtest.h>
 #include <hwy/targets.h>
@@ -349,8 +350,12 @@ TEST(HogDetect, WorkerCountAndScheduleIndependent) {
   const HogModel& model = DefaultPeopleHogModel();
   std::vector<HogDetection> first;
   HogStats first_stats;
+  // Under qemu (scripts/test-aarch64.sh) a detection on this image takes about 20 s with the
+  // emulated SVE target: 1 and 3 workers there (3 does not divide the work evenly).
+  const std::vector<int> worker_counts =
+      parvis::testing::kUnderEmulation ? std::vector<int>{1, 3} : std::vector<int>{1, 2, 4};
   for (HogSchedule sched : {HogSchedule::kScaleByScale, HogSchedule::kBfdh}) {
-    for (int workers : {1, 2, 4}) {
+    for (int workers : worker_counts) {
       auto ex = MakeEx(workers);
       HogWorkspace ws;
       std::vector<HogDetection> det;

@@ -35,22 +35,38 @@ using DI = hn::ScalableTag<int32_t>;
 using DF = hn::ScalableTag<double>;
 using DU8 = hn::Rebind<uint8_t, DI>;
 
+// The target this copy of the bodies is compiled for; dispatching it names the target every
+// other export of the file dispatches to.
+int64_t CompiledTarget() { return HWY_TARGET; }
+
 int LanesI32() { return static_cast<int>(hn::Lanes(DI())); }
 
 namespace {
 
 inline int Clamp(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
-// [1 2 1] or [1 4 6 4 1] over p[-rw .. rw] with shifts and adds (exact in i32).
-template <int kWindow, class D, class V = hn::Vec<D>>
-HWY_INLINE V Binomial(D, const V* p) {
+// [1 2 1] or [1 4 6 4 1] over the taps load(0) .. load(kWindow - 1) with shifts and adds
+// (exact in i32). The taps come from a callable, not an array: SVE vectors are sizeless and
+// cannot be array elements.
+template <int kWindow, class Load>
+HWY_INLINE auto Binomial(Load load) {
   if constexpr (kWindow == 3) {
-    return hn::Add(hn::Add(p[0], p[2]), hn::ShiftLeft<1>(p[1]));
+    return hn::Add(hn::Add(load(0), load(2)), hn::ShiftLeft<1>(load(1)));
   } else {
-    const V bd = hn::Add(p[1], p[3]);
-    return hn::Add(hn::Add(hn::Add(p[0], p[4]), hn::ShiftLeft<2>(bd)),
-                   hn::Add(hn::ShiftLeft<2>(p[2]), hn::ShiftLeft<1>(p[2])));
+    const auto p2 = load(2);
+    const auto bd = hn::Add(load(1), load(3));
+    return hn::Add(hn::Add(hn::Add(load(0), load(4)), hn::ShiftLeft<2>(bd)),
+                   hn::Add(hn::ShiftLeft<2>(p2), hn::ShiftLeft<1>(p2)));
   }
+}
+
+// The Harris response of one vector of pixels from its window sums, with the same operations
+// in the same order as harris_internal::Response.
+template <class DF, class V = hn::Vec<DF>>
+HWY_INLINE V ResponseOf(DF df, V sxx, V sxy, V syy, double k, double scale) {
+  const V det = hn::Sub(hn::Mul(sxx, syy), hn::Mul(sxy, sxy));
+  const V tr = hn::Add(sxx, syy);
+  return hn::Mul(hn::Sub(det, hn::Mul(hn::Set(df, k), hn::Mul(tr, tr))), hn::Set(df, scale));
 }
 
 class Stripe {
@@ -100,8 +116,8 @@ class Stripe {
     for (; x + n <= w_; x += n) hn::StoreU(hn::PromoteTo(di, hn::LoadU(du8, src + x)), di, dst + x);
     for (; x < w_; ++x) dst[x] = src[x];
     const int32_t first = src[0], last = src[w_ - 1];
-    for (int i = 1; i <= kPadI; ++i) dst[-i] = first;
-    for (int i = w_; i < a_.wv + kPadI; ++i) dst[i] = last;
+    for (int i = 1; i <= b_.pad_i; ++i) dst[-i] = first;
+    for (int i = w_; i < a_.wv + b_.pad_i; ++i) dst[i] = last;
     return dst;
   }
 
@@ -143,9 +159,8 @@ class Stripe {
       const int32_t* q = b_.prod[c];
       int32_t* dst = b_.hsum[slot][c];
       for (int x = 0; x < wv; x += n) {
-        hn::Vec<DI> v[kWindow];
-        for (int i = 0; i < kWindow; ++i) v[i] = hn::LoadU(di, q + x + i - rw);
-        hn::Store(Binomial<kWindow>(di, v), di, dst + x);
+        const auto sum = Binomial<kWindow>([&](int i) { return hn::LoadU(di, q + x + i - rw); });
+        hn::Store(sum, di, dst + x);
       }
     }
   }
@@ -161,7 +176,6 @@ class Stripe {
     }
     DF df;
     const int n = static_cast<int>(hn::Lanes(df));
-    const auto k = hn::Set(df, a_.k), scale = hn::Set(df, a_.scale);
     auto row_max = hn::Set(df, -std::numeric_limits<double>::infinity());
     double* out = Resp(yy);
     const int wv = a_.wv;
@@ -178,25 +192,22 @@ class Stripe {
     constexpr int kHalves = 2;
 #endif
     const int step = static_cast<int>(hn::Lanes(dis));
+    const double k = a_.k, scale = a_.scale;
     for (int x = 0; x < wv; x += step) {
-      hn::Vec<DF> s[kHalves][3];
-      for (int c = 0; c < 3; ++c) {
-        hn::Vec<DIs> v[kWindow];
-        for (int j = 0; j < kWindow; ++j) v[j] = hn::Load(dis, rows[j][c] + x);
-        const auto sum = Binomial<kWindow>(dis, v);
-#if HWY_TARGET == HWY_SCALAR
-        s[0][c] = hn::PromoteTo(df, sum);
-#else
-        s[0][c] = hn::PromoteTo(df, hn::LowerHalf(dh, sum));
-        s[1][c] = hn::PromoteTo(df, hn::UpperHalf(dh, sum));
-#endif
-      }
+      auto vertical = [&](int c) {
+        return Binomial<kWindow>([&](int j) { return hn::Load(dis, rows[j][c] + x); });
+      };
+      const auto sxx = vertical(0), sxy = vertical(1), syy = vertical(2);
       for (int half = 0; half < kHalves; ++half) {
-        // Same operations, same order as harris_internal::Response.
-        const auto* q = s[half];
-        const auto det = hn::Sub(hn::Mul(q[0], q[2]), hn::Mul(q[1], q[1]));
-        const auto tr = hn::Add(q[0], q[2]);
-        const auto resp = hn::Mul(hn::Sub(det, hn::Mul(k, hn::Mul(tr, tr))), scale);
+#if HWY_TARGET == HWY_SCALAR
+        auto promote = [&](hn::Vec<DIs> v) { return hn::PromoteTo(df, v); };
+#else
+        auto promote = [&](hn::Vec<DIs> v) {
+          return half == 0 ? hn::PromoteTo(df, hn::LowerHalf(dh, v))
+                           : hn::PromoteTo(df, hn::UpperHalf(dh, v));
+        };
+#endif
+        const auto resp = ResponseOf(df, promote(sxx), promote(sxy), promote(syy), k, scale);
         const int xh = x + half * n;
         if (xh + n <= w_) row_max = hn::Max(row_max, resp);  // lanes past the width: not pixels
         hn::Store(resp, df, out + xh);

@@ -25,11 +25,11 @@ namespace parvis {
 namespace harris_internal {
 HWY_EXPORT(LanesI32);
 HWY_EXPORT(RunStripe);
+HWY_EXPORT(CompiledTarget);
 }  // namespace harris_internal
 
 namespace {
 
-using harris_internal::kPadI;
 using harris_internal::LineBuffers;
 
 // Rows per stripe (the unit of work). Each stripe recomputes r response rows and window / 2
@@ -50,7 +50,7 @@ std::string Num(double v) {
 }  // namespace
 
 struct HarrisWorkspace::Impl {
-  int wv = 0, r = 0;
+  int wv = 0, pad_i = 0, r = 0;
   std::vector<hwy::AlignedFreeUniquePtr<int32_t[]>> ints;
   std::vector<hwy::AlignedFreeUniquePtr<double[]>> doubles;
   std::vector<LineBuffers> lines;
@@ -59,12 +59,13 @@ struct HarrisWorkspace::Impl {
   std::vector<size_t> above;                           // per stripe: candidates above tau
   std::vector<std::pair<size_t, int>> heads;           // merge heap
 
-  Status Prepare(int wv_, int r_, int workers, int stripes) {
-    if (wv_ != wv || r_ != r) {
+  // pad_i_: harris_internal::PadI of the dispatched target's lanes (a test may switch targets).
+  Status Prepare(int wv_, int pad_i_, int r_, int workers, int stripes) {
+    if (wv_ != wv || pad_i_ != pad_i || r_ != r) {
       ints.clear(), doubles.clear(), lines.clear();
-      wv = wv_, r = r_;
+      wv = wv_, pad_i = pad_i_, r = r_;
     }
-    const size_t irow = size_t(kPadI) + wv + kPadI;   // padded int32 row
+    const size_t irow = size_t(pad_i) + wv + pad_i;   // padded int32 row
     const size_t drow = size_t(kPadR) + wv + kPadR;   // padded double row
     const int nd = 2 * r + 1;
     const size_t iwords = 8 * irow + 15 * size_t(wv);
@@ -80,11 +81,12 @@ struct HarrisWorkspace::Impl {
       std::memset(iw.get(), 0, iwords * 4);
       std::memset(dw.get(), 0, dwords * 8);
       LineBuffers b{};
+      b.pad_i = pad_i;
       int32_t* p = iw.get();
-      for (int i = 0; i < 3; ++i, p += irow) b.img[i] = p + kPadI;
-      b.vs = p + kPadI, p += irow;
-      b.vd = p + kPadI, p += irow;
-      for (int i = 0; i < 3; ++i, p += irow) b.prod[i] = p + kPadI;
+      for (int i = 0; i < 3; ++i, p += irow) b.img[i] = p + pad_i;
+      b.vs = p + pad_i, p += irow;
+      b.vd = p + pad_i, p += irow;
+      for (int i = 0; i < 3; ++i, p += irow) b.prod[i] = p + pad_i;
       for (int s = 0; s < 5; ++s)
         for (int c = 0; c < 3; ++c, p += wv) b.hsum[s][c] = p;
       double* q = dw.get();
@@ -156,7 +158,8 @@ Status RunStripes(ImageView<const uint8_t> image, const HarrisOptions& o, Execut
   const int w = image.width(), h = image.height();
   const int lanes = HWY_DYNAMIC_DISPATCH(harris_internal::LanesI32)();
   const int stripes = (h + kStripeRows - 1) / kStripeRows;
-  PARVIS_RETURN_IF_ERROR(W.Prepare(RoundUp(w, lanes), o.nms_radius, ex.ActiveWorkers(), stripes));
+  PARVIS_RETURN_IF_ERROR(W.Prepare(RoundUp(w, lanes), harris_internal::PadI(lanes), o.nms_radius,
+                                   ex.ActiveWorkers(), stripes));
   harris_internal::StripeArgs a;
   a.image = image;
   a.window = o.window, a.r = o.nms_radius, a.wv = W.wv;
@@ -242,6 +245,10 @@ Status HarrisResponse(ImageView<const uint8_t> image, const HarrisOptions& o, Ex
   }
   HarrisWorkspace ws;
   return RunStripes(image, o, ex, false, response, WorkspaceImpl(ws));
+}
+
+const char* HarrisSimdTarget() {
+  return hwy::TargetName(HWY_DYNAMIC_DISPATCH(harris_internal::CompiledTarget)());
 }
 
 }  // namespace parvis

@@ -46,14 +46,18 @@ inline double SubpixelOffset(double l, double c, double r) {
 
 namespace parvis::harris_internal {
 
-// Every int32 row buffer has kPadI elements before column 0 and at least kPadI after the last
-// vector-rounded column; 16 covers the widest vector (16 int32 lanes) and the window radii.
-inline constexpr int kPadI = 16;
+// Every int32 row buffer has PadI(lanes) elements before column 0 and at least as many after the
+// last vector-rounded column, for vectors of `lanes` int32 (LanesI32() of the dispatched
+// target): at least one vector (the Sobel's vertical sums run over [-lanes, wv + lanes)) and at
+// least 16, which covers the window radii and keeps the x86 layouts target-independent. SVE's
+// length is known only at run time (up to 64 int32 lanes).
+inline int PadI(int lanes) { return std::max(16, lanes); }
 inline constexpr int kMaxNmsRadius = 32;
 
 // Per-worker line buffers of the fused stripe kernel (harris-inl.h). Pointers point at
 // column 0; sizes in harris.cc (HarrisWorkspace::Impl::Prepare).
 struct LineBuffers {
+  int pad_i;              // PadI(lanes): int32 elements before column 0 and after wv
   int32_t* img[3];        // image rows as int32, clamped pads; slot = row % 3
   int32_t* vs;            // vertical [1 2 1] of the 3 image rows
   int32_t* vd;            // vertical [-1 0 1]

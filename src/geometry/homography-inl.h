@@ -18,6 +18,10 @@ HWY_BEFORE_NAMESPACE();
 namespace parvis::homography_internal::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
+// The target this copy of the bodies is compiled for; dispatching it names the target every
+// other export of the file dispatches to.
+int64_t CompiledTarget() { return HWY_TARGET; }
+
 // x1..y2: padded_n floats each, padded_n a multiple of 64 (>= any vector length), aligned;
 // padding lanes hold NaN and never count. h: the float model, row-major. mask (may be null):
 // 1 per inlier, padded_n bytes.

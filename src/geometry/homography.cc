@@ -25,6 +25,7 @@
 namespace parvis {
 namespace homography_internal {
 HWY_EXPORT(ScoreModel);
+HWY_EXPORT(CompiledTarget);
 }  // namespace homography_internal
 
 namespace {
@@ -150,6 +151,10 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   }
   est.refinement_ms = Ms(t3, Clock::now());
   return Status::Ok();
+}
+
+const char* HomographySimdTarget() {
+  return hwy::TargetName(HWY_DYNAMIC_DISPATCH(homography_internal::CompiledTarget)());
 }
 
 }  // namespace parvis

@@ -23,8 +23,9 @@ HWY_BEFORE_NAMESPACE();
 namespace parvis::cvf_internal::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// The padding of planes and scratch rows assumes at most kPadFloats lanes.
-static_assert(HWY_LANES(float) <= kPadFloats, "widen cvf_internal::kPadFloats for this target");
+// The target this copy of the bodies is compiled for; dispatching it names the target every
+// other export of the file dispatches to.
+int64_t CompiledTarget() { return HWY_TARGET; }
 
 int LanesPerGroup() {
   const hn::ScalableTag<float> df;
@@ -232,8 +233,9 @@ void FilterSliceLanes(const LaneArgs& a) {
 // Weighted median of the filled disparities in the window around (x, y): weights
 // exp(spatial - |I(q) - I(p)|^2 / sigma_c^2) accumulated into a histogram over the window's
 // disparity range; the first bin where the running sum reaches half the total.
-// hist: kMedianSlots * D floats of scratch.
-int WeightedMedian(const MedianArgs& m, int x, int y, float* HWY_RESTRICT hist) {
+// hist: kMedianSlots * D floats of scratch; wbuf: kMaxWindow + Lanes floats of scratch.
+int WeightedMedian(const MedianArgs& m, int x, int y, float* HWY_RESTRICT hist,
+                   float* HWY_RESTRICT wbuf) {
   const hn::ScalableTag<float> df;
   const int N = static_cast<int>(hn::Lanes(df));
   const ViewPlanes& L = *m.left;
@@ -257,7 +259,6 @@ int WeightedMedian(const MedianArgs& m, int x, int y, float* HWY_RESTRICT hist) 
   const auto pr = hn::Set(df, L.c[0][pi]), pg = hn::Set(df, L.c[1][pi]);
   const auto pb = hn::Set(df, L.c[2][pi]);
   const auto vic = hn::Set(df, m.inv_c2);
-  HWY_ALIGN float wbuf[kMaxWindow + kPadFloats];
   auto total = hn::Zero(df);
   for (int qy = qy0; qy <= qy1; ++qy) {
     // Rows of the planes and of the spatial table are padded (see cvf.cc), so whole-vector
@@ -273,7 +274,7 @@ int WeightedMedian(const MedianArgs& m, int x, int y, float* HWY_RESTRICT hist) 
       auto wgt = hn::Exp(df, hn::NegMulAdd(c2, vic, hn::LoadU(df, sw + i)));
       wgt = hn::IfThenElseZero(hn::FirstN(df, static_cast<size_t>(n - i)), wgt);
       total = hn::Add(total, wgt);
-      hn::Store(wgt, df, wbuf + i);
+      hn::StoreU(wgt, df, wbuf + i);
     }
     const int* frow = m.filled + static_cast<size_t>(qy) * w + qx0;
     for (int i = 0; i < n; ++i) {

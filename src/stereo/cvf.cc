@@ -26,6 +26,7 @@ namespace cvf_internal {
 HWY_EXPORT(FilterSliceLanes);
 HWY_EXPORT(LanesPerGroup);
 HWY_EXPORT(WeightedMedian);
+HWY_EXPORT(CompiledTarget);
 }  // namespace cvf_internal
 
 namespace {
@@ -79,16 +80,17 @@ void BoxMeanDouble(int w, int h, int r, F value, double* out) {
 // Lives in the workspace: buffers are reallocated only when the image size changes.
 class ViewBuilder {
  public:
-  // margin: columns each side of the margin planes (>= D + lanes). A failure (out of memory;
-  // std::bad_alloc from the double planes) leaves the builder to be reset by Reset().
-  Status Prepare(ImageView<const Rgb8> img, int r, double eps, int margin) {
+  // margin: columns each side of the margin planes (>= D + lanes); lanes: LanesPerGroup() of
+  // the dispatched target. A failure (out of memory; std::bad_alloc from the double planes)
+  // leaves the builder to be reset by Reset().
+  Status Prepare(ImageView<const Rgb8> img, int r, double eps, int margin, int lanes) {
     img_ = img;
     r_ = r;
     eps_ = eps;
     const int w = img.width(), h = img.height();
     ViewPlanes& v = v_;
-    if (v.w != w || v.h != h || v.margin < margin) {
-      const int new_margin = PaddedWidth(margin);
+    if (v.w != w || v.h != h || v.margin < margin || lanes != lanes_) {
+      const int new_margin = PaddedWidth(margin, lanes);
       const int mstride = w + 2 * new_margin;
       size_t floats = 0;
       if (!CheckedMulSize({static_cast<size_t>(mstride), static_cast<size_t>(h), 4}, &floats)) {
@@ -100,15 +102,17 @@ class ViewBuilder {
       v.mstride = mstride;
       for (int c = 0; c < 4; ++c) v.mc[c] = v.mstorage.get() + static_cast<size_t>(v.mstride) * h * c;
     }
-    if (v.w != w || v.h != h) {
+    if (v.w != w || v.h != h || lanes != lanes_) {
       v.w = v.h = 0;  // not ready until every buffer below exists
-      const int stride = PaddedWidth(w);
+      lanes_ = 0;
+      const int stride = PaddedWidth(w, lanes);
       size_t plane = 0, floats = 0;
       // Zeroed once: the padding past w must read as zero and is never written afterwards.
       // Two vectors of slack at the end let the weighted median load whole vectors.
+      const size_t slack = 2 * static_cast<size_t>(cvf_internal::RowPadFloats(lanes));
       if (!CheckedMulSize({static_cast<size_t>(stride), static_cast<size_t>(h)}, &plane) ||
           !CheckedMulSize({plane, 13}, &floats) ||
-          !internal::CheckedAddSize(floats, 2 * cvf_internal::kPadFloats, &floats)) {
+          !internal::CheckedAddSize(floats, slack, &floats)) {
         return SizeOverflow("guide planes");
       }
       PARVIS_RETURN_IF_ERROR(ZeroedArray<float>(floats, "StereoCvf: guide planes", &v.storage));
@@ -124,10 +128,11 @@ class ViewBuilder {
       v.w = w;
       v.h = h;
     }
+    lanes_ = lanes;
     return Status::Ok();
   }
   // Forgets the sizes, so the next Prepare rebuilds every buffer (frees nothing, cannot fail).
-  void Reset() { v_.w = v_.h = v_.margin = 0; }
+  void Reset() { v_.w = v_.h = v_.margin = lanes_ = 0; }
   const ViewPlanes& planes() const { return v_; }
 
   // Task 0: colour and gradient planes (needed by every other task).
@@ -213,6 +218,7 @@ class ViewBuilder {
   ImageView<const Rgb8> img_;
   int r_ = 0;
   double eps_ = 0;
+  int lanes_ = 0;  // the vector width the planes are padded for
   ViewPlanes v_;
   std::vector<double> rgb_[3];
   std::vector<double> stats_[9];
@@ -228,10 +234,9 @@ struct WorkerState {
   bool touched[2] = {false, false};
 };
 
-Status AllocateWorker(int w, int h, int r, WorkerState& ws) {
-  const int stride = PaddedWidth(w);
+Status AllocateWorker(int w, int h, int r, int N, WorkerState& ws) {
+  const int stride = PaddedWidth(w, N);
   const int ring = 2 * r + 2;
-  const int N = HWY_DYNAMIC_DISPATCH(cvf_internal::LanesPerGroup)();
   cvf_internal::LaneScratch& l = ws.lanes;
   l.lanes = N, l.w = w, l.r = r;
   const size_t n = static_cast<size_t>(N);
@@ -279,7 +284,7 @@ std::vector<float> InverseCounts(int n, int padded, int r) {
 
 // Everything StereoCvf needs between frames; sized on first use and on size changes.
 struct CvfWorkspace::Impl {
-  int w = 0, h = 0, r = 0;
+  int w = 0, h = 0, r = 0, lanes = 0;
   ViewBuilder builders[2];
   std::vector<WorkerState> workers;
   std::vector<float> icx, icy;
@@ -291,12 +296,13 @@ struct CvfWorkspace::Impl {
   std::vector<int64_t> bad_per_stripe;
   std::vector<float> spatial;
 
-  // Vectors may throw std::bad_alloc; StereoCvf catches it and calls Reset().
-  Status Prepare(int w_, int h_, int r_, int num_workers) {
-    if (w_ != w || h_ != h || r_ != r) {
-      w = h = r = 0;  // not ready until every buffer below exists
+  // Vectors may throw std::bad_alloc; StereoCvf catches it and calls Reset(). lanes_:
+  // LanesPerGroup() of the dispatched target (a test may switch targets between frames).
+  Status Prepare(int w_, int h_, int r_, int lanes_, int num_workers) {
+    if (w_ != w || h_ != h || r_ != r || lanes_ != lanes) {
+      w = h = r = lanes = 0;  // not ready until every buffer below exists
       workers.clear();
-      const int stride = PaddedWidth(w_);
+      const int stride = PaddedWidth(w_, lanes_);
       icx = InverseCounts(w_, stride, r_);
       icy = InverseCounts(h_, h_, r_);
       const size_t n = static_cast<size_t>(w_) * h_;
@@ -304,11 +310,11 @@ struct CvfWorkspace::Impl {
       ok.resize(n);
       filled.resize(n);
       bad_per_stripe.resize((h_ + 15) / 16);
-      w = w_, h = h_, r = r_;
+      w = w_, h = h_, r = r_, lanes = lanes_;
     }
     while (static_cast<int>(workers.size()) < num_workers) {
       workers.emplace_back();
-      const Status s = AllocateWorker(w, h, r, workers.back());
+      const Status s = AllocateWorker(w, h, r, lanes, workers.back());
       if (!s.ok()) {
         workers.pop_back();
         return s;
@@ -319,7 +325,7 @@ struct CvfWorkspace::Impl {
 
   // After a failed frame: the next call rebuilds everything (frees nothing, cannot fail).
   void Reset() {
-    w = h = r = 0;
+    w = h = r = lanes = 0;
     workers.clear();
     builders[0].Reset();
     builders[1].Reset();
@@ -394,7 +400,9 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   PARVIS_RETURN_IF_ERROR(CheckImageSize(left.width(), left.height(), "StereoCvf: left image"));
 
   const int w = left.width(), h = left.height(), D = o.num_disparities, r = o.radius;
-  const int stride = PaddedWidth(w);
+  // The vector width of the dispatched target sets the slice grouping and the row padding.
+  const int lanes = HWY_DYNAMIC_DISPATCH(cvf_internal::LanesPerGroup)();
+  const int stride = PaddedWidth(w, lanes);
   const int views = o.lr_check ? 2 : 1;
   const size_t plane = static_cast<size_t>(stride) * h;
 
@@ -405,14 +413,13 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
     W.Reset();
     return s;
   };
-  if (Status s = W.Prepare(w, h, r, workers); !s.ok()) return fail(std::move(s));
+  if (Status s = W.Prepare(w, h, r, lanes, workers); !s.ok()) return fail(std::move(s));
 
   // 1. Guide statistics of both views, once per frame.
   ViewBuilder& lb = W.builders[0];
   ViewBuilder& rb = W.builders[1];
-  const int lanes = HWY_DYNAMIC_DISPATCH(cvf_internal::LanesPerGroup)();
-  if (Status s = lb.Prepare(left, r, o.eps, D + lanes); !s.ok()) return fail(std::move(s));
-  if (Status s = rb.Prepare(right, r, o.eps, D + lanes); !s.ok()) return fail(std::move(s));
+  if (Status s = lb.Prepare(left, r, o.eps, D + lanes, lanes); !s.ok()) return fail(std::move(s));
+  if (Status s = rb.Prepare(right, r, o.eps, D + lanes, lanes); !s.ok()) return fail(std::move(s));
   ViewBuilder* builders[2] = {&lb, &rb};
   const ViewPlanes* vp[2] = {&lb.planes(), &rb.planes()};
   ex.ParallelFor(0, 2, [&](int64_t v, int) { builders[v]->BuildColour(); });
@@ -538,8 +545,9 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   // 5. Weighted median of the filled map at the filled pixels only.
   const int mr = o.median_radius;
   std::vector<float>& spatial = W.spatial;
-  const int spatial_stride = 2 * mr + 1 + 2 * cvf_internal::kPadFloats;
-  spatial.assign(static_cast<size_t>(2 * mr + 1) * spatial_stride + cvf_internal::kPadFloats, 0.f);
+  const int pad = cvf_internal::RowPadFloats(lanes);
+  const int spatial_stride = 2 * mr + 1 + 2 * pad;
+  spatial.assign(static_cast<size_t>(2 * mr + 1) * spatial_stride + pad, 0.f);
   for (int dy = -mr; dy <= mr; ++dy)
     for (int dx = -mr; dx <= mr; ++dx)
       spatial[(dy + mr) * spatial_stride + dx + mr] =
@@ -549,13 +557,15 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
       static_cast<float>(1.0 / (double{o.sigma_c} * o.sigma_c))};
   ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
     std::vector<float> hist(static_cast<size_t>(cvf_internal::kMedianSlots) * D);
+    std::vector<float> wbuf(static_cast<size_t>(cvf_internal::kMaxWindow) + pad);
     for (int y = y0; y < y1; ++y) {
       for (int x = 0; x < w; ++x) {
         const size_t i = static_cast<size_t>(y) * w + x;
         float out = static_cast<float>(filled[i]);
         if (!ok[i] && mr > 0) {
           out = static_cast<float>(
-              HWY_DYNAMIC_DISPATCH(cvf_internal::WeightedMedian)(margs, x, y, hist.data()));
+              HWY_DYNAMIC_DISPATCH(cvf_internal::WeightedMedian)(margs, x, y, hist.data(),
+                                                                 wbuf.data()));
         } else if (o.subpixel && ok[i]) {
           const int d = dl[i];
           if (d > 0 && d < D - 1) {
@@ -576,6 +586,10 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   return InternalError("StereoCvf: out of memory for the workspace of a " +
                        Size(left.width(), left.height()) + " pair with " +
                        std::to_string(o.num_disparities) + " disparities");
+}
+
+const char* CvfSimdTarget() {
+  return hwy::TargetName(HWY_DYNAMIC_DISPATCH(cvf_internal::CompiledTarget)());
 }
 
 }  // namespace parvis

@@ -1,20 +1,26 @@
 // Data shared by cvf.cc (checks, threading, post-processing) and cvf-inl.h (SIMD bodies).
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <hwy/aligned_allocator.h>
 
 namespace parvis::cvf_internal {
 
-// Vector-width-independent row padding: rows are padded to a multiple of 16 floats (one
-// AVX-512 vector), and padding lanes are kept at zero wherever a box sum reads them.
-inline constexpr int kPadFloats = 16;
+// Row padding, in floats, for vectors of `lanes` floats (LanesPerGroup() of the dispatched
+// target): at least 16 (one AVX-512 vector, so the x86 layouts are the same for every target)
+// and at least one vector. SVE's length is known only at run time (up to 64 floats), so no
+// compile-time constant can bound it. Padding lanes are kept at zero wherever a box sum reads them.
+inline int RowPadFloats(int lanes) { return std::max(16, lanes); }
 // Widest weighted-median window row (median_radius <= 64).
 inline constexpr int kMaxWindow = 129;
 // Interleaved histograms of the weighted median (see WeightedMedian).
 inline constexpr int kMedianSlots = 4;
 inline constexpr float kColourShift = 0.5f;
-inline int PaddedWidth(int w) { return (w + kPadFloats - 1) / kPadFloats * kPadFloats; }
+inline int PaddedWidth(int w, int lanes) {
+  const int pad = RowPadFloats(lanes);
+  return (w + pad - 1) / pad * pad;
+}
 
 // Per-frame, per-view planes (row stride `stride` floats, zero past width).
 struct ViewPlanes {
@@ -79,7 +85,7 @@ struct MedianArgs {
   int num_disparities;
   int radius;
   const float* spatial;  // (2 radius + 1) rows of -(dx^2 + dy^2) / sigma_s^2
-  int spatial_stride;    // floats per spatial row, >= 2 radius + 1 + kPadFloats
+  int spatial_stride;    // floats per spatial row, >= 2 radius + 1 + RowPadFloats(lanes)
   float inv_c2;          // 1 / sigma_c^2
 };
 

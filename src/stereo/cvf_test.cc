@@ -211,6 +211,14 @@ TEST(CvfVsReference, MiddleburyScenes) {
   int tested = 0;
   for (const Expected& e : scenes) {
     SCOPED_TRACE(e.name);
+    // Under qemu (the ARM tests of scripts/test-aarch64.sh) one scene takes minutes (the
+    // emulated SVE kernel and the double reference): only tsukuba is compared there
+    // (EveryWidthFrom2To49AllTargets and the synthetic tests cover every target).
+    if (parvis::testing::kUnderEmulation && e.max_disp > 16) {
+      std::printf("[ CvfVsReference ] %s: trimmed under emulation (%s)\n", e.name,
+                  parvis::testing::kEmulatorName);
+      continue;
+    }
     Scene s;
     std::string why;
     if (!LoadScene(e.name, &s, &why)) {
@@ -282,7 +290,9 @@ TEST(CvfVsReference, SmallSyntheticAllOptionsAllTargets) {
   int64_t cases = 0, total_pixels = 0, total_differing = 0;
   float max_subpixel_dev = 0;
   for (int w : widths) {
-    for (int h = 5; h <= 13; ++h) {
+    // Under qemu (scripts/test-aarch64.sh) the odd heights only: the emulated SVE targets take
+    // minutes for all nine.
+    for (int h = 5; h <= 13; h += parvis::testing::kUnderEmulation ? 2 : 1) {
       const uint32_t seed = static_cast<uint32_t>(w * 100 + h);
       const int num_disparities = w / 4 + 1;  // 5, 9, 12
       const int shift = num_disparities / 2;
@@ -381,7 +391,8 @@ std::vector<Frame> DeterminismFrames() {
   Scene s;
   std::string why;
   if (LoadScene("tsukuba", &s, &why)) {
-    if (kSanitized) {
+    // The full scene costs minutes per run under sanitizers and under qemu: a crop there.
+    if (kSanitized || parvis::testing::kUnderEmulation) {
       Frame f{std::move(*Image<Rgb8>::Create(128, 96)),
               std::move(*Image<Rgb8>::Create(128, 96)),
               {.num_disparities = 16}};
@@ -612,7 +623,8 @@ TEST(CvfKnownAnswer, ReplicateBorderTiesGoToTheSmallerDisparity) {
   }
   Scene teddy;
   std::string why;
-  if (!kSanitized && LoadScene("teddy", &teddy, &why)) {
+  // Not under sanitizers or qemu (minutes there; the synthetic inputs run on every target).
+  if (!kSanitized && !parvis::testing::kUnderEmulation && LoadScene("teddy", &teddy, &why)) {
     inputs.push_back({"teddy",
                       std::move(teddy.left),
                       std::move(teddy.right),
@@ -839,7 +851,9 @@ TEST(CvfStats, InconsistentPixelsOnTsukubaCrop) {
 // hwy::AllocateAligned result (SIGSEGV) nor let std::bad_alloc escape (SIGABRT).
 
 TEST(CvfOutOfMemory, EveryAllocationFailureIsAnError) {
-  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  if (!parvis::testing::MemoryLimitUsable()) {
+    GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
+  }
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   // About 360 bytes of workspace per pixel (guide planes in float and double, winner planes):
   // 0.7 GB here, so each cap below fails at a different allocation (vectors and hwy buffers).
@@ -861,7 +875,9 @@ TEST(CvfOutOfMemory, EveryAllocationFailureIsAnError) {
 }
 
 TEST(CvfOutOfMemory, WorkspaceWorksAgainAfterAFailure) {
-  if (!parvis::testing::MemoryLimitUsable()) GTEST_SKIP() << "RLIMIT_AS unusable under ASan";
+  if (!parvis::testing::MemoryLimitUsable()) {
+    GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
+  }
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   const int w = 320, h = 240;
   const Image<Rgb8> left = RandomTexture(w, h, 3);

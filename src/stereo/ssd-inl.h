@@ -32,6 +32,10 @@ namespace hn = hwy::HWY_NAMESPACE;
 using DU = hn::ScalableTag<uint32_t>;
 using VU = hn::Vec<DU>;
 
+// The target this copy of the bodies is compiled for; dispatching it names the target every
+// other export of the file dispatches to.
+int64_t CompiledTarget() { return HWY_TARGET; }
+
 int LanesU32() { return static_cast<int>(hn::Lanes(DU())); }
 
 namespace {
@@ -55,10 +59,33 @@ struct Delta {
   int16_t* sr;
 };
 
+// The running window sums of PlainRow<kG> with kG > 0: an array of kG vectors the compiler
+// keeps in registers once the loops over the groups are unrolled. SVE vectors are sizeless and
+// cannot be array elements, so on SVE targets (HWY_HAVE_SCALABLE) only kG = 0 (sums in memory)
+// is instantiated, and RegisterSums<0> is an empty stand-in on every target.
+struct NoRegisterSums {};
+template <int kG>
+struct RegisterSumsOf;
+template <>
+struct RegisterSumsOf<0> {
+  using type = NoRegisterSums;
+};
+#if !HWY_HAVE_SCALABLE
+template <int kG>
+struct RegisterSumsOf {
+  using type = VU[kG];
+};
+inline constexpr int kMaxRegisterGroups = 8;
+#else
+inline constexpr int kMaxRegisterGroups = 0;
+#endif
+template <int kG>
+using RegisterSums = typename RegisterSumsOf<kG>::type;
+
 class Matcher {
  public:
-  explicit Matcher(const PassArgs& a)
-      : a_(a), N_(static_cast<int>(hn::Lanes(DU()))), lane_(hn::Iota(DU(), 0)) {
+  explicit Matcher(const PassArgs& a) : a_(a), N_(static_cast<int>(hn::Lanes(DU()))) {
+    hn::Store(hn::Iota(DU(), 0), DU(), lane_);
     // j = w - 1 + pad - u + d0 = (w - 1 + 2 pad) - c + d0.
     j0_ = a.w - 1 + 2 * a.pad;
   }
@@ -153,14 +180,17 @@ class Matcher {
     return d;
   }
 
-  // Lane-wise minimum update over the valid disparities d <= limit.
-  HWY_INLINE VU MinValid(VU best, VU v, int d0, int limit) const {
+  // 0, 1, .., N - 1 (see lane_).
+  HWY_INLINE VU LaneIndex() const { return hn::Load(DU(), lane_); }
+
+  // Lane-wise minimum update over the valid disparities d <= limit; lane: LaneIndex().
+  HWY_INLINE VU MinValid(VU best, VU v, int d0, int limit, VU lane) const {
     const DU du;
     if (d0 + N_ - 1 <= limit) return hn::Min(best, v);
     // Signed compare: Highway 1.0.3 has no unsigned <= on x86; d < 2^31 anyway.
     const hn::RebindToSigned<DU> di;
     const auto valid =
-        hn::Lt(hn::BitCast(di, hn::Add(lane_, hn::Set(du, d0))), hn::Set(di, limit + 1));
+        hn::Lt(hn::BitCast(di, hn::Add(lane, hn::Set(du, d0))), hn::Set(di, limit + 1));
     return hn::Min(best, hn::IfThenElse(hn::RebindMask(du, valid), v, hn::Set(du, ~0u)));
   }
 
@@ -177,16 +207,17 @@ class Matcher {
     const int G = kG > 0 ? kG : dp / N;
     const int32_t* t_dl = t.dl;
     const int32_t* t_sl = t.sl;
+    const VU lane = LaneIndex();
     // Lanes d >= D of the last group must never win: OR-ing all ones into them costs one op
     // on that group only.
     const VU tail_poison = hn::IfThenElseZero(
-        hn::RebindMask(du, hn::Gt(hn::BitCast(di, hn::Add(lane_, hn::Set(du, (G - 1) * N))),
+        hn::RebindMask(du, hn::Gt(hn::BitCast(di, hn::Add(lane, hn::Set(du, (G - 1) * N))),
                                   hn::Set(di, D - 1))),
         hn::Set(du, ~0u));
     const bool has_tail = dp != D;
     // kG > 0: the running sums stay in registers (fully unrolled loops over g, no lambdas,
     // no pointers to the array).
-    VU hs_reg[kG > 0 ? kG : 1];
+    RegisterSums<kG> hs_reg;
     if (kUpdate) {
       for (int c = 0; c <= 2 * r; ++c) UpdateColumn(col + static_cast<size_t>(c) * dp, t, c);
     }
@@ -204,8 +235,8 @@ class Matcher {
       } else {
         hn::Store(sum, du, hs_mem + g * N);
       }
-      best = MinValid(best, kPacked ? hn::Or(sum, hn::Add(lane_, hn::Set(du, g * N))) : sum,
-                      g * N, 0);
+      best = MinValid(best, kPacked ? hn::Or(sum, hn::Add(lane, hn::Set(du, g * N))) : sum,
+                      g * N, 0, lane);
     }
     for (;;) {
       // Winner: the smallest d whose sum equals the minimum, without a data-dependent branch
@@ -261,9 +292,9 @@ class Matcher {
         } else {
           hn::Store(sum, du, hs_mem + d0);
         }
-        const VU key = kPacked ? hn::Or(sum, hn::Add(lane_, hn::Set(du, d0))) : sum;
+        const VU key = kPacked ? hn::Or(sum, hn::Add(lane, hn::Set(du, d0))) : sum;
         if (HWY_UNLIKELY(border)) {
-          best = MinValid(best, key, d0, std::min(x, D - 1));
+          best = MinValid(best, key, d0, std::min(x, D - 1), lane);
         } else if (g == G - 1 && has_tail) {
           best = hn::Min(best, hn::Or(key, tail_poison));
         } else {
@@ -275,18 +306,22 @@ class Matcher {
 
   template <bool kUpdate, bool kPacked>
   void PlainRowDispatch(uint32_t* col, uint32_t* hs, const Delta& t, int32_t* out) const {
-    // Register-resident running sums up to 8 vectors (D <= 128 on AVX-512, <= 64 on AVX2).
-    switch (a_.d_pad / N_) {
-      case 1: return PlainRow<kUpdate, 1, kPacked>(col, hs, t, out);
-      case 2: return PlainRow<kUpdate, 2, kPacked>(col, hs, t, out);
-      case 3: return PlainRow<kUpdate, 3, kPacked>(col, hs, t, out);
-      case 4: return PlainRow<kUpdate, 4, kPacked>(col, hs, t, out);
-      case 5: return PlainRow<kUpdate, 5, kPacked>(col, hs, t, out);
-      case 6: return PlainRow<kUpdate, 6, kPacked>(col, hs, t, out);
-      case 7: return PlainRow<kUpdate, 7, kPacked>(col, hs, t, out);
-      case 8: return PlainRow<kUpdate, 8, kPacked>(col, hs, t, out);
-      default: return PlainRow<kUpdate, 0, kPacked>(col, hs, t, out);
+    // Register-resident running sums up to 8 vectors (D <= 128 on AVX-512, <= 64 on AVX2);
+    // none on SVE (kMaxRegisterGroups = 0).
+    if constexpr (kMaxRegisterGroups >= 8) {
+      switch (a_.d_pad / N_) {
+        case 1: return PlainRow<kUpdate, 1, kPacked>(col, hs, t, out);
+        case 2: return PlainRow<kUpdate, 2, kPacked>(col, hs, t, out);
+        case 3: return PlainRow<kUpdate, 3, kPacked>(col, hs, t, out);
+        case 4: return PlainRow<kUpdate, 4, kPacked>(col, hs, t, out);
+        case 5: return PlainRow<kUpdate, 5, kPacked>(col, hs, t, out);
+        case 6: return PlainRow<kUpdate, 6, kPacked>(col, hs, t, out);
+        case 7: return PlainRow<kUpdate, 7, kPacked>(col, hs, t, out);
+        case 8: return PlainRow<kUpdate, 8, kPacked>(col, hs, t, out);
+        default: break;
+      }
     }
+    return PlainRow<kUpdate, 0, kPacked>(col, hs, t, out);
   }
 
   template <bool kUpdate>
@@ -380,6 +415,7 @@ class Matcher {
     const DU du;
     const int w = a_.w, r = a_.r, D = a_.D, dp = a_.d_pad;
     const bool packed = a_.pack_bits > 0;
+    const VU lane = LaneIndex();
     for (int x = 0; x < w; ++x) {
       // Row index of x' is x' + r: x - r -> x, x -> x + r, x + r -> x + 2r.
       const uint32_t* c0 = centre + static_cast<size_t>(x + r) * dp;
@@ -400,10 +436,10 @@ class Matcher {
         const VU second = hn::Min(hn::Max(amin, bmin), hn::Min(amax, bmax));
         const VU sum = hn::Add(hn::Load(du, c0 + d0), hn::Add(first, second));
         if (packed) {
-          best = MinValid(best, hn::Or(sum, hn::Add(lane_, hn::Set(du, d0))), d0, limit);
+          best = MinValid(best, hn::Or(sum, hn::Add(lane, hn::Set(du, d0))), d0, limit, lane);
         } else {
           hn::Store(sum, du, cost + d0);
-          best = MinValid(best, sum, d0, limit);
+          best = MinValid(best, sum, d0, limit, lane);
         }
       }
       out[x] = packed ? static_cast<int32_t>(hn::GetLane(hn::MinOfLanes(du, best)) & 63u)
@@ -443,9 +479,12 @@ class Matcher {
  private:
   const PassArgs& a_;
   const int N_;
-  // 0, 1, .., N - 1, built once: Highway 1.0.3 builds Iota through memory lane by lane, which
-  // stalls the loop it is in (store forwarding fails).
-  const VU lane_;
+  // 0, 1, .., N - 1, built once per stripe: Highway 1.0.3 builds Iota through memory lane by
+  // lane, which stalls the loop it is in (store forwarding fails). Kept in memory, not as a
+  // vector member (SVE vectors are sizeless and cannot be members); each row loads it once
+  // into a local (LaneIndex) rather than per use, since the stores through uint32_t* in the
+  // loops may alias it. HWY_LANES: the most lanes any vector of this target can have.
+  HWY_ALIGN uint32_t lane_[HWY_LANES(uint32_t)];
   int j0_ = 0;
 };
 

@@ -33,6 +33,7 @@ namespace parvis {
 namespace ssd_internal {
 HWY_EXPORT(LanesU32);
 HWY_EXPORT(MatchStripe);
+HWY_EXPORT(CompiledTarget);
 
 namespace {
 std::string Size(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
@@ -294,6 +295,10 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
   for (int s = 0; s < stripes; ++s) bad_total += W.bad_per_stripe[s];
   if (stats) stats->inconsistent_pixels = bad_total;
   return Status::Ok();
+}
+
+const char* SsdSimdTarget() {
+  return hwy::TargetName(HWY_DYNAMIC_DISPATCH(ssd_internal::CompiledTarget)());
 }
 
 }  // namespace parvis

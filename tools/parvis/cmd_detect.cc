@@ -204,6 +204,7 @@ int RunDetect(const DetectArgs& a) {
                {"rounds", stats.rounds},
                {"threads", (*ex)->NumWorkers()},
                {"simd_target", SimdTargetName()},
+               {"kernel_targets", KernelTargetsJson({Kernel::kHog})},
                {"repeat", a.repeat},
                {"median_ms", median_ms},
                {"count", det.size()},
@@ -293,6 +294,7 @@ int RunEvalDetect(const EvalArgs& a) {
                {"average_precision", m->average_precision},
                {"threads", (*ex)->NumWorkers()},
                {"simd_target", SimdTargetName()},
+               {"kernel_targets", KernelTargetsJson({Kernel::kHog})},
                {"median_ms", median_ms}});
     return kExitOk;
   }

@@ -81,12 +81,14 @@ int RunEvalStereo(const EvalStereoArgs& args) {
     PrintJson({{"method", method_name},
                {"threads", (*ex)->NumWorkers()},
                {"simd_target", SimdTargetName()},
+               {"kernel_targets", KernelTargetsJson((*method)->kernels)},
                {"scenes", scenes},
                {"average", average}});
     return kExitOk;
   }
   std::printf("method %s, %d threads, SIMD %s; bad pixels (%%), error > threshold\n",
-              method_name.c_str(), (*ex)->NumWorkers(), SimdTargetName());
+              method_name.c_str(), (*ex)->NumWorkers(),
+              KernelTargetsText((*method)->kernels).c_str());
   for (const auto& s : scenes) {
     std::printf("  %-12s", s["name"].get<std::string>().c_str());
     for (const auto& [key, value] : s.items()) {

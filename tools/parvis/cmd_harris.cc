@@ -157,6 +157,7 @@ int RunHarris(const HarrisArgs& a) {
                {"count", corners.size()},
                {"threads", (*ex)->NumWorkers()},
                {"simd_target", SimdTargetName()},
+               {"kernel_targets", KernelTargetsJson({Kernel::kHarris})},
                {"repeat", a.repeat},
                {"median_ms", median_ms},
                {"corners", list}});

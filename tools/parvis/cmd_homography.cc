@@ -202,6 +202,10 @@ int RunHomography(const HomographyArgs& a) {
               {"seed", opt->seed},
               {"threads", (*ex)->NumWorkers()},
               {"simd_target", SimdTargetName()},
+              {"kernel_targets",
+               KernelTargetsJson(from_csv ? std::vector<Kernel>{Kernel::kHomography}
+                                          : std::vector<Kernel>{Kernel::kHarris,
+                                                                Kernel::kHomography})},
               {"repeat", a.repeat}};
     if (!from_csv) {
       j["features1"] = reg.features1;
@@ -302,6 +306,7 @@ int RunEvalHomography(const EvalArgs& a) {
                {"seed", opt->seed},
                {"threads", (*ex)->NumWorkers()},
                {"simd_target", SimdTargetName()},
+               {"kernel_targets", KernelTargetsJson({Kernel::kHarris, Kernel::kHomography})},
                {"pairs", pairs},
                {"failed", failed},
                {"mean_corner_error_px", mean}});

@@ -320,6 +320,7 @@ int RunMain(const RunArgs& a, Json* summary_out) {
             {"duration_s", r.duration_s},
             {"workers", (*executor)->NumWorkers()},
             {"simd_target", SimdTargetName()},
+            {"kernel_targets", KernelTargetsJson((*info)->kernels)},
             {"frequency_knob", machine.knob ? Json("cpufreq") : Json()},
             {"frequency_knob_note", machine.knob ? Json() : Json(machine.knob_note)},
             {"power_sensor", machine.sensor ? Json(machine.sensor->Name()) : Json()},

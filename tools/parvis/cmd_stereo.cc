@@ -289,6 +289,7 @@ int RunStereo(const StereoArgs& args, const StereoOptions& opts) {
   if (args.json) {
     Json j = {{"width", width},        {"height", height},       {"max_disp", args.max_disp},
               {"method", method_name}, {"threads", threads},     {"simd_target", SimdTargetName()},
+              {"kernel_targets", KernelTargetsJson((*method)->kernels)},
               {"repeat", args.repeat}, {"median_ms", median_ms}, {"fps", fps},
               {"mpds", mpds},          {"outputs", written}};
     if (!args.out_png.empty()) {

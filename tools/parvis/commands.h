@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "cli_common.h"
+#include "kernel_targets.h"
 
 namespace parvis::cli {
 

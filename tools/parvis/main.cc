@@ -17,13 +17,16 @@ void AddInfoCommand(CLI::App& app, std::vector<Command>& commands) {
   info->add_flag("--json", *json, "Print JSON");
   commands.push_back({info, [json] {
                         const Json j = {{"version", PARVIS_VERSION},
-                                                  {"simd_target", SimdTargetName()},
-                                                  {"cpus", AvailableCpuCount()}};
+                                        {"simd_target", SimdTargetName()},
+                                        {"kernel_targets", KernelTargetsJson(AllKernels())},
+                                        {"cpus", AvailableCpuCount()}};
                         if (*json) {
                           PrintJson(j);
                         } else {
-                          std::printf("parvis %s, SIMD target %s, %d CPUs available\n",
-                                      PARVIS_VERSION, SimdTargetName(), AvailableCpuCount());
+                          std::printf("parvis %s, SIMD target %s, %d CPUs available\n"
+                                      "kernel targets: %s\n",
+                                      PARVIS_VERSION, SimdTargetName(), AvailableCpuCount(),
+                                      KernelTargetsText(AllKernels()).c_str());
                         }
                         return kExitOk;
                       }});

@@ -109,7 +109,8 @@ const std::vector<PipelineInfo>& Pipelines() {
        [](const PipelineConfig& c) -> Result<std::unique_ptr<Pipeline>> {
          PARVIS_RETURN_IF_ERROR(CheckMaxDisp(c));
          return std::unique_ptr<Pipeline>(std::make_unique<StereoCvfPipeline>(c));
-       }},
+       },
+       {Kernel::kCvf}},
       {"stereo-ssd",
        "stereo depth by SSD block matching (window 9, winner-takes-all; the fastest stereo); "
        "writes disparity.png and disparity-color.png",
@@ -117,19 +118,20 @@ const std::vector<PipelineInfo>& Pipelines() {
        [](const PipelineConfig& c) -> Result<std::unique_ptr<Pipeline>> {
          PARVIS_RETURN_IF_ERROR(CheckMaxDisp(c));
          return MakeStereoSsdPipeline(c);
-       }},
+       },
+       {Kernel::kSsd}},
       {"harris",
        "Harris corners (HCD_3x3, relative threshold 0.01, 3x3 NMS); writes corners.png and "
        "corners.csv",
-       PipelineInput::kMono, MakeHarrisPipeline},
+       PipelineInput::kMono, MakeHarrisPipeline, {Kernel::kHarris}},
       {"homography",
        "frame-to-frame registration (ORB-like features, ratio-test matching, P-RANSAC "
        "3 px); writes homography.json (previous frame -> last frame)",
-       PipelineInput::kMono, MakeHomographyPipeline},
+       PipelineInput::kMono, MakeHomographyPipeline, {Kernel::kHarris, Kernel::kHomography}},
       {"hog",
        "HOG pedestrian detection (people SVM, scale step 1.05, BFDH schedule); writes "
        "people.png and people.csv",
-       PipelineInput::kMono, MakeHogPipeline},
+       PipelineInput::kMono, MakeHogPipeline, {Kernel::kHog}},
   };
   return pipelines;
 }

@@ -25,6 +25,7 @@
 #include "parvis/core/executor.h"
 #include "parvis/core/image.h"
 #include "parvis/core/status.h"
+#include "kernel_targets.h"
 
 namespace parvis::cli {
 
@@ -74,6 +75,7 @@ struct PipelineInfo {
   PipelineInput input = PipelineInput::kStereo;
   // Fails (InvalidArgument) on parameters out of range, naming the option.
   std::function<Result<std::unique_ptr<Pipeline>>(const PipelineConfig&)> make;
+  std::vector<Kernel> kernels;  // the SIMD kernels a frame runs
 };
 
 // Every pipeline, in the order `--help` lists them.

@@ -9,6 +9,7 @@
 #include "parvis/core/executor.h"
 #include "parvis/core/image.h"
 #include "parvis/core/status.h"
+#include "kernel_targets.h"
 
 namespace parvis::cli {
 
@@ -37,6 +38,7 @@ struct StereoMethod {
   bool supports_subpixel = false;
   bool supports_window = false;  // uses StereoParams::window
   bool supports_fill = false;    // uses StereoParams::fill
+  std::vector<Kernel> kernels;   // the SIMD kernels it runs (none for the scalar references)
 
   StereoFn MakeRunner() const { return make_runner ? make_runner() : compute; }
 };

@@ -185,4 +185,9 @@ PARVIS_API Status HogWindowScores(ImageView<const Rgb8> image, const HogModel& m
                                   ImageView<double> scores);
 }  // namespace ref
 
+// Name of the Highway target the HOG kernels (HogWindowScores, HogDetect) dispatch to on this CPU ("AVX3", "SVE2", "NEON", ...),
+// as the run-time dispatch itself reports it: the best target that is both compiled into the
+// kernel and supported by the CPU. Thread-safe.
+PARVIS_API const char* HogSimdTarget();
+
 }  // namespace parvis

@@ -108,4 +108,9 @@ PARVIS_API Status HarrisCorners(ImageView<const uint8_t> image, const HarrisOpti
                                 std::vector<HarrisCorner>& corners, HarrisStats* stats = nullptr);
 }  // namespace ref
 
+// Name of the Highway target HarrisCorners and HarrisResponse dispatch to on this CPU ("AVX3", "SVE2", "NEON", ...),
+// as the run-time dispatch itself reports it: the best target that is both compiled into the
+// kernel and supported by the CPU. Thread-safe.
+PARVIS_API const char* HarrisSimdTarget();
+
 }  // namespace parvis

@@ -111,4 +111,9 @@ PARVIS_API int CountInliers(const PointCorrespondences& matches, const Homograph
                             double threshold_px, std::vector<uint8_t>* mask = nullptr);
 }  // namespace ref
 
+// Name of the Highway target the model scoring of EstimateHomography and CountInliers dispatch to on this CPU ("AVX3", "SVE2", "NEON", ...),
+// as the run-time dispatch itself reports it: the best target that is both compiled into the
+// kernel and supported by the CPU. Thread-safe.
+PARVIS_API const char* HomographySimdTarget();
+
 }  // namespace parvis

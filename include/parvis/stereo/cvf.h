@@ -114,4 +114,9 @@ PARVIS_API Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> ri
                             CvfStats* stats = nullptr);
 }  // namespace ref
 
+// Name of the Highway target StereoCvf dispatch to on this CPU ("AVX3", "SVE2", "NEON", ...),
+// as the run-time dispatch itself reports it: the best target that is both compiled into the
+// kernel and supported by the CPU. Thread-safe.
+PARVIS_API const char* CvfSimdTarget();
+
 }  // namespace parvis

@@ -102,4 +102,9 @@ PARVIS_API Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8
                             ImageView<float> right_disparity = ImageView<float>());
 }  // namespace ref
 
+// Name of the Highway target StereoSsd dispatch to on this CPU ("AVX3", "SVE2", "NEON", ...),
+// as the run-time dispatch itself reports it: the best target that is both compiled into the
+// kernel and supported by the CPU. Thread-safe.
+PARVIS_API const char* SsdSimdTarget();
+
 }  // namespace parvis
