@@ -345,13 +345,19 @@ TEST(HogDetect, BadArguments) {
 // A real frame: the same detections (bit for bit) for 1, 2 and 4 workers and both schedules,
 // and the people in it found.
 TEST(HogDetect, WorkerCountAndScheduleIndependent) {
-  auto img = ReadRgb8(kShared + "/people/tud_campus_000008.jpg");
-  if (!img.ok()) GTEST_SKIP() << img.status().message();
+  auto file = ReadRgb8(kShared + "/people/tud_campus_000008.jpg");
+  if (!file.ok()) GTEST_SKIP() << file.status().message();
+  // Under qemu (scripts/test-aarch64.sh) one detection on the 640x480 image takes about 20 s
+  // with the emulated SVE target: there the 384x480 sub-view x in [200, 584) that holds both
+  // people (same 28 levels: the height bounds them) and 1 and 3 workers.
+  auto view = parvis::testing::kUnderEmulation ? file->cview().SubView(200, 0, 384, 480)
+                                               : Result<ImageView<const Rgb8>>(file->cview());
+  ASSERT_TRUE(view.ok()) << view.status().ToString();
+  const ImageView<const Rgb8> image = *view;
   const HogModel& model = DefaultPeopleHogModel();
   std::vector<HogDetection> first;
   HogStats first_stats;
-  // Under qemu (scripts/test-aarch64.sh) a detection on this image takes about 20 s with the
-  // emulated SVE target: 1 and 3 workers there (3 does not divide the work evenly).
+  // 3 workers do not divide the work evenly.
   const std::vector<int> worker_counts =
       parvis::testing::kUnderEmulation ? std::vector<int>{1, 3} : std::vector<int>{1, 2, 4};
   for (HogSchedule sched : {HogSchedule::kScaleByScale, HogSchedule::kBfdh}) {
@@ -360,7 +366,7 @@ TEST(HogDetect, WorkerCountAndScheduleIndependent) {
       HogWorkspace ws;
       std::vector<HogDetection> det;
       HogStats stats;
-      ASSERT_TRUE(HogDetect(img->cview(), model, {.schedule = sched}, *ex, det, ws, &stats).ok());
+      ASSERT_TRUE(HogDetect(image, model, {.schedule = sched}, *ex, det, ws, &stats).ok());
       if (first.empty()) {
         first = det, first_stats = stats;
         ASSERT_GE(det.size(), 1u);
@@ -382,8 +388,8 @@ TEST(HogDetect, WorkerCountAndScheduleIndependent) {
   auto ex = MakeEx(2);
   HogWorkspace ws;
   std::vector<HogDetection> a, b;
-  ASSERT_TRUE(HogDetect(img->cview(), model, {.person_box = false}, *ex, a, ws).ok());
-  ASSERT_TRUE(HogDetect(img->cview(), model, {.person_box = false}, *ex, b, ws).ok());
+  ASSERT_TRUE(HogDetect(image, model, {.person_box = false}, *ex, a, ws).ok());
+  ASSERT_TRUE(HogDetect(image, model, {.person_box = false}, *ex, b, ws).ok());
   ASSERT_EQ(a.size(), first.size());
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].score, b[i].score);
