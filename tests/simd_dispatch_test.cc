@@ -31,6 +31,19 @@ TEST(SimdDispatch, EveryKernelRunsTheBestTargetByDefault) {
   }
 }
 
+// Highway 1.0.3 resets its dispatch mask on every SupportedTargets() call without the
+// vector-length-specific targets (SVE2_128, SVE_256); SimdTargetName() after a dispatch must not
+// move the kernels off the target it names.
+TEST(SimdDispatch, AskingForTheTargetNameAfterADispatchKeepsTheKernelsOnIt) {
+  const std::string before = CvfSimdTarget();
+  const std::string name = SimdTargetName();
+  EXPECT_EQ(before, name);
+  for (const auto& [kernel, target] : Kernels()) {
+    EXPECT_STREQ(target(), name.c_str()) << kernel;
+  }
+  EXPECT_EQ(SimdTargetName(), name);
+}
+
 TEST(SimdDispatch, EveryKernelRunsEachTargetWhenOnlyThatOneIsAllowed) {
   const std::vector<int64_t> targets = hwy::SupportedAndGeneratedTargets();
   ASSERT_FALSE(targets.empty());
