@@ -131,6 +131,7 @@ TEST(CliHarris, EvalRepeatabilityOfAShiftedTexture) {
   // Away from the borders the shifted image has the same corners: nearly all repeat.
   EXPECT_GT(j["pairs"][0]["repeatability"].get<double>(), 0.85) << r.out;
   EXPECT_EQ(j["mean"], j["pairs"][0]["repeatability"]);
+  EXPECT_TRUE(j["kernel_targets"]["harris"].is_string());
   // A wrong homography (shift the other way) repeats far fewer.
   WriteText(dir.File("H1to2p"), "1 0 -7\n0 1 -4\n0 0 1\n");
   const auto bad = RunParvis("eval harris " + dir.path().string() + " --max-corners 100 --json");

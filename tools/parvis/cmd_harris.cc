@@ -223,6 +223,7 @@ int RunEvalHarris(const EvalArgs& a) {
                {"max_corners", opt->max_corners},
                {"subpixel", opt->subpixel},
                {"tolerance_px", 1.5},
+               {"kernel_targets", KernelTargetsJson({Kernel::kHarris})},
                {"pairs", pairs},
                {"mean", mean}});
     return kExitOk;
