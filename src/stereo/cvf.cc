@@ -556,16 +556,17 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
       vp[0],  filled.data(), D, mr, spatial.data(), spatial_stride,
       static_cast<float>(1.0 / (double{o.sigma_c} * o.sigma_c))};
   ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
-    std::vector<float> hist(static_cast<size_t>(cvf_internal::kMedianSlots) * D);
-    std::vector<float> wbuf(static_cast<size_t>(cvf_internal::kMaxWindow) + pad);
+    // One allocation per stripe: the histograms, then the window's weights.
+    const size_t hist_floats = static_cast<size_t>(cvf_internal::kMedianSlots) * D;
+    std::vector<float> scratch(hist_floats + cvf_internal::kMaxWindow + pad);
     for (int y = y0; y < y1; ++y) {
       for (int x = 0; x < w; ++x) {
         const size_t i = static_cast<size_t>(y) * w + x;
         float out = static_cast<float>(filled[i]);
         if (!ok[i] && mr > 0) {
           out = static_cast<float>(
-              HWY_DYNAMIC_DISPATCH(cvf_internal::WeightedMedian)(margs, x, y, hist.data(),
-                                                                 wbuf.data()));
+              HWY_DYNAMIC_DISPATCH(cvf_internal::WeightedMedian)(
+                  margs, x, y, scratch.data(), scratch.data() + hist_floats));
         } else if (o.subpixel && ok[i]) {
           const int d = dl[i];
           if (d > 0 && d < D - 1) {
