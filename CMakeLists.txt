@@ -120,6 +120,7 @@ add_custom_command(OUTPUT ${PARVIS_PLATFORM_HEADER}
 parvis_module(runtime
   SOURCES src/runtime/cpufreq.cc src/runtime/power_sensor.cc src/runtime/simulator.cc
           src/runtime/model.cc src/runtime/manager.cc src/runtime/scenario.cc
+          src/runtime/policy.cc src/runtime/clock.cc src/runtime/pacer.cc src/runtime/target.cc
           ${PARVIS_PLATFORM_HEADER}
   DEPS parvis::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json Eigen3::Eigen)
@@ -136,7 +137,7 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 # the one place that depends on both the runtime and the kernels.
 add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/colormap.cc
             tools/parvis/kernel_targets.cc
-            tools/parvis/plot.cc tools/parvis/run/frame_source.cc tools/parvis/run/target.cc
+            tools/parvis/plot.cc tools/parvis/run/frame_source.cc
             tools/parvis/run/run_loop.cc tools/parvis/harris_pipeline.cc
             tools/parvis/ssd_pipeline.cc tools/parvis/homography_pipeline.cc
             tools/parvis/hog_pipeline.cc)
@@ -227,6 +228,7 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(runtime_tests
     SOURCES src/runtime/cpufreq_test.cc src/runtime/power_sensor_test.cc
             src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc
+            src/runtime/target_test.cc src/runtime/policy_test.cc src/runtime/pacer_test.cc
     DEPS parvis::runtime)
   parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
   add_dependencies(cli_tests parvis_cli)
@@ -244,7 +246,7 @@ if(PARVIS_BUILD_TESTS)
   add_dependencies(cli_run_tests parvis_cli)
   target_compile_options(cli_run_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(run_unit_tests
-    SOURCES tools/parvis/run/target_test.cc tools/parvis/run/frame_source_test.cc
+    SOURCES tools/parvis/run/frame_source_test.cc
             tools/parvis/run/run_loop_test.cc tools/parvis/pipeline_test.cc tools/parvis/plot_test.cc
             tools/parvis/hog_pipeline_test.cc
     DEPS parvis_cli_run)
@@ -315,7 +317,7 @@ if(PARVIS_BUILD_FUZZERS)
   parvis_fuzzer(platform_json DEPS parvis::runtime)
   parvis_fuzzer(meta_json SOURCES src/stereo/evaluation.cc
                 DEPS parvis::core nlohmann_json::nlohmann_json)
-  parvis_fuzzer(target_schedule SOURCES tools/parvis/run/target.cc DEPS parvis::core)
+  parvis_fuzzer(target_schedule DEPS parvis::runtime)
   parvis_fuzzer(matches_csv SOURCES src/geometry/matches_csv.cc DEPS parvis::core)
   parvis_fuzzer(hog_model DEPS parvis::detect)
   parvis_fuzzer(annotations_csv SOURCES src/detect/detection_eval.cc DEPS parvis::core)

@@ -1,8 +1,11 @@
 #include "parvis/runtime/manager.h"
 
+#include <sstream>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 #include <string>
 
 namespace parvis::rtm {
@@ -24,6 +27,35 @@ std::optional<double> FramePowerW(const FrameMeasurement& m) {
 }
 
 }  // namespace
+
+Status CheckManagerOptions(const ManagerOptions& o) {
+  auto out = [](const char* key, const char* range, double v) {
+    std::ostringstream s;
+    s << "manager option " << key << " must be in " << range << ", got " << v;
+    return InvalidArgumentError(s.str());
+  };
+  auto count = [](const char* key, int v, int lo, int hi) -> Status {
+    if (v >= lo && v <= hi) return Status::Ok();
+    std::ostringstream s;
+    s << "manager option " << key << " must be in [" << lo << ", " << hi << "], got " << v;
+    return InvalidArgumentError(s.str());
+  };
+  PARVIS_RETURN_IF_ERROR(count("core_train_points", o.core_train_points, 1, 64));
+  PARVIS_RETURN_IF_ERROR(count("freq_train_points", o.freq_train_points, 1, 64));
+  PARVIS_RETURN_IF_ERROR(count("relearn_frames", o.relearn_frames, 1, 1000000));
+  PARVIS_RETURN_IF_ERROR(count("probes_per_target", o.probes_per_target, 0, 1000));
+  PARVIS_RETURN_IF_ERROR(count("settle_frames", o.settle_frames, 0, 1000000));
+  PARVIS_RETURN_IF_ERROR(count("probe_frames", o.probe_frames, 1, 1000000));
+  PARVIS_RETURN_IF_ERROR(count("window_frames", o.window_frames, 1, 1000000));
+  if (!(o.relearn_error > 0 && o.relearn_error <= 10)) {
+    return out("relearn_error", "(0, 10]", o.relearn_error);
+  }
+  if (!(o.hysteresis >= 0 && o.hysteresis <= 1)) return out("hysteresis", "[0, 1]", o.hysteresis);
+  if (!(o.fps_tolerance_z >= 0 && o.fps_tolerance_z <= 10)) {
+    return out("fps_tolerance_z", "[0, 10]", o.fps_tolerance_z);
+  }
+  return Status::Ok();
+}
 
 Manager::Manager(KnobSpace space, ManagerOptions options)
     : space_(std::move(space)), opt_(options) {

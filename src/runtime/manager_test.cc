@@ -217,25 +217,26 @@ TEST(RtmManager, HysteresisKeepsThePointForANearbyTarget) {
 }
 
 TEST(RtmScenario, ManagerSavesPowerAgainstDvfsAndApproachesTheOracle) {
-  const TargetSchedule schedule = PaperFig9Schedule(3, 1.0, 8.0, 60.0);
-  ASSERT_FALSE(schedule.empty());
-  for (const auto& seg : schedule) {
-    EXPECT_GE(seg.duration_s, 0.0);
-    EXPECT_GE(seg.target_fps, 1.0);
-    EXPECT_LE(seg.target_fps, 8.0);
+  const Scenario scenario = PaperFig9Scenario(3, 1.0, 8.0, 60.0);
+  ASSERT_FALSE(scenario.schedule.empty());
+  EXPECT_DOUBLE_EQ(scenario.duration_s, 60.0);
+  EXPECT_TRUE(CheckTargetSchedule(scenario.schedule, "fig9").ok());
+  for (const auto& point : scenario.schedule) {
+    EXPECT_GE(point.target_fps, 1.0);
+    EXPECT_LE(point.target_fps, 8.0);
   }
-  auto run = [&](Policy p) {
+  auto run = [&](PolicyKind p) {
     ModelWorkload w(true, 0.01, 11);
     const ModelWorkload* wp = &w;
     TruthFn truth = [wp](const Knobs& k) -> Result<TruePerf> {
       return TruePerf{1000.0 / wp->TrueLatencyMs(k), wp->TruePowerW(k)};
     };
-    auto r = RunSchedule(w, schedule, p, {}, truth);
+    auto r = RunScenario(w, scenario, {.kind = p, .truth = p == PolicyKind::kOracle ? truth : nullptr});
     EXPECT_TRUE(r.ok()) << r.status().ToString();
     return std::move(*r);
   };
-  const RunResult rtm = run(Policy::kManager), dvfs = run(Policy::kDvfsOnly),
-                  oracle = run(Policy::kOracle), perf = run(Policy::kPerformance);
+  const RunResult rtm = run(PolicyKind::kManager), dvfs = run(PolicyKind::kDvfsOnly),
+                  oracle = run(PolicyKind::kOracle), perf = run(PolicyKind::kPerformance);
   EXPECT_EQ(rtm.train_frames, 12);
   EXPECT_TRUE(rtm.has_power && dvfs.has_power && oracle.has_power);
   const double saving = 1 - rtm.mean_power_w / dvfs.mean_power_w;
@@ -248,10 +249,12 @@ TEST(RtmScenario, ManagerSavesPowerAgainstDvfsAndApproachesTheOracle) {
 
 TEST(RtmScenario, BadArguments) {
   ModelWorkload w(true, 0.0, 1);
-  EXPECT_FALSE(RunSchedule(w, {}, Policy::kManager).ok());
-  EXPECT_FALSE(RunSchedule(w, {{10.0, 0.0}}, Policy::kManager).ok());
-  EXPECT_FALSE(RunSchedule(w, {{-1.0, 1.0}}, Policy::kManager).ok());
-  auto r = RunSchedule(w, {{10.0, 1.0}}, Policy::kOracle);
+  const PolicyOptions manager{.kind = PolicyKind::kManager};
+  EXPECT_FALSE(RunScenario(w, {{}, 10.0}, manager).ok());                    // no point
+  EXPECT_FALSE(RunScenario(w, {{{0.0, 0.0}}, 10.0}, manager).ok());          // target 0
+  EXPECT_FALSE(RunScenario(w, {{{1.0, 1.0}}, 10.0}, manager).ok());          // first time not 0
+  EXPECT_FALSE(RunScenario(w, {{{0.0, 1.0}}, -1.0}, manager).ok());          // duration < 0
+  auto r = RunScenario(w, {{{0.0, 1.0}}, 10.0}, {.kind = PolicyKind::kOracle});
   EXPECT_NE(r.status().message().find("truth"), std::string::npos);
 }
 

@@ -500,4 +500,31 @@ Result<Choice> OptimizeGradient(const KnobSpace& space, const PerformanceModel& 
   return OptimizeExact(space, perf, power, cons, corr);  // nothing near: fall back to the grid
 }
 
+Result<int> ManagerCoresNeeded(int cores, const std::vector<int>& freq_khz) {
+  if (cores < 1) {
+    return InvalidArgumentError("ManagerCoresNeeded: cores must be >= 1, got " +
+                                std::to_string(cores));
+  }
+  // The fit's rank depends only on the operating points, so any positive latencies do.
+  for (int c = cores; c < cores + 8; ++c) {
+    KnobSpace space{.max_cores = c, .freq_khz = freq_khz};
+    std::vector<TrainingSample> samples;
+    for (const Knobs& k : TrainingPlan(space)) {
+      samples.push_back({k, 1.0, 1.0 + k.cores + 1.0 / k.cores, std::nullopt});
+    }
+    if (PerformanceModel::Fit(samples, space).ok()) return c;
+  }
+  return InvalidArgumentError("ManagerCoresNeeded: no core count from " + std::to_string(cores) +
+                              " to " + std::to_string(cores + 7) +
+                              " gives the manager a plan it can fit");
+}
+
+bool ManagerCanFitPower(const KnobSpace& space) {
+  std::vector<TrainingSample> samples;
+  for (const Knobs& k : TrainingPlan(space)) {
+    samples.push_back({k, VoltAt(space, k.freq_khz), 1.0, 1.0 + k.cores});
+  }
+  return PowerModel::Fit(samples, space).ok();
+}
+
 }  // namespace parvis::rtm

@@ -717,22 +717,23 @@ TEST(SimIdle, ChargesThePowerWithoutTheCoreTermAndAdvancesTheClock) {
 TEST(SimManager, LocalCorrectionsSavePowerOnTheManyCorePart) {
   auto model = BuiltinPlatform("xeon-phi");
   ASSERT_TRUE(model.ok());
-  const TargetSchedule schedule = PaperFig9Schedule(2);
+  const Scenario scenario = PaperFig9Scenario(2);
   const PlatformModel pm = *model;
   TruthFn truth = [pm](const Knobs& k) -> Result<TruePerf> {
     auto t = TruePoint(pm, k);
     if (!t.ok()) return t.status();
     return TruePerf{t->fps, t->power_w};
   };
-  auto run = [&](Policy p, bool correct) {
+  auto run = [&](PolicyKind p, bool correct) {
     auto sim = SimulatedPlatform::Create(pm, 2);
     EXPECT_TRUE(sim.ok());
-    auto r = RunSchedule(**sim, schedule, p, {.local_correction = correct}, truth);
+    auto r = RunScenario(**sim, scenario,
+                         {.kind = p, .manager = {.local_correction = correct}, .truth = truth});
     EXPECT_TRUE(r.ok()) << r.status().ToString();
     return std::move(*r);
   };
-  const RunResult plain = run(Policy::kManager, false), corrected = run(Policy::kManager, true);
-  const RunResult dvfs = run(Policy::kDvfsOnly, true), oracle = run(Policy::kOracle, true);
+  const RunResult plain = run(PolicyKind::kManager, false), corrected = run(PolicyKind::kManager, true);
+  const RunResult dvfs = run(PolicyKind::kDvfsOnly, true), oracle = run(PolicyKind::kOracle, true);
   const double plain_saving = 1 - plain.mean_power_w / dvfs.mean_power_w;
   const double saving = 1 - corrected.mean_power_w / dvfs.mean_power_w;
   const double oracle_saving = 1 - oracle.mean_power_w / dvfs.mean_power_w;
@@ -744,7 +745,8 @@ TEST(SimManager, LocalCorrectionsSavePowerOnTheManyCorePart) {
 // The acceptance figure of the run-time manager: on every platform file and seeds 1-3 of the
 // Figure 9 scenario, at least 90 % of the saving an oracle gets against DVFS alone. Targets
 // scaled to each platform's best frame rate as `parvis rtm simulate` does.
-RunResult RunFig9(const PlatformModel& pm, uint64_t seed, Policy policy, ManagerOptions options) {
+RunResult RunFig9(const PlatformModel& pm, uint64_t seed, PolicyKind policy,
+                  ManagerOptions options) {
   TruthFn truth = [pm](const Knobs& k) -> Result<TruePerf> {
     auto t = TruePoint(pm, k);
     if (!t.ok()) return t.status();
@@ -755,19 +757,21 @@ RunResult RunFig9(const PlatformModel& pm, uint64_t seed, Policy policy, Manager
   for (int f : space.freq_khz) {
     for (int c = 1; c <= space.max_cores; ++c) best_fps = std::max(best_fps, truth({c, f})->fps);
   }
-  const TargetSchedule schedule =
-      PaperFig9Schedule(seed, 0.1 * best_fps / 0.99, 0.9 * best_fps / 0.99);
+  const Scenario scenario =
+      PaperFig9Scenario(seed, 0.1 * best_fps / 0.99, 0.9 * best_fps / 0.99);
   auto sim = SimulatedPlatform::Create(pm, seed);
   EXPECT_TRUE(sim.ok());
-  auto r = RunSchedule(**sim, schedule, policy, options, truth);
+  PolicyOptions po{.kind = policy, .manager = options};
+  if (policy == PolicyKind::kOracle) po.truth = truth;
+  auto r = RunScenario(**sim, scenario, po);
   EXPECT_TRUE(r.ok()) << r.status().ToString();
   return std::move(*r);
 }
 
 double OracleShare(const PlatformModel& pm, uint64_t seed, ManagerOptions options = {}) {
-  const double dvfs = RunFig9(pm, seed, Policy::kDvfsOnly, {}).mean_power_w;
-  const double rtm = RunFig9(pm, seed, Policy::kManager, options).mean_power_w;
-  const double oracle = RunFig9(pm, seed, Policy::kOracle, {}).mean_power_w;
+  const double dvfs = RunFig9(pm, seed, PolicyKind::kDvfsOnly, {}).mean_power_w;
+  const double rtm = RunFig9(pm, seed, PolicyKind::kManager, options).mean_power_w;
+  const double oracle = RunFig9(pm, seed, PolicyKind::kOracle, {}).mean_power_w;
   return (1 - rtm / dvfs) / (1 - oracle / dvfs);
 }
 

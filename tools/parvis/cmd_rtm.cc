@@ -33,8 +33,9 @@ std::string TraceCsv(const std::vector<rtm::RunResult>& runs) {
   std::ostringstream out;
   out << "policy,time_s,target_fps,fps,cores,freq_mhz,latency_ms,power_w,energy_j,training\n";
   for (const rtm::RunResult& r : runs) {
-    for (const rtm::TraceRow& t : r.trace) {
-      out << rtm::PolicyName(r.policy) << ',' << t.time_s << ',' << t.target_fps << ',' << t.fps
+    for (const rtm::SlotRecord& t : r.trace) {
+      out << rtm::PolicyKindName(r.policy) << ',' << t.time_s << ',' << t.target_fps << ','
+          << 1000.0 / t.latency_ms
           << ',' << t.knobs.cores << ',' << t.knobs.freq_khz / 1000.0 << ',' << t.latency_ms << ','
           << (t.power_w ? std::to_string(*t.power_w) : "") << ','
           << (t.energy_j ? std::to_string(*t.energy_j) : "") << ',' << (t.training ? 1 : 0)
@@ -46,11 +47,11 @@ std::string TraceCsv(const std::vector<rtm::RunResult>& runs) {
 
 PlotSeries Series(const rtm::RunResult& r) {
   PlotSeries s;
-  s.name = rtm::PolicyName(r.policy);
-  for (const rtm::TraceRow& t : r.trace) {
+  s.name = rtm::PolicyKindName(r.policy);
+  for (const rtm::SlotRecord& t : r.trace) {
     s.time_s.push_back(t.time_s);
     s.target_fps.push_back(t.target_fps);
-    s.fps.push_back(t.fps);
+    s.fps.push_back(1000.0 / t.latency_ms);
     s.cores.push_back(t.knobs.cores);
     s.freq_mhz.push_back(t.knobs.freq_khz / 1000.0);
     s.power_w.push_back(t.power_w);
@@ -91,16 +92,17 @@ int RunSimulate(const SimulateArgs& a) {
     }
   }
   const double scale = best_fps / 0.99;
-  const rtm::TargetSchedule schedule = rtm::PaperFig9Schedule(a.seed, 0.1 * scale, 0.9 * scale);
+  const rtm::Scenario scenario = rtm::PaperFig9Scenario(a.seed, 0.1 * scale, 0.9 * scale);
   std::vector<rtm::RunResult> runs;
   std::optional<rtm::ModelError> model_error;
-  for (rtm::Policy policy : {rtm::Policy::kManager, rtm::Policy::kDvfsOnly,
-                             rtm::Policy::kPerformance, rtm::Policy::kPowersave,
-                             rtm::Policy::kOracle}) {
+  for (rtm::PolicyKind policy : {rtm::PolicyKind::kManager, rtm::PolicyKind::kDvfsOnly,
+                                 rtm::PolicyKind::kPerformance, rtm::PolicyKind::kPowersave,
+                                 rtm::PolicyKind::kOracle}) {
     // Every policy gets its own platform with the same seed: the same noise sequence.
     auto platform = rtm::SimulatedPlatform::Create(m, a.seed);
     if (!platform.ok()) return Fail(platform.status());
-    auto r = rtm::RunSchedule(**platform, schedule, policy, options, truth);
+    auto r = rtm::RunScenario(**platform, scenario,
+                              {.kind = policy, .manager = options, .truth = truth});
     if (!r.ok()) return Fail(r.status());
     runs.push_back(std::move(*r));
   }
@@ -109,7 +111,7 @@ int RunSimulate(const SimulateArgs& a) {
     auto platform = rtm::SimulatedPlatform::Create(m, a.seed);
     if (!platform.ok()) return Fail(platform.status());
     rtm::Manager manager((*platform)->Space(), options);
-    if (Status st = manager.SetConstraint({.target_fps = schedule.front().target_fps}); !st.ok()) {
+    if (Status st = manager.SetConstraint({.target_fps = scenario.schedule.front().target_fps}); !st.ok()) {
       return Fail(st);
     }
     while (manager.training()) {
@@ -145,7 +147,7 @@ int RunSimulate(const SimulateArgs& a) {
   const rtm::ManagerStats& st = rtm_run.manager;
   Json policies = Json::array();
   for (const rtm::RunResult& r : runs) {
-    policies.push_back({{"policy", rtm::PolicyName(r.policy)},
+    policies.push_back({{"policy", rtm::PolicyKindName(r.policy)},
                         {"frames", r.frames},
                         {"mean_power_w", r.has_power ? Json(r.mean_power_w) : Json()},
                         {"energy_per_frame_j", r.has_power ? Json(r.mean_energy_j) : Json()},

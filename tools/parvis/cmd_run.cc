@@ -161,7 +161,7 @@ int RunMain(const RunArgs& a, Json* summary_out) {
   TargetSpec target;
   target.fps = a.target_fps;
   if (!a.target_schedule_file.empty()) {
-    auto s = ReadTargetSchedule(a.target_schedule_file);
+    auto s = rtm::ReadTargetSchedule(a.target_schedule_file);
     if (!s.ok()) return Fail(s.status());
     target.schedule = std::move(*s);
   } else {

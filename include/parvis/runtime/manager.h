@@ -91,10 +91,17 @@ struct ManagerStats {
   bool has_power_model = false;
 };
 
+// InvalidArgument naming the field, its range and the value for options out of range:
+// core/freq_train_points [1, 64], relearn_error (0, 10], relearn_frames, settle_frames,
+// probe_frames, window_frames [1, 1e6] (settle_frames from 0), hysteresis [0, 1],
+// fps_tolerance_z [0, 10], probes_per_target [0, 1000]. Policy::Create (policy.h) runs it.
+PARVIS_API Status CheckManagerOptions(const ManagerOptions& options);
+
 class PARVIS_API Manager {
  public:
-  // Fails later (in SetConstraint) on an empty space; options out of range are clamped to
-  // their documented minimum (1 point, 1 frame).
+  // Fails later (in SetConstraint) on an empty space. Options should pass CheckManagerOptions
+  // (Policy::Create refuses those that do not); here, out-of-range counts are raised to their
+  // minimum (1 point, 1 frame) so a Manager is always usable.
   Manager(KnobSpace space, ManagerOptions options = {});
 
   // Sets or changes the target (fps > 0) and optional power cap (W > 0); re-optimises.

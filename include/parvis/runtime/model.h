@@ -173,4 +173,19 @@ PARVIS_API Result<Choice> OptimizeGradient(const KnobSpace& space, const Perform
                                            const PowerModel* power, const Constraint& constraint,
                                            const ResidualCorrection* correction = nullptr);
 
+// What the manager's models can be fitted from (their training plans over a space): the
+// pieces `parvis run` and the pipeline module's Machine use to size the executor and to say what
+// the manager will learn.
+//
+// The smallest core count >= `cores` whose training plan over `freq_khz` the latency model can be
+// fitted from (PerformanceModel drops the terms a small plan cannot pin down, so only a 1-CPU
+// machine without cpufreq needs a second, oversubscribing worker). InvalidArgument for
+// cores < 1, or when no count up to cores + 7 works.
+PARVIS_API Result<int> ManagerCoresNeeded(int cores, const std::vector<int>& freq_khz);
+
+// Whether the power model can be fitted from the training plan over `space` (with cpufreq's
+// unknown voltages it drops its b1 v term and still can). Where it cannot, Policy gives the
+// manager the latency only and it minimises its dynamic-power proxy c f.
+PARVIS_API bool ManagerCanFitPower(const KnobSpace& space);
+
 }  // namespace parvis::rtm

@@ -1,15 +1,16 @@
-// Target-fps schedules run under the manager and under the baselines, for reproductions such
-// as the reference paper's Figure 9 (`parvis rtm simulate`).
+// Target-fps scenarios run under every policy on a simulated (or any clock-less) workload, for
+// reproductions such as the reference paper's Figure 9 (`parvis rtm simulate`).
 //
-//   auto schedule = parvis::rtm::PaperFig9Schedule(/*seed=*/1);
-//   auto result = parvis::rtm::RunSchedule(workload, schedule, Policy::kManager, {}, truth);
+//   auto scenario = parvis::rtm::PaperFig9Scenario(/*seed=*/1);
+//   auto result = parvis::rtm::RunScenario(platform, scenario, {.kind = PolicyKind::kManager});
 //
-// Time: each frame advances the clock by max(latency, 1 / target) (a frame that finishes early
-// waits for its slot, Workload::Idle); a schedule segment lasts duration_s of that clock.
-// Energy per frame is the frame's energy plus that of its wait (what a paced stream costs per
-// frame); power per frame is the mean while processing. The manager trains
-// first; the schedule starts when training ends, so every policy is compared over the same
-// targets for the same time.
+// The frames are paced by the one Pacer (pacer.h) on simulated time (a ManualClock): each frame
+// advances it by its latency, a frame that ends early waits for its slot (Workload::Idle charges
+// the wait's energy), and the scenario ends at the first slot that starts at or after
+// duration_s. The manager's first training runs before time 0 (PacerOptions::
+// first_training_unpaced), so every policy is compared over the same targets for the same
+// time. Energy per frame is the wait before it plus the frame (pacer.h); power per frame is the
+// mean while processing.
 #pragma once
 
 #include <functional>
@@ -20,45 +21,29 @@
 #include "parvis/core/export.h"
 #include "parvis/core/status.h"
 #include "parvis/runtime/manager.h"
+#include "parvis/runtime/pacer.h"
 #include "parvis/runtime/platform.h"
+#include "parvis/runtime/policy.h"
+#include "parvis/runtime/target.h"
 
 namespace parvis::rtm {
 
-struct ScheduleSegment {
-  double duration_s = 0;
-  double target_fps = 0;
+struct Scenario {
+  TargetSchedule schedule;  // a valid schedule (CheckTargetSchedule)
+  double duration_s = 0;    // > 0, finite
 };
-using TargetSchedule = std::vector<ScheduleSegment>;
 
 // About 300 s of targets between 0.1 and 0.9 fps, each held for 20-40 s, drawn from `seed`
-// (std::mt19937_64 with explicit arithmetic, so the same on every standard library).
-PARVIS_API TargetSchedule PaperFig9Schedule(uint64_t seed, double min_fps = 0.1,
-                                            double max_fps = 0.9, double total_s = 300);
-
-enum class Policy {
-  kManager,      // parvis::rtm::Manager
-  kDvfsOnly,     // all cores; an ondemand-like governor steps the frequency on frame slack
-  kPerformance,  // all cores, highest frequency
-  kPowersave,    // all cores, lowest frequency
-  kOracle,       // the true optimum of every target (needs `truth`)
-};
-PARVIS_API const char* PolicyName(Policy p);
-
-struct TraceRow {
-  double time_s = 0;
-  double target_fps = 0;
-  double fps = 0;  // 1000 / latency
-  Knobs knobs;
-  double latency_ms = 0;
-  std::optional<double> power_w, energy_j;
-  bool training = false;
-};
+// (std::mt19937_64 with explicit arithmetic, so the same on every standard library); targets in
+// steps of 1/80 of the range, as Figure 9's 0.01 fps steps.
+PARVIS_API Scenario PaperFig9Scenario(uint64_t seed, double min_fps = 0.1, double max_fps = 0.9,
+                                      double total_s = 300);
 
 struct RunResult {
-  Policy policy = Policy::kManager;
-  std::vector<TraceRow> trace;  // training frames first (manager only), then the schedule
-  int train_frames = 0;
-  // Over the schedule's frames:
+  PolicyKind policy = PolicyKind::kManager;
+  std::vector<SlotRecord> trace;  // the first training's frames (time_s 0), then the scenario's
+  int train_frames = 0;           // frames of the first training
+  // Over the scenario's frames (after the first training):
   int frames = 0;
   double mean_power_w = 0;        // mean of per-frame power (0 without a sensor)
   double mean_energy_j = 0;       // mean energy per frame (0 without a sensor)
@@ -69,17 +54,10 @@ struct RunResult {
   ManagerStats manager;                              // kManager only
 };
 
-// True noise-free (fps, power_w) of a point, for the oracle and model errors; power_w empty
-// where the platform has no sensor.
-struct TruePerf {
-  double fps = 0;
-  std::optional<double> power_w;
-};
-using TruthFn = std::function<Result<TruePerf>(const Knobs&)>;
-
-PARVIS_API Result<RunResult> RunSchedule(Workload& workload, const TargetSchedule& schedule,
-                                         Policy policy, const ManagerOptions& options = {},
-                                         const TruthFn& truth = nullptr);
+// Runs `scenario` on `workload` under the policy (PolicyOptions::truth for the oracle).
+// InvalidArgument for a bad scenario or policy options (Policy::Create); the workload's errors.
+PARVIS_API Result<RunResult> RunScenario(Workload& workload, const Scenario& scenario,
+                                         const PolicyOptions& policy);
 
 // Mean relative error (%) of the manager's learned models against `truth` over every grid
 // point not in the training plan (held-out points). power: nullopt without a power model.

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "cli_common.h"
-#include "run/target.h"
+#include "parvis/runtime/target.h"
 
 namespace parvis::cli {
 
@@ -23,7 +23,7 @@ struct RunArgs {
   std::optional<int64_t> frames;
   std::optional<double> target_fps;
   std::string target_schedule_file;
-  TargetSchedule target_schedule;  // in memory (parvis demo); used when no file is given
+  rtm::TargetSchedule target_schedule;  // in memory (parvis demo); used when no file is given
   bool target_from_depth = false;
   std::optional<double> depth_min_fps, depth_ref_disp, depth_percentile;
   std::optional<double> power_cap_w;

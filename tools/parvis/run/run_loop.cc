@@ -174,7 +174,7 @@ Status CheckConfig(const RunConfig& c, const rtm::KnobSpace& space, bool has_sen
       return InvalidArgumentError("--target-from-depth needs --target-fps (the rate for the "
                                   "nearest objects), not --target-schedule");
     }
-    PARVIS_RETURN_IF_ERROR(CheckDepthTargetRule(*c.target.depth));
+    PARVIS_RETURN_IF_ERROR(rtm::CheckDepthTargetRule(*c.target.depth));
     if (!InTargetFpsRange(c.target.depth->min_fps)) {
       return InvalidArgumentError("--depth-min-fps must be in " + TargetFpsRangeText() +
                                   ", got " + Num(c.target.depth->min_fps));
@@ -267,14 +267,6 @@ void Summarise(RunReport& r, bool has_freq) {
 
 }  // namespace
 
-bool InTargetFpsRange(double fps) { return fps >= kMinTargetFps && fps <= kMaxTargetFps; }
-
-std::string TargetFpsRangeText() {
-  std::ostringstream s;
-  s << '[' << kMinTargetFps << ", " << kMaxTargetFps << "] fps";
-  return s.str();
-}
-
 PipelineWorkload::PipelineWorkload(Pipeline& pipeline, Executor& executor,
                                    rtm::FrequencyKnob* knob, rtm::PowerSensor* sensor,
                                    int max_cores)
@@ -347,33 +339,6 @@ Result<RunPolicy> ParseRunPolicy(const std::string& name) {
   }
   return InvalidArgumentError("--policy: unknown policy \"" + name +
                               "\" (known: rtm, dvfs-only, performance, powersave, fixed)");
-}
-
-Result<int> ManagerCoresNeeded(int cores, const std::vector<int>& freq_khz) {
-  if (cores < 1) {
-    return InvalidArgumentError("ManagerCoresNeeded: cores must be >= 1, got " +
-                                std::to_string(cores));
-  }
-  // The fit's rank depends only on the operating points, so any positive latencies do.
-  for (int c = cores; c < cores + 8; ++c) {
-    rtm::KnobSpace space{.max_cores = c, .freq_khz = freq_khz};
-    std::vector<rtm::TrainingSample> samples;
-    for (const rtm::Knobs& k : rtm::TrainingPlan(space)) {
-      samples.push_back({k, 1.0, 1.0 + k.cores + 1.0 / k.cores, std::nullopt});
-    }
-    if (rtm::PerformanceModel::Fit(samples, space).ok()) return c;
-  }
-  return InvalidArgumentError("ManagerCoresNeeded: no core count from " + std::to_string(cores) +
-                              " to " + std::to_string(cores + 7) +
-                              " gives the manager a plan it can fit");
-}
-
-bool ManagerCanFitPower(const rtm::KnobSpace& space) {
-  std::vector<rtm::TrainingSample> samples;
-  for (const rtm::Knobs& k : rtm::TrainingPlan(space)) {
-    samples.push_back({k, rtm::VoltAt(space, k.freq_khz), 1.0, 1.0 + k.cores});
-  }
-  return rtm::PowerModel::Fit(samples, space).ok();
 }
 
 std::string TraceCsvHeader() {
@@ -470,9 +435,9 @@ Result<RunReport> RunStream(PipelineWorkload& w, FrameReader& reader, const RunC
     const double time_s = Seconds(slot_start - run_start);
     double target = 0;
     if (!cfg.target.schedule.empty()) {
-      target = TargetAt(cfg.target.schedule, time_s);
+      target = rtm::TargetAt(cfg.target.schedule, time_s);
     } else if (cfg.target.depth) {
-      target = DepthTarget(*cfg.target.depth, near_disp);
+      target = rtm::DepthTarget(*cfg.target.depth, near_disp);
     } else {
       target = *cfg.target.fps;
     }

@@ -22,11 +22,12 @@
 
 #include "parvis/core/executor.h"
 #include "parvis/core/status.h"
+#include "parvis/runtime/model.h"
 #include "parvis/runtime/platform.h"
 #include "pipeline.h"
 #include "plot.h"
 #include "run/frame_source.h"
-#include "run/target.h"
+#include "parvis/runtime/target.h"
 
 namespace parvis::cli {
 
@@ -65,9 +66,11 @@ const char* RunPolicyName(RunPolicy p);
 // "rtm", "dvfs-only", "performance", "powersave", "fixed"; InvalidArgument otherwise.
 Result<RunPolicy> ParseRunPolicy(const std::string& name);
 
-// Whether a target is in [kMinTargetFps, kMaxTargetFps] (run/target.h); false for NaN.
-bool InTargetFpsRange(double fps);
-std::string TargetFpsRangeText();   // "[0.001, 1e+06] fps"
+using rtm::DepthTargetRule;
+using rtm::InTargetFpsRange;
+using rtm::TargetFpsRangeText;
+using rtm::TargetPoint;
+using rtm::TargetSchedule;
 
 // Exactly one source of the target: fps (constant), schedule (time -> fps) or depth (content).
 struct TargetSpec {
@@ -140,16 +143,8 @@ struct RunReport {
 Result<RunReport> RunStream(PipelineWorkload& workload, FrameReader& reader,
                             const RunConfig& config);
 
-// The smallest core count >= `cores` whose training plan over `freq_khz` the manager's latency
-// model can be fitted from (it drops the terms a small plan cannot pin down, so only a 1-CPU
-// machine without cpufreq needs a second, oversubscribing worker). InvalidArgument for cores < 1.
-Result<int> ManagerCoresNeeded(int cores, const std::vector<int>& freq_khz);
-
-// Whether the manager's power model can be fitted from its training plan over `space` (with
-// cpufreq's unknown voltages it drops its b1 v term and still can). Where it cannot, the manager
-// is given the latency only and minimises its dynamic-power proxy c f; the trace and the
-// summary still report the measured power and energy.
-bool ManagerCanFitPower(const rtm::KnobSpace& space);
+using rtm::ManagerCanFitPower;
+using rtm::ManagerCoresNeeded;
 
 // The trace as CSV (header + one line per frame); the same text RunStream writes.
 std::string TraceCsvHeader();

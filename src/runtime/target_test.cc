@@ -1,4 +1,4 @@
-#include "run/target.h"
+#include "parvis/runtime/target.h"
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
@@ -9,7 +9,7 @@
 
 #include "test_util.h"
 
-namespace parvis::cli {
+namespace parvis::rtm {
 namespace {
 
 TEST(TargetSchedule, ParsesCommentsBlankLinesAndCommas) {
@@ -159,4 +159,4 @@ TEST(DepthTarget, BadRulesNameTheOption) {
 }
 
 }  // namespace
-}  // namespace parvis::cli
+}  // namespace parvis::rtm

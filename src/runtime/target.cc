@@ -1,4 +1,4 @@
-#include "run/target.h"
+#include "parvis/runtime/target.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -10,7 +10,7 @@
 #include "parvis/core/file_read.h"
 #include "parvis/core/message_text.h"
 
-namespace parvis::cli {
+namespace parvis::rtm {
 namespace {
 
 std::string Num(double v) {
@@ -20,6 +20,42 @@ std::string Num(double v) {
 }
 
 }  // namespace
+
+bool InTargetFpsRange(double fps) { return fps >= kMinTargetFps && fps <= kMaxTargetFps; }
+
+std::string TargetFpsRangeText() {
+  std::ostringstream s;
+  s << '[' << kMinTargetFps << ", " << kMaxTargetFps << "] fps";
+  return s.str();
+}
+
+Status CheckTargetSchedule(const TargetSchedule& schedule, const std::string& what) {
+  if (schedule.empty()) return InvalidArgumentError(what + ": the target schedule is empty");
+  if (schedule.size() > kMaxSchedulePoints) {
+    return InvalidArgumentError(what + ": more than " + std::to_string(kMaxSchedulePoints) +
+                                " points in the target schedule");
+  }
+  for (size_t i = 0; i < schedule.size(); ++i) {
+    const TargetPoint& p = schedule[i];
+    const std::string at = what + ": point " + std::to_string(i) + ": ";
+    if (!InTargetFpsRange(p.target_fps)) {
+      return InvalidArgumentError(at + "every target must be in " + TargetFpsRangeText() +
+                                  ", got " + Num(p.target_fps));
+    }
+    if (i == 0 && p.time_s != 0) {
+      return InvalidArgumentError(at + "the first time must be 0, got " + Num(p.time_s));
+    }
+    if (!(p.time_s >= 0 && p.time_s <= kMaxScheduleTimeS)) {
+      return InvalidArgumentError(at + "the time must be in [0, " + Num(kMaxScheduleTimeS) +
+                                  "] s, got " + Num(p.time_s));
+    }
+    if (i > 0 && !(p.time_s > schedule[i - 1].time_s)) {
+      return InvalidArgumentError(at + "times must increase strictly, got " + Num(p.time_s) +
+                                  " after " + Num(schedule[i - 1].time_s));
+    }
+  }
+  return Status::Ok();
+}
 
 Result<TargetSchedule> ParseTargetSchedule(std::string_view text, const std::string& source) {
   TargetSchedule out;
@@ -126,4 +162,4 @@ double DepthTarget(const DepthTargetRule& r, std::optional<double> near_disp_px)
   return std::clamp(r.max_fps * d / r.ref_disp_px, r.min_fps, r.max_fps);
 }
 
-}  // namespace parvis::cli
+}  // namespace parvis::rtm
