@@ -126,6 +126,16 @@ parvis_module(runtime
   PRIVATE_DEPS nlohmann_json::nlohmann_json Eigen3::Eigen)
 target_include_directories(parvis_runtime PRIVATE ${PROJECT_BINARY_DIR}/generated)
 
+# The managed real-time loop: frames, kernel adapters, pacing, trace sinks, the machine. The one
+# module that depends on both the runtime and the kernels (the runtime includes no kernel).
+parvis_module(pipeline
+  SOURCES src/pipeline/frame.cc src/pipeline/colormap.cc src/pipeline/disparity_kernel.cc
+          src/pipeline/cvf_kernel.cc src/pipeline/ssd_kernel.cc src/pipeline/harris_kernel.cc
+          src/pipeline/hog_kernel.cc src/pipeline/registration_kernel.cc
+          src/pipeline/trace_sink.cc src/pipeline/machine.cc src/pipeline/paced_loop.cc
+  DEPS parvis::runtime parvis::stereo parvis::features parvis::geometry parvis::detect
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+
 get_property(parvis_modules GLOBAL PROPERTY PARVIS_MODULES)
 add_library(parvis INTERFACE)
 add_library(parvis::parvis ALIAS parvis)
@@ -135,12 +145,8 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 # The frame-loop pieces of `parvis run` / `parvis demo` (pipelines, frame reader, pacing loop,
 # trace, plot): a tools-only library (not installed) so their unit tests can link them. It is
 # the one place that depends on both the runtime and the kernels.
-add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/colormap.cc
-            tools/parvis/kernel_targets.cc
-            tools/parvis/plot.cc tools/parvis/run/frame_source.cc
-            tools/parvis/run/run_loop.cc tools/parvis/harris_pipeline.cc
-            tools/parvis/ssd_pipeline.cc tools/parvis/homography_pipeline.cc
-            tools/parvis/hog_pipeline.cc)
+add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/kernel_targets.cc
+            tools/parvis/plot.cc tools/parvis/run/frame_source.cc)
 target_include_directories(parvis_cli_run PUBLIC ${PROJECT_SOURCE_DIR}/tools/parvis)
 target_link_libraries(parvis_cli_run PUBLIC parvis::parvis nlohmann_json::nlohmann_json
                       PRIVATE parvis_warnings)
@@ -246,10 +252,12 @@ if(PARVIS_BUILD_TESTS)
   add_dependencies(cli_run_tests parvis_cli)
   target_compile_options(cli_run_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(run_unit_tests
-    SOURCES tools/parvis/run/frame_source_test.cc
-            tools/parvis/run/run_loop_test.cc tools/parvis/pipeline_test.cc tools/parvis/plot_test.cc
-            tools/parvis/hog_pipeline_test.cc
+    SOURCES tools/parvis/run/frame_source_test.cc tools/parvis/pipeline_test.cc
+            tools/parvis/plot_test.cc
     DEPS parvis_cli_run)
+  parvis_test(pipeline_tests
+    SOURCES src/pipeline/paced_loop_test.cc src/pipeline/kernels_test.cc
+    DEPS parvis::pipeline)
   if(PARVIS_OPENCV_ORACLE)
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
     if(OpenCV_FOUND)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "parvis/runtime/target.h"
@@ -62,6 +63,10 @@ Result<Knobs> Pacer::Begin(double target_fps) {
   return knobs_;
 }
 
+double Pacer::NextSlotClockS() const {
+  return started_ ? origin_s_ + next_slot_s_ : -std::numeric_limits<double>::infinity();
+}
+
 void Pacer::KernelStarted() {
   if (in_slot_) kernel_start_s_ = RelNow();
 }
@@ -113,6 +118,12 @@ Result<SlotRecord> Pacer::End(const FrameMeasurement& m) {
     next_slot_s_ = std::max(deadline_s, end_s);
   }
   return r;
+}
+
+void Pacer::Cancel() {
+  if (!in_slot_) return;
+  in_slot_ = false;
+  if (!unpaced_) next_slot_s_ = std::max(next_slot_s_, RelNow());
 }
 
 Status Pacer::WaitForNextSlot(const volatile std::sig_atomic_t* stop) {

@@ -78,10 +78,11 @@ Result<double> MeasureMaxFps(const std::string& scene, int threads) {
   if (!f.ok()) return f.status();
   if (!*f) return InvalidArgumentError(scene + ": no frame");
   PARVIS_RETURN_IF_ERROR((*pipeline)->Prepare((*f)->left.width(), (*f)->left.height()));
+  const FrameView view = (*f)->view();
   std::vector<double> ms;
   for (int i = 0; i < 4; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    PARVIS_RETURN_IF_ERROR((*pipeline)->Process(**f, **ex));
+    PARVIS_RETURN_IF_ERROR((*pipeline)->Run(view, **ex));
     const auto t1 = std::chrono::steady_clock::now();
     if (i > 0) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
   }

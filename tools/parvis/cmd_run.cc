@@ -3,21 +3,28 @@
 //            [--trace F.csv] [--plot F.png] [--out DIR] [--json]
 // A stream of frames through a kernel at a target frame rate, with the run-time manager (or a
 // baseline policy) choosing the knobs. Contract: docs/run.md.
+#include <unistd.h>
+
 #include <csignal>
 #include <cmath>
 #include <cstdio>
+#include <deque>
+#include <limits>
+#include <optional>
 #include <filesystem>
 #include <set>
 
 #include "commands.h"
 #include "parvis/core/simd.h"
-#include "parvis/runtime/cpufreq.h"
-#include "parvis/runtime/power_sensor.h"
+#include "parvis/pipeline/machine.h"
+#include "parvis/pipeline/paced_loop.h"
+#include "parvis/pipeline/trace_sink.h"
+#include "parvis/runtime/clock.h"
+#include "parvis/runtime/policy.h"
 #include "pipeline.h"
 #include "plot.h"
 #include "run/frame_source.h"
 #include "run/run_command.h"
-#include "run/run_loop.h"
 
 namespace parvis::cli {
 namespace {
@@ -87,8 +94,8 @@ Status CheckArgs(const RunArgs& a) {
     return InvalidArgumentError("give the target once: --target-fps F (optionally with "
                                 "--target-from-depth) or --target-schedule FILE");
   }
-  if (a.target_fps && !InTargetFpsRange(*a.target_fps)) {
-    return InvalidArgumentError("--target-fps must be in " + TargetFpsRangeText() + ", got " +
+  if (a.target_fps && !rtm::InTargetFpsRange(*a.target_fps)) {
+    return InvalidArgumentError("--target-fps must be in " + rtm::TargetFpsRangeText() + ", got " +
                                 Num(*a.target_fps, 6));
   }
   if (!a.target_from_depth && (a.depth_min_fps || a.depth_ref_disp || a.depth_percentile)) {
@@ -114,49 +121,64 @@ Status CheckArgs(const RunArgs& a) {
   return Status::Ok();
 }
 
-struct Machine {
-  std::unique_ptr<rtm::SysfsCpufreq> knob;
-  std::string knob_note;  // why there is none
-  std::unique_ptr<rtm::PowerSensor> sensor;
-  std::string sensor_note;
-};
-
-// The real cpufreq knob and power sensor under `sysfs_root`, where they exist. A knob that
-// cannot be written (not root) is dropped with its reason, before any frame: installing the
-// restore-on-signal handlers opens every file the knob writes, so it fails exactly then.
-Machine OpenMachine(const std::string& sysfs_root, bool want_knob) {
-  Machine m;
-  if (want_knob) {
-    auto knob = rtm::SysfsCpufreq::Open({.sysfs_root = sysfs_root});
-    if (!knob.ok()) {
-      m.knob_note = knob.status().message();
-    } else if (Status st = (*knob)->InstallRestoreOnSignal(); !st.ok()) {
-      m.knob_note = "cpufreq found but not writable: " + st.message();
-    } else {
-      m.knob = std::move(*knob);
-    }
-  } else {
-    m.knob_note = "--policy fixed without --freq-mhz leaves the frequency alone";
-  }
-  auto sensor = rtm::DiscoverPowerSensor(sysfs_root);
-  if (sensor.ok()) {
-    m.sensor = std::move(*sensor);
-  } else {
-    m.sensor_note = sensor.status().message();
-  }
-  return m;
+std::string OptText(const std::optional<double>& v) {
+  if (!v) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", *v);
+  return buf;
 }
+
+// The trace as a plot series (fps = 1000 / latency; MHz NaN without a frequency knob).
+PlotSeries SeriesFromTrace(const std::string& name, const std::vector<FrameRecord>& frames,
+                           bool has_frequency_knob) {
+  PlotSeries s;
+  s.name = name;
+  for (const FrameRecord& r : frames) {
+    s.time_s.push_back(r.time_s);
+    s.target_fps.push_back(r.target_fps);
+    s.fps.push_back(1000.0 / r.latency_ms);
+    s.cores.push_back(r.knobs.cores);
+    s.freq_mhz.push_back(has_frequency_knob ? r.knobs.freq_khz / 1000.0
+                                            : std::numeric_limits<double>::quiet_NaN());
+    s.power_w.push_back(r.power_w);
+    s.energy_j.push_back(r.energy_j);
+  }
+  return s;
+}
+
+// A live line on stderr: the rate over the last second, the knobs, the power.
+class StatusLine {
+ public:
+  void Show(const FrameRecord& r) {
+    recent_.push_back(r.time_s);
+    while (recent_.size() > 1 && recent_.front() < r.time_s - 1.0) recent_.pop_front();
+    if (r.time_s - last_print_s_ < 0.25 && last_print_s_ >= 0) return;
+    last_print_s_ = r.time_s;
+    const double span = r.time_s + r.slot_ms / 1000.0 - recent_.front();
+    const double fps = span > 0 ? recent_.size() / span : 0;
+    std::fprintf(stderr, "\rframe %lld  %6.2f fps (target %.2f)  threads %d  MHz %s  W %s%s   ",
+                 static_cast<long long>(r.frame), fps, r.target_fps, r.knobs.cores,
+                 r.knobs.freq_khz != 0 ? OptText(r.knobs.freq_khz / 1000.0).c_str() : "-",
+                 OptText(r.power_w).c_str(), r.training ? "  (training)" : "");
+    std::fflush(stderr);
+    shown_ = true;
+  }
+  ~StatusLine() {
+    if (shown_) std::fprintf(stderr, "\r%*s\r", 100, "");
+  }
+
+ private:
+  std::deque<double> recent_;
+  double last_print_s_ = -1;
+  bool shown_ = false;
+};
 
 int RunMain(const RunArgs& a, Json* summary_out) {
   if (Status st = CheckArgs(a); !st.ok()) return Fail(st);
-  auto policy = ParseRunPolicy(a.policy);
+  auto policy = rtm::ParsePolicyKind(a.policy);
   if (!policy.ok()) return Fail(policy.status());
   auto info = FindPipeline(a.pipeline);
   if (!info.ok()) return Fail(info.status());
-  std::error_code ec;
-  if (!fs::is_directory(a.sysfs_root, ec)) {
-    return Fail(NotFoundError("--sysfs-root " + a.sysfs_root + ": is not a folder"));
-  }
 
   TargetSpec target;
   target.fps = a.target_fps;
@@ -167,7 +189,6 @@ int RunMain(const RunArgs& a, Json* summary_out) {
   } else {
     target.schedule = a.target_schedule;
   }
-
   auto input = DiscoverInput(a.input);
   if (!input.ok()) return Fail(input.status());
   if ((*info)->input == PipelineInput::kStereo && !input->stereo()) {
@@ -195,110 +216,112 @@ int RunMain(const RunArgs& a, Json* summary_out) {
                                        " has no meta.json with max_disp"));
     }
   }
-  auto pipeline = (*info)->make(config);
-  if (!pipeline.ok()) return Fail(pipeline.status());
-
-  // Where the knobs come from. fixed without --freq-mhz never touches cpufreq.
-  const bool want_knob = *policy != RunPolicy::kFixed || a.freq_mhz.has_value();
-  Machine machine = OpenMachine(a.sysfs_root, want_knob);
-  std::vector<int> freq_khz;
-  if (machine.knob) freq_khz = machine.knob->AvailableKhz();
-
-  const int cpus = a.threads == 0 ? AvailableCpuCount() : a.threads;
-  int workers = cpus;
-  std::vector<std::string> notes;
-  if (*policy == RunPolicy::kRtm) {
-    auto needed = ManagerCoresNeeded(cpus, freq_khz);
-    if (!needed.ok()) return Fail(needed.status());
-    if (*needed > cpus && a.threads != 0) {
-      // An explicit --threads is an upper bound the user chose: refuse rather than exceed it.
-      return Fail(InvalidArgumentError(
-          "--threads " + std::to_string(a.threads) + ": the manager's latency model needs " +
-          std::to_string(*needed) + " core counts" +
-          (freq_khz.empty() ? " without a frequency knob" : "") + "; give --threads " +
-          std::to_string(*needed) + " or more, leave --threads out, or use --policy fixed"));
-    }
-    if (*needed > cpus) {
-      workers = *needed;
-      notes.push_back("the manager's latency model needs " + std::to_string(workers) +
-                      " core counts; this machine has " +
-                      std::to_string(cpus) + " CPUs, so the executor has " +
-                      std::to_string(workers) + " workers (" + std::to_string(workers - cpus) +
-                      " oversubscribing; measured like any other point)");
-    }
+  auto kernel = (*info)->make(config);
+  if (!kernel.ok()) return Fail(kernel.status());
+  if (a.target_from_depth) {
+    const double max_fps = a.target_fps.value_or(0);
+    target.depth = rtm::DepthTargetRule{
+        .max_fps = max_fps,
+        .min_fps = a.depth_min_fps.value_or(max_fps / 4),
+        .ref_disp_px = a.depth_ref_disp.value_or((*kernel)->MaxDisparityPx()),
+        .percentile = a.depth_percentile.value_or(95)};
   }
-  if (*policy == RunPolicy::kRtm && machine.sensor &&
-      !ManagerCanFitPower({.max_cores = workers, .freq_khz = freq_khz})) {
-    notes.push_back("the manager's power model cannot be fitted from this machine's training "
-                    "plan: it learns latency only and minimises cores x frequency; "
-                    "power and energy are still measured and reported");
-  }
-  auto executor = MakeExecutor(workers);
-  if (!executor.ok()) return Fail(executor.status());
+
+  // fixed without --freq-mhz never touches cpufreq.
+  auto machine = Machine::Open(
+      {.sysfs_root = a.sysfs_root,
+       .threads = a.threads,
+       .want_frequency_knob = *policy != rtm::PolicyKind::kFixed || a.freq_mhz.has_value(),
+       .for_manager = *policy == rtm::PolicyKind::kManager});
+  if (!machine.ok()) return Fail(machine.status());
+  std::error_code ec;
   if (!a.out_dir.empty()) {
     fs::create_directories(a.out_dir, ec);
     if (ec) return Fail(IoError("--out " + a.out_dir + ": cannot create: " + ec.message()));
   }
 
-  RunConfig rc;
-  rc.policy = *policy;
-  rc.target = target;
-  if (a.target_from_depth) {
-    const double max_fps = a.target_fps.value_or(0);
-    rc.target.depth = DepthTargetRule{
-        .max_fps = max_fps,
-        .min_fps = a.depth_min_fps.value_or(max_fps / 4),
-        .ref_disp_px = a.depth_ref_disp.value_or((*pipeline)->MaxDisparityPx()),
-        .percentile = a.depth_percentile.value_or(95)};
-  }
-  rc.power_cap_w = a.power_cap_w;
-  rc.headroom_percent = a.headroom_percent;
-  rc.fixed_freq_khz = a.freq_mhz ? static_cast<int>(std::lround(*a.freq_mhz * 1000)) : 0;
-  rc.trace_path = a.trace_csv;
-  rc.status_line = !a.json;
-  rc.stop = &g_stop;
+  std::optional<CsvTraceSink> trace;
+  if (!a.trace_csv.empty()) trace.emplace(a.trace_csv, "--trace");
+  std::vector<FrameRecord> plotted;  // only with --plot: the loop itself keeps no history
+  const bool show = !a.json && isatty(STDERR_FILENO) == 1;
+  StatusLine status_line;
+  LoopOptions lo;
+  lo.policy = {.kind = *policy,
+               .headroom_percent = a.headroom_percent,
+               .power_cap_w = a.power_cap_w,
+               .fixed = {0, a.freq_mhz ? static_cast<int>(std::lround(*a.freq_mhz * 1000)) : 0}};
+  lo.target = target;
+  lo.trace = trace ? &*trace : nullptr;
+  lo.stop = &g_stop;
+  lo.on_frame = [&](const FrameRecord& r, const ::parvis::Kernel&) {
+    if (!a.plot_png.empty()) plotted.push_back(r);
+    if (show) status_line.Show(r);
+    return Status::Ok();
+  };
+  rtm::SteadyClock clock;
+  auto loop = PacedLoop::Create(**kernel, *machine, clock, lo);
+  if (!loop.ok()) return Fail(loop.status());
 
-  PipelineWorkload workload(**pipeline, **executor, machine.knob.get(), machine.sensor.get());
   FrameReader reader(*input, {.loop = a.loop, .max_frames = a.frames.value_or(0)});
-  Result<RunReport> report = [&] {
+  Status frame_error;
+  bool interrupted = false, any = false;
+  {
     StopOnSignals stop;
-    return RunStream(workload, reader, rc);
-  }();
-  if (!report.ok()) return Fail(report.status());
-  const RunReport& r = *report;
+    for (;;) {
+      auto f = reader.Next();
+      if (!f.ok()) {
+        frame_error = f.status();
+        break;
+      }
+      if (!*f) break;
+      any = true;
+      auto r = (*loop)->Push((*f)->view());
+      if (!r.ok()) return Fail(r.status());
+      if (r->stopped) {
+        interrupted = true;
+        break;
+      }
+      if (!r->frame_error.ok()) {
+        frame_error = r->frame_error;
+        break;
+      }
+    }
+    reader.Stop();
+    if (Status st = (*loop)->Finish(); !st.ok()) return Fail(st);
+  }
+  const LoopSummary& r = (*loop)->summary();
   // Nothing ran (the first frame could not be read or processed): the error alone, no summary
   // of zero frames.
-  if (r.frames.empty() && !r.error.ok()) return Fail(r.error);
+  if (r.frames == 0 && !frame_error.ok()) return Fail(frame_error);
+  if (!any) return Fail(InvalidArgumentError("the input holds no frames"));
   const int exit_ok = g_stop == SIGTERM ? 128 + SIGTERM : kExitOk;
+  const Machine& m = *machine;
 
   // Outputs: the last frame's results, then the plot. A stream that ended at a bad frame still
   // writes them for the frames it processed.
   std::vector<std::string> written;
   if (!a.trace_csv.empty()) written.push_back(a.trace_csv);
-  if (!a.out_dir.empty() && !r.frames.empty()) {
-    auto files = (*pipeline)->WriteOutputs(a.out_dir);
+  if (!a.out_dir.empty() && r.frames > 0) {
+    auto files = (*kernel)->WriteOutputs(a.out_dir);
     if (!files.ok()) return Fail(files.status());
     written.insert(written.end(), files->begin(), files->end());
   }
   const std::string title = a.title.empty() ? "parvis run " + a.pipeline : a.title;
-  if (!a.plot_png.empty() && !r.frames.empty()) {
+  if (!a.plot_png.empty() && r.frames > 0) {
     const std::string plot_title =
         title + " (" + a.input + ", policy " + a.policy + ", " +
-        std::to_string((*executor)->NumWorkers()) + " workers, " +
-        (machine.knob ? "cpufreq" : "no frequency knob") + ", " +
-        (machine.sensor ? machine.sensor->Name() : std::string("no power sensor")) + ")";
-    if (Status st = WriteTimeSeriesPlot(
-            a.plot_png, plot_title,
-            {SeriesFromTrace(a.policy, r.frames, machine.knob != nullptr)});
+        std::to_string(m.executor->NumWorkers()) + " workers, " +
+        (m.knob ? "cpufreq" : "no frequency knob") + ", " +
+        (m.sensor ? m.sensor->Name() : std::string("no power sensor")) + ")";
+    if (Status st = WriteTimeSeriesPlot(a.plot_png, plot_title,
+                                        {SeriesFromTrace(a.policy, plotted, m.knob != nullptr)});
         !st.ok()) {
       return Fail(st);
     }
     written.push_back(a.plot_png);
   }
 
-  int late = 0;
-  for (const FrameRecord& f : r.frames) late += f.late ? 1 : 0;
-  Json j = {{"frames", r.frames.size()},
+  Json j = {{"frames", r.frames},
             {"achieved_fps", r.achieved_fps},
             {"deadline_miss_percent", r.deadline_miss_percent},
             {"mean_threads", r.mean_threads},
@@ -315,45 +338,45 @@ int RunMain(const RunArgs& a, Json* summary_out) {
             {"headroom_percent", a.headroom_percent},
             {"train_frames", r.train_frames},
             {"stream_frames", r.stream_frames},
-            {"late_frames", late},
+            {"late_frames", r.late_frames},
+            {"dropped_frames", r.dropped_frames},
             {"mean_latency_ms", r.mean_latency_ms},
             {"duration_s", r.duration_s},
-            {"workers", (*executor)->NumWorkers()},
+            {"workers", m.executor->NumWorkers()},
             {"simd_target", SimdTargetName()},
             {"kernel_targets", KernelTargetsJson((*info)->kernels)},
-            {"frequency_knob", machine.knob ? Json("cpufreq") : Json()},
-            {"frequency_knob_note", machine.knob ? Json() : Json(machine.knob_note)},
-            {"power_sensor", machine.sensor ? Json(machine.sensor->Name()) : Json()},
-            {"power_sensor_note", machine.sensor ? Json() : Json(machine.sensor_note)},
-            {"notes", notes},
+            {"frequency_knob", m.knob ? Json("cpufreq") : Json()},
+            {"frequency_knob_note", m.knob ? Json() : Json(m.knob_note)},
+            {"power_sensor", m.sensor ? Json(m.sensor->Name()) : Json()},
+            {"power_sensor_note", m.sensor ? Json() : Json(m.sensor_note)},
+            {"notes", m.notes},
             {"outputs", written},
-            {"interrupted", r.interrupted},
-            {"error", r.error.ok() ? Json() : Json(r.error.message())}};
-  if (r.frames.empty() && !r.error.ok()) j["achieved_fps"] = Json();
+            {"interrupted", interrupted},
+            {"error", frame_error.ok() ? Json() : Json(frame_error.message())}};
   if (summary_out != nullptr) *summary_out = j;
   if (a.json) {
     PrintJson(j);
   } else {
-    for (const std::string& n : notes) std::fprintf(stderr, "parvis: note: %s\n", n.c_str());
+    for (const std::string& n : m.notes) std::fprintf(stderr, "parvis: note: %s\n", n.c_str());
     std::string wrote;
     for (const std::string& f : written) wrote += " " + f;
     std::printf(
-        "%s: %zu frames of %dx%d (%d training), policy %s, %d workers: achieved %.2f fps for a "
+        "%s: %lld frames of %dx%d (%d training), policy %s, %d workers: achieved %.2f fps for a "
         "target of %.2f, %.1f %% deadlines missed, mean %.2f threads, %.1f ms per frame; "
         "frequency %s; power %s%s%s%s\n",
-        title.c_str(), r.frames.size(), r.width, r.height, r.train_frames, a.policy.c_str(),
-        (*executor)->NumWorkers(), r.achieved_fps, r.mean_target_fps, r.deadline_miss_percent,
-        r.mean_threads, r.mean_latency_ms,
+        title.c_str(), static_cast<long long>(r.frames), r.width, r.height, r.train_frames,
+        a.policy.c_str(), m.executor->NumWorkers(), r.achieved_fps, r.mean_target_fps,
+        r.deadline_miss_percent, r.mean_threads, r.mean_latency_ms,
         r.mean_freq_mhz ? (Num(*r.mean_freq_mhz) + " MHz mean").c_str() : "not controlled",
         r.mean_power_w ? (Num(*r.mean_power_w) + " W mean, " + Num(*r.energy_per_frame_j) +
                           " J per frame")
                              .c_str()
                        : "not measured (no sensor)",
-        r.interrupted ? "; interrupted" : "", written.empty() ? "" : "; wrote", wrote.c_str());
+        interrupted ? "; interrupted" : "", written.empty() ? "" : "; wrote", wrote.c_str());
   }
-  if (!r.error.ok()) {
-    return Fail(r.error.WithContext("after " + std::to_string(r.frames.size()) +
-                                    " frames (kept in the trace)"));
+  if (!frame_error.ok()) {
+    return Fail(frame_error.WithContext("after " + std::to_string(r.frames) +
+                                        " frames (kept in the trace)"));
   }
   return exit_ok;
 }

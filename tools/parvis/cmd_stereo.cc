@@ -12,7 +12,7 @@
 #include <set>
 #include <vector>
 
-#include "colormap.h"
+#include "parvis/pipeline/colormap.h"
 #include "commands.h"
 #include "parvis/core/image_io.h"
 #include "parvis/core/simd.h"

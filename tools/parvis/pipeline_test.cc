@@ -1,3 +1,4 @@
+#include "parvis/pipeline/stereo_kernels.h"
 #include "pipeline.h"
 
 #include <gtest/gtest.h>
@@ -56,9 +57,9 @@ TEST(StereoCvfPipeline, BadParametersAndFrames) {
   ASSERT_TRUE(ex.ok());
   Frame mono = TinyStereoFrame(24, 16);
   mono.right = Image<Rgb8>();
-  EXPECT_FALSE((*p)->Process(mono, **ex).ok());
+  EXPECT_FALSE((*p)->Run(mono.view(), **ex).ok());
   Frame wrong = TinyStereoFrame(20, 16);
-  EXPECT_FALSE((*p)->Process(wrong, **ex).ok());
+  EXPECT_FALSE((*p)->Run(wrong.view(), **ex).ok());
 }
 
 TEST(StereoCvfPipeline, ProcessesAndWritesOutputs) {
@@ -68,7 +69,7 @@ TEST(StereoCvfPipeline, ProcessesAndWritesOutputs) {
   auto ex = Executor::Create({.num_workers = 2});
   ASSERT_TRUE(ex.ok());
   const Frame f = TinyStereoFrame(24, 16);
-  ASSERT_TRUE((*p)->Process(f, **ex).ok());
+  ASSERT_TRUE((*p)->Run(f.view(), **ex).ok());
   auto near = (*p)->NearDisparityPx(95);
   ASSERT_TRUE(near.has_value());
   EXPECT_GE(*near, 0);
@@ -96,10 +97,10 @@ TEST(StereoSsdPipeline, MatchesTheKernelAndRefusesBadInput) {
   ASSERT_TRUE(ex.ok());
   Frame mono = TinyStereoFrame(24, 16);
   mono.right = Image<Rgb8>();
-  EXPECT_FALSE((*p)->Process(mono, **ex).ok());
-  EXPECT_FALSE((*p)->Process(TinyStereoFrame(20, 16), **ex).ok());
+  EXPECT_FALSE((*p)->Run(mono.view(), **ex).ok());
+  EXPECT_FALSE((*p)->Run(TinyStereoFrame(20, 16).view(), **ex).ok());
   const Frame f = TinyStereoFrame(24, 16);
-  ASSERT_TRUE((*p)->Process(f, **ex).ok());
+  ASSERT_TRUE((*p)->Run(f.view(), **ex).ok());
   EXPECT_EQ((*p)->MaxDisparityPx(), 7);
   // The same frame through the kernel directly, grey as the pipeline makes it.
   auto gl = Image<uint8_t>::Create(24, 16), gr = Image<uint8_t>::Create(24, 16);

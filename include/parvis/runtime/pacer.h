@@ -68,6 +68,9 @@ class PARVIS_API Pacer {
   // Start of the next slot on the run's time axis (0 for the first slot, and during an unpaced
   // first training).
   double NextSlotS() const { return next_slot_s_; }
+  // The same instant on the clock (NowS() units); -infinity before the first Begin (a first
+  // frame never waits).
+  double NextSlotClockS() const;
   // Starts the next slot at `target_fps` (in [kMinTargetFps, kMaxTargetFps]): tells the policy
   // when the target changed and returns the knobs to apply. InvalidArgument for a target out
   // of range or a Begin without End; the policy's errors.
@@ -80,6 +83,9 @@ class PARVIS_API Pacer {
   // the slot's record. InvalidArgument without a Begin or for a bad latency; the sensor's and
   // the policy's errors.
   Result<SlotRecord> End(const FrameMeasurement& m);
+  // Ends the current slot without a measurement (the frame failed): the policy observes
+  // nothing, no record is made, and the next slot starts now. No-op outside a slot.
+  void Cancel();
   // Waits (on the clock) for the next slot; `stop` (may be null) ends the wait early, and the
   // next slot then starts when the wait ended. The wait's energy, where the clock knows it,
   // goes to the next frame.

@@ -1,10 +1,10 @@
-#include "colormap.h"
+#include "parvis/pipeline/colormap.h"
 
 #include <algorithm>
 #include <cmath>
 #include <string>
 
-namespace parvis::cli {
+namespace parvis {
 namespace {
 
 uint8_t Channel(float v) {
@@ -13,14 +13,14 @@ uint8_t Channel(float v) {
 
 }  // namespace
 
-Rgb8 ColorMap(float t) {
+PARVIS_API Rgb8 ColorMap(float t) {
   if (std::isnan(t)) return {0, 0, 0};
   const float x = 4.0f * std::clamp(t, 0.0f, 1.0f);
   return {Channel(1.5f - std::fabs(x - 3.0f)), Channel(1.5f - std::fabs(x - 2.0f)),
           Channel(1.5f - std::fabs(x - 1.0f))};
 }
 
-Result<Image<Rgb8>> ColorizeDisparity(ImageView<const float> disparity, float max_disparity) {
+PARVIS_API Result<Image<Rgb8>> ColorizeDisparity(ImageView<const float> disparity, float max_disparity) {
   if (!std::isfinite(max_disparity) || max_disparity <= 0.0f) {
     return InvalidArgumentError("ColorizeDisparity: max_disparity must be finite and > 0, got " +
                                 std::to_string(max_disparity));
@@ -40,4 +40,4 @@ Result<Image<Rgb8>> ColorizeDisparity(ImageView<const float> disparity, float ma
   return out;
 }
 
-}  // namespace parvis::cli
+}  // namespace parvis

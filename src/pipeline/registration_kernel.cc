@@ -1,0 +1,104 @@
+// RegistrationKernel (registration_kernel.h): per frame DetectFeatures, MatchFeatures against the
+// previous frame's features, EstimateHomography and VerifyRegistration; the features are kept
+// for the next frame.
+#include "parvis/pipeline/registration_kernel.h"
+
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "parvis/core/convert.h"
+#include "parvis/core/image_io.h"
+#include "parvis/geometry/registration.h"
+
+namespace parvis {
+
+Status RegistrationKernel::Prepare(int width, int height) {
+  if (width < 33 || height < 33) {
+    return InvalidArgumentError("homography: frames must be at least 33x33, got " +
+                                std::to_string(width) + "x" + std::to_string(height));
+  }
+  auto g = Image<uint8_t>::Create(width, height);
+  if (!g.ok()) return g.status();
+  grey_ = std::move(*g);
+  have_frame_ = have_prev_ = false;
+  return Status::Ok();
+}
+
+Status RegistrationKernel::Run(const FrameView& frame, Executor& executor) {
+  PARVIS_RETURN_IF_ERROR(CheckFrameFits(frame, name(), false, grey_.width(), grey_.height()));
+  auto grey = GreyOf(frame.left, grey_);
+  if (!grey.ok()) return grey.status();
+  PARVIS_RETURN_IF_ERROR(DetectFeatures(*grey, options_.features, executor, cur_));
+  estimate_ = HomographyEstimate{};
+  matches_ = 0;
+  model_inliers_ = 0;
+  rejected_reason_.clear();
+  if (have_prev_) {
+    PARVIS_RETURN_IF_ERROR(MatchFeatures(prev_, cur_, options_.matching, executor, m_));
+    matches_ = static_cast<int>(m_.size());
+    PointCorrespondences& pc = pc_;
+    pc = PointCorrespondences{};
+    for (const FeatureMatch& fm : m_) {
+      const Keypoint& a = prev_.keypoints[fm.index1];
+      const Keypoint& b = cur_.keypoints[fm.index2];
+      pc.Add(a.x, a.y, b.x, b.y);
+    }
+    if (pc.size() >= 4) {
+      Status st = EstimateHomography(pc, options_.ransac, executor, estimate_);
+      // Matches all at one point: no homography, not an error of the stream.
+      if (!st.ok() && st.code() != StatusCode::kInvalidArgument) return st;
+      if (!st.ok()) estimate_ = HomographyEstimate{};
+      if (estimate_.found) {
+        // The same acceptance as RegisterImages (docs/homography.md, "Verification"): a
+        // chance consensus between unrelated frames is no homography.
+        RegistrationRejection why = RegistrationRejection::kNone;
+        std::string reason;
+        PARVIS_RETURN_IF_ERROR(VerifyRegistration(
+            pc, estimate_, grey_.width(), grey_.height(), grey_.width(), grey_.height(),
+            options_.ransac.threshold_px, options_.verification, why, reason));
+        if (why != RegistrationRejection::kNone) {
+          model_inliers_ = estimate_.inliers;
+          estimate_ = HomographyEstimate{};
+          rejected_reason_ = reason;
+        }
+      }
+    }
+  }
+  std::swap(prev_, cur_);
+  have_prev_ = true;
+  frame_name_ = std::string(frame.name);
+  frame_index_ = frame.index;
+  have_frame_ = true;
+  return Status::Ok();
+}
+
+Result<std::vector<std::string>> RegistrationKernel::WriteOutputs(const std::string& dir) const {
+  if (!have_frame_) {
+    return InvalidArgumentError("homography: no frame processed yet, nothing to write");
+  }
+  nlohmann::ordered_json h;  // null without a homography, never zeros
+  if (estimate_.found) {
+    h = nlohmann::ordered_json::array();
+    for (double v : estimate_.H) h.push_back(v);
+  }
+  const nlohmann::ordered_json j = {{"frame", frame_name_},
+                                    {"index", frame_index_},
+                                    {"found", estimate_.found},
+                                    {"H", h},
+                                    {"matches", matches_},
+                                    {"inliers", estimate_.inliers},
+                                    {"stages", estimate_.stages},
+                                    {"hypotheses", estimate_.hypotheses},
+                                    {"model_inliers", model_inliers_},
+                                    {"rejected_reason", rejected_reason_.empty()
+                                                            ? nlohmann::ordered_json()
+                                                            : nlohmann::ordered_json(
+                                                                  rejected_reason_)}};
+  const std::string path = (std::filesystem::path(dir) / "homography.json").string();
+  PARVIS_RETURN_IF_ERROR(WriteFileAtomic(path, j.dump(2) + "\n"));
+  return std::vector<std::string>{path};
+}
+
+}  // namespace parvis
