@@ -72,7 +72,7 @@ parvis_module(stereo
   PRIVATE_DEPS nlohmann_json::nlohmann_json hwy::hwy)
 
 parvis_module(features
-  SOURCES src/features/harris.cc src/features/harris_ref.cc src/features/repeatability.cc
+  SOURCES src/features/harris.cc src/features/harris_ref.cc
   DEPS parvis::core
   PRIVATE_DEPS hwy::hwy)
 # The fast path and the reference must evaluate the response with the same roundings.
@@ -82,7 +82,7 @@ set_source_files_properties(src/features/harris.cc src/features/harris_ref.cc
 parvis_module(geometry
   SOURCES src/geometry/homography.cc src/geometry/homography_ref.cc
           src/geometry/homography_solver.cc src/geometry/registration.cc
-          src/geometry/matches_csv.cc
+          src/geometry/matches_csv.cc src/geometry/repeatability.cc
   DEPS parvis::core parvis::features
   PRIVATE_DEPS hwy::hwy Eigen3::Eigen)
 # The SIMD scoring and the reference scoring must round identically (no FMA contraction).
@@ -214,11 +214,11 @@ if(PARVIS_BUILD_TESTS)
     SOURCES src/stereo/block_match_ref_test.cc src/stereo/evaluation_test.cc src/stereo/cvf_test.cc
             src/stereo/ssd_test.cc
     DEPS parvis::stereo)
-  parvis_test(features_tests SOURCES src/features/harris_test.cc src/features/repeatability_test.cc
+  parvis_test(features_tests SOURCES src/features/harris_test.cc
     DEPS parvis::features hwy::hwy)
   parvis_test(geometry_tests
     SOURCES src/geometry/homography_test.cc src/geometry/registration_test.cc
-            src/geometry/matches_csv_test.cc
+            src/geometry/matches_csv_test.cc src/geometry/repeatability_test.cc
     DEPS parvis::geometry hwy::hwy)
   parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/hog_model_test.cc
             src/detect/detection_eval_test.cc

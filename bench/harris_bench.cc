@@ -33,7 +33,7 @@
 #include "parvis/core/convert.h"
 #include "parvis/core/image_io.h"
 #include "parvis/features/harris.h"
-#include "parvis/features/repeatability.h"
+#include "parvis/geometry/repeatability.h"
 
 namespace parvis {
 namespace {
@@ -236,11 +236,11 @@ void Repeatabilities() {
       std::vector<HarrisCorner> ca, cb;
       if (Status st = HarrisCorners(a.cview(), o, **ex, ca); !st.ok()) Die(st);
       if (Status st = HarrisCorners(b.cview(), o, **ex, cb); !st.ok()) Die(st);
-      auto ours = CornerRepeatability(ca, a.width(), a.height(), cb, b.width(), b.height(), *H);
+      auto ours = CornerRepeatability({ca, a.width(), a.height()}, {cb, b.width(), b.height()}, *H);
       o.subpixel = true;
       if (Status st = HarrisCorners(a.cview(), o, **ex, ca); !st.ok()) Die(st);
       if (Status st = HarrisCorners(b.cview(), o, **ex, cb); !st.ok()) Die(st);
-      auto sub = CornerRepeatability(ca, a.width(), a.height(), cb, b.width(), b.height(), *H);
+      auto sub = CornerRepeatability({ca, a.width(), a.height()}, {cb, b.width(), b.height()}, *H);
       cv::Mat R, dil, mask;
       std::vector<cv::Point> pts;
       std::vector<CvCorner> oa, ob;
@@ -251,8 +251,8 @@ void Repeatabilities() {
         for (const CvCorner& k : v) c.push_back({float(k.x), float(k.y), k.response});
         return c;
       };
-      auto theirs = CornerRepeatability(conv(oa), a.width(), a.height(), conv(ob), b.width(),
-                                        b.height(), *H);
+      auto theirs = CornerRepeatability({conv(oa), a.width(), a.height()},
+                                        {conv(ob), b.width(), b.height()}, *H);
       if (!ours.ok() || !theirs.ok() || !sub.ok()) Die(InternalError("repeatability failed"));
       std::printf("%-4s 1->%d  w%-5d | %8.3f %8d | %8.3f | %8.3f %8d | %+.3f  %+.3f\n", p.seq, p.n,
                   window, ours->repeatability, ours->visible, sub->repeatability,

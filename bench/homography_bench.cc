@@ -30,6 +30,7 @@
 #include "parvis/core/image_io.h"
 #include "parvis/geometry/homography.h"
 #include "parvis/geometry/registration.h"
+#include "parvis/geometry/repeatability.h"
 
 namespace parvis {
 namespace {
@@ -99,10 +100,11 @@ void BM_Parvis(benchmark::State& state) {
   if (!ex.ok()) Die(ex.status());
   const RansacOptions o{.threshold_px = 3.0, .confidence = 0.995, .seed = 1};
   HomographyEstimate est;
+  HomographyWorkspace ws;  // set up outside the timed loop
   double gen = 0, ver = 0;
   int64_t n = 0;
   for (auto _ : state) {
-    if (Status st = EstimateHomography(Data().m, o, **ex, est); !st.ok()) Die(st);
+    if (Status st = EstimateHomography(Data().m, o, **ex, est, ws); !st.ok()) Die(st);
     gen += est.generation_ms, ver += est.verification_ms, ++n;
   }
   state.counters["corner_err_px"] = CornerError(est.H);
@@ -131,7 +133,8 @@ void CheckAgainstRef() {
   if (!ex.ok()) Die(ex.status());
   const RansacOptions o{.seed = 1};
   HomographyEstimate a, b;
-  if (Status st = EstimateHomography(Data().m, o, **ex, a); !st.ok()) Die(st);
+  HomographyWorkspace ws;
+  if (Status st = EstimateHomography(Data().m, o, **ex, a, ws); !st.ok()) Die(st);
   if (Status st = ref::EstimateHomography(Data().m, o, b); !st.ok()) Die(st);
   if (a.H != b.H || a.inliers != b.inliers || a.stages != b.stages) {
     Die(InternalError("fast path differs from ref::EstimateHomography"));
@@ -149,9 +152,10 @@ void Table5() {
     if (!ex.ok()) Die(ex.status());
     std::vector<double> gen, ver, fin, tot;
     HomographyEstimate est;
+    HomographyWorkspace ws;
     for (int i = 0; i < 201; ++i) {
       const auto t0 = std::chrono::steady_clock::now();
-      if (Status st = EstimateHomography(Data().m, {.seed = 1}, **ex, est); !st.ok()) Die(st);
+      if (Status st = EstimateHomography(Data().m, {.seed = 1}, **ex, est, ws); !st.ok()) Die(st);
       tot.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       gen.push_back(est.generation_ms), ver.push_back(est.verification_ms);
       fin.push_back(est.refinement_ms);
@@ -175,7 +179,8 @@ void AccuracyOverDraws() {
   for (int d = 1; d <= kDraws; ++d) {
     const Synthetic s = MakeSynthetic(d);
     HomographyEstimate est;
-    if (Status st = EstimateHomography(s.m, {.seed = 1}, **ex, est); !st.ok()) Die(st);
+    HomographyWorkspace ws;
+    if (Status st = EstimateHomography(s.m, {.seed = 1}, **ex, est, ws); !st.ok()) Die(st);
     sum[0] += CornerError(est.H);
     sum[1] += CornerError(FromMat(cv::findHomography(s.src, s.dst, cv::RANSAC, 3.0, cv::noArray(), 2000, 0.995)));
     sum[2] += CornerError(
@@ -223,8 +228,9 @@ void Oxford() {
     auto H = ReadHomography(dir + "/H1to" + std::to_string(p.n) + "p");
     if (!H.ok()) Die(H.status());
     RegistrationResult r;
+    RegistrationWorkspace ws;
     const auto t0 = std::chrono::steady_clock::now();
-    if (Status st = RegisterImages(a.cview(), b.cview(), {}, **ex, r); !st.ok()) Die(st);
+    if (Status st = RegisterImages(a.cview(), b.cview(), {}, **ex, r, ws); !st.ok()) Die(st);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const double ours = r.estimate.found ? *MeanCornerErrorPx(r.estimate.H, *H, a.width(), a.height()) : INFINITY;
 

@@ -13,7 +13,6 @@
 
 #include "parvis/core/image_io.h"
 #include "parvis/features/harris.h"
-#include "parvis/features/repeatability.h"
 #include "test_util.h"
 
 namespace parvis {
@@ -263,49 +262,6 @@ TEST(Harris, RejectsBadArguments) {
     EXPECT_NE(st.message().find("response size 19x20 must equal image size 20x20"),
               std::string::npos)
         << st.message();
-  }
-}
-
-TEST(Repeatability, IdentityShiftAndVisibility) {
-  std::vector<HarrisCorner> a = {{10, 10, 1}, {50, 20, 1}, {95, 5, 1}};
-  const Homography id = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-  auto r = CornerRepeatability(a, 100, 100, a, 100, 100, id);
-  ASSERT_TRUE(r.ok());
-  EXPECT_EQ(r->visible, 3);
-  EXPECT_EQ(r->repeated, 3);
-  EXPECT_EQ(r->repeatability, 1.0);
-  // Shift by +10 in x: (95, 5) leaves a 100-wide image; (50, 20) -> (60, 20) is matched by a
-  // corner 1.4 px away, (10, 10) -> (20, 10) has none within 1.5 px.
-  const Homography shift = {1, 0, 10, 0, 1, 0, 0, 0, 1};
-  std::vector<HarrisCorner> b = {{61, 21, 1}, {22, 10, 1}};
-  r = CornerRepeatability(a, 100, 100, b, 100, 100, shift);
-  ASSERT_TRUE(r.ok());
-  EXPECT_EQ(r->visible, 2);
-  EXPECT_EQ(r->repeated, 1);
-  EXPECT_DOUBLE_EQ(r->repeatability, 0.5);
-  EXPECT_FALSE(CornerRepeatability(a, 0, 100, b, 100, 100, id).ok());
-  EXPECT_FALSE(CornerRepeatability(a, 100, 100, b, 100, 100, id, 0.0).ok());
-}
-
-TEST(Repeatability, ReadsOxfordFilesAndRejectsBadOnes) {
-  parvis::testing::TempDir dir;
-  parvis::testing::WriteText(dir.File("h"), "  1 0 2\n0 1 3\n0 0 1\n");
-  auto h = ReadHomography(dir.File("h"));
-  ASSERT_TRUE(h.ok());
-  EXPECT_EQ((*h)[2], 2.0);
-  EXPECT_EQ((*h)[5], 3.0);
-  EXPECT_EQ(ReadHomography(dir.File("none")).status().code(), StatusCode::kNotFound);
-  parvis::testing::WriteText(dir.File("short"), "1 0 0 0 1 0 0 0");
-  EXPECT_NE(ReadHomography(dir.File("short")).status().message().find("got 8"),
-            std::string::npos);
-  parvis::testing::WriteText(dir.File("text"), "1 0 0 0 x 0 0 0 1");
-  EXPECT_NE(ReadHomography(dir.File("text")).status().message().find("\"x\""),
-            std::string::npos);
-  parvis::testing::WriteText(dir.File("long"), "1 0 0 0 1 0 0 0 1 5");
-  EXPECT_EQ(ReadHomography(dir.File("long")).status().code(), StatusCode::kDataLoss);
-  auto boat = ReadHomography(parvis::testing::SharedDataDir() + "/oxford/boat/H1to2p");
-  if (boat.ok()) {
-    EXPECT_NEAR((*boat)[0], 0.85828552, 1e-9);
   }
 }
 

@@ -1,7 +1,9 @@
 // P-RANSAC fast path: argument checks, the staged generation + verification over fixed chunks
-// of hypotheses with the executor (one parallel loop per stage), SIMD scoring (homography-inl.h) over a NaN-padded, aligned copy
-// of the points, and the shared refit (homography_solver.cc).
+// of hypotheses with the executor (one parallel loop per stage), SIMD scoring (homography-inl.h)
+// over a NaN-padded, aligned copy of the points, and the shared refit (homography_solver.cc).
 #include "parvis/geometry/homography.h"
+
+#include <hwy/aligned_allocator.h>
 
 #include <algorithm>
 #include <chrono>
@@ -11,8 +13,6 @@
 
 #include "core/checked_alloc.h"
 #include "geometry/homography_internal.h"
-
-#include <hwy/aligned_allocator.h>
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "geometry/homography-inl.h"
@@ -45,25 +45,32 @@ double Ms(Clock::time_point a, Clock::time_point b) {
 }
 
 struct Padded {
-  size_t n = 0, padded = 0;
+  size_t n = 0, padded = 0, capacity = 0;
   hwy::AlignedFreeUniquePtr<float[]> x1, y1, x2, y2;
 
-  // The SoA copy of `m`, padded with NaN (never an inlier); Internal when memory runs out.
+  // The SoA copy of `m`, padded with NaN (never an inlier); the arrays are reallocated only
+  // when they must grow. Internal when memory runs out (the copy is then empty).
   Status Init(const PointCorrespondences& m) {
     n = m.size();
     padded = (n + kPad - 1) / kPad * kPad;
+    if (padded > capacity) {
+      capacity = 0;
+      for (auto* p : {&x1, &y1, &x2, &y2}) {
+        PARVIS_RETURN_IF_ERROR(
+            internal::AllocateAlignedChecked(padded, "EstimateHomography: point coordinates", p));
+      }
+      capacity = padded;
+    }
     const float nan = std::numeric_limits<float>::quiet_NaN();
     auto copy = [&](const std::vector<float>& v, hwy::AlignedFreeUniquePtr<float[]>* p) {
-      PARVIS_RETURN_IF_ERROR(
-          internal::AllocateAlignedChecked(padded, "EstimateHomography: point coordinates", p));
       std::copy(v.begin(), v.end(), p->get());
       std::fill(p->get() + n, p->get() + padded, nan);
-      return Status::Ok();
     };
-    PARVIS_RETURN_IF_ERROR(copy(m.x1, &x1));
-    PARVIS_RETURN_IF_ERROR(copy(m.y1, &y1));
-    PARVIS_RETURN_IF_ERROR(copy(m.x2, &x2));
-    return copy(m.y2, &y2);
+    copy(m.x1, &x1);
+    copy(m.y1, &y1);
+    copy(m.x2, &x2);
+    copy(m.y2, &y2);
+    return Status::Ok();
   }
 
   int Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
@@ -74,8 +81,8 @@ struct Padded {
       scratch.resize(padded);
       out = scratch.data();
     }
-    const int c = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(),
-                                                   y2.get(), padded, threshold2, out);
+    const int c = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(),
+                                                   padded, threshold2, out);
     if (mask) mask->assign(scratch.begin(), scratch.begin() + static_cast<ptrdiff_t>(n));
     return c;
   }
@@ -83,20 +90,47 @@ struct Padded {
 
 }  // namespace
 
+// Grown, never shrunk: resize() within the capacity does not allocate.
+struct HomographyWorkspace::Impl {
+  Padded pts;
+  std::vector<Homography> models;
+  std::vector<uint8_t> valid;
+  std::vector<int> counts;
+  std::vector<double> gen_s, ver_s;  // per task, seconds
+  std::vector<uint8_t> scratch;      // the padded mask of the final scoring
+};
+
+HomographyWorkspace::HomographyWorkspace() : impl_(std::make_unique<Impl>()) {}
+HomographyWorkspace::~HomographyWorkspace() = default;
+HomographyWorkspace::HomographyWorkspace(HomographyWorkspace&&) noexcept = default;
+HomographyWorkspace& HomographyWorkspace::operator=(HomographyWorkspace&&) noexcept = default;
+HomographyWorkspace::Impl& WorkspaceImpl(HomographyWorkspace& w) {
+  if (!w.impl_) w.impl_ = std::make_unique<HomographyWorkspace::Impl>();  // a moved-from one
+  return *w.impl_;
+}
+
 Status EstimateHomography(const PointCorrespondences& matches, const RansacOptions& o,
-                          Executor& executor, HomographyEstimate& est) {
+                          Executor& executor, HomographyEstimate& est,
+                          HomographyWorkspace& workspace) {
   PARVIS_RETURN_IF_ERROR(CheckHomographyInput(matches, o));
   est = HomographyEstimate{};
-  Padded pts;
+  if (DegenerateInput(matches, est)) return Status::Ok();
+  HomographyWorkspace::Impl& W = WorkspaceImpl(workspace);
+  Padded& pts = W.pts;
   PARVIS_RETURN_IF_ERROR(pts.Init(matches));
   const int64_t n = static_cast<int64_t>(matches.size());
   const float threshold2 = static_cast<float>(o.threshold_px * o.threshold_px);
   const int M = o.stage_hypotheses;
   const int64_t tasks = (M + kChunk - 1) / kChunk;
-  std::vector<Homography> models(M);
-  std::vector<uint8_t> valid(M);
-  std::vector<int> counts(M);
-  std::vector<double> gen_s(tasks), ver_s(tasks);  // per task, seconds
+  std::vector<Homography>& models = W.models;
+  std::vector<uint8_t>& valid = W.valid;
+  std::vector<int>& counts = W.counts;
+  std::vector<double>&gen_s = W.gen_s, &ver_s = W.ver_s;
+  models.resize(M);
+  valid.resize(M);
+  counts.resize(M);
+  gen_s.resize(tasks);
+  ver_s.resize(tasks);
 
   Homography best{};
   int best_count = -1;
@@ -114,7 +148,8 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       const auto a = Clock::now();
       for (int j = begin; j < end; ++j) {
         std::array<int, 4> idx;
-        valid[j] = DrawSample(matches, o.seed, k0 + j, o.threshold_px, idx) && SolveMinimal(matches, idx, models[j]);
+        valid[j] = DrawSample(matches, o.seed, k0 + j, o.threshold_px, idx) &&
+                   SolveMinimal(matches, idx, models[j]);
       }
       const auto b = Clock::now();
       std::vector<uint8_t> unused;
@@ -142,12 +177,15 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   est.ransac_inliers = std::max(best_count, 0);
   const auto t3 = Clock::now();
   if (best_count >= o.min_inliers) {
-    std::vector<uint8_t> scratch;
-    Finish(matches, o, best,
-           [&](const Homography& H, std::vector<uint8_t>* mask) {
-             return pts.Score(H, threshold2, mask, scratch);
-           },
-           est);
+    std::vector<uint8_t>& scratch = W.scratch;
+    Finish(
+        matches, o, best,
+        [&](const Homography& H, std::vector<uint8_t>* mask) {
+          return pts.Score(H, threshold2, mask, scratch);
+        },
+        est);
+  } else {
+    NoConsensus(o, n, est);
   }
   est.refinement_ms = Ms(t3, Clock::now());
   return Status::Ok();

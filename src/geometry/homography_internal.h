@@ -71,8 +71,15 @@ using ScoreFn = std::function<int(const Homography& H, std::vector<uint8_t>* mas
 
 // After the stages: least-squares refit on the inliers of `best` (once more when the inlier set
 // changed), optional Gauss-Newton refinement, final scoring; fills H, found,
-// inliers, inlier_mask of `est`.
+// inliers, inlier_mask of `est` (failure kDegenerateRefit when the refit is refused).
 void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homography& best,
             const ScoreFn& score, HomographyEstimate& est);
+
+// Valid input with no homography to find: fewer than 4 correspondences, or the points of one
+// image all identical. True: `est` gets that failure and its reason (found stays false).
+bool DegenerateInput(const PointCorrespondences& m, HomographyEstimate& est);
+
+// Sets est.failure = kNoConsensus and its reason (best hypothesis below min_inliers).
+void NoConsensus(const RansacOptions& o, int64_t n, HomographyEstimate& est);
 
 }  // namespace parvis::homography_internal

@@ -3,6 +3,7 @@
 // -ffp-contract=off (CMakeLists.txt) so `a * b + c` is never fused into an FMA: the scoring then
 // rounds exactly like the SIMD Mul/Add sequence of homography-inl.h.
 #include <algorithm>
+#include <string>
 #include <vector>
 
 #include "geometry/homography_internal.h"
@@ -10,13 +11,11 @@
 
 namespace parvis::ref {
 
-int CountInliers(const PointCorrespondences& m, const Homography& H, double threshold_px,
-                 std::vector<uint8_t>* mask) {
-  const size_t n = m.x1.size();
-  if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n ||
-      !(threshold_px > 0 && threshold_px <= 1e4)) {
-    return -1;
-  }
+namespace {
+
+// The contract's inlier test on checked arguments.
+int Count(const PointCorrespondences& m, const Homography& H, double threshold_px,
+          std::vector<uint8_t>* mask) {
   const std::array<float, 9> h = homography_internal::ToFloatModel(H);
   const float t2 = static_cast<float>(threshold_px * threshold_px);
   if (mask) mask->assign(m.size(), 0);
@@ -35,11 +34,29 @@ int CountInliers(const PointCorrespondences& m, const Homography& H, double thre
   return count;
 }
 
+}  // namespace
+
+Result<int> CountInliers(const PointCorrespondences& m, const Homography& H, double threshold_px,
+                         std::vector<uint8_t>* mask) {
+  const size_t n = m.x1.size();
+  if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n) {
+    return InvalidArgumentError("CountInliers: x1, y1, x2, y2 must have the same length, got " +
+                                std::to_string(n) + ", " + std::to_string(m.y1.size()) + ", " +
+                                std::to_string(m.x2.size()) + ", " + std::to_string(m.y2.size()));
+  }
+  if (!(threshold_px > 0 && threshold_px <= 1e4)) {
+    return InvalidArgumentError("CountInliers: threshold_px must be in (0, 10000], got " +
+                                std::to_string(threshold_px));
+  }
+  return Count(m, H, threshold_px, mask);
+}
+
 Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
                           HomographyEstimate& est) {
   using namespace homography_internal;
   PARVIS_RETURN_IF_ERROR(CheckHomographyInput(m, o));
   est = HomographyEstimate{};
+  if (DegenerateInput(m, est)) return Status::Ok();
   Homography best{};
   int best_count = -1;
   int stages_needed = o.max_stages;
@@ -51,7 +68,7 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
         ++est.degenerate;
         continue;
       }
-      const int c = CountInliers(m, H, o.threshold_px);
+      const int c = Count(m, H, o.threshold_px, nullptr);
       if (c > best_count) best_count = c, best = H;
     }
     est.hypotheses += o.stage_hypotheses;
@@ -63,9 +80,11 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
   if (best_count >= o.min_inliers) {
     Finish(m, o, best,
            [&](const Homography& H, std::vector<uint8_t>* mask) {
-             return CountInliers(m, H, o.threshold_px, mask);
+             return Count(m, H, o.threshold_px, mask);
            },
            est);
+  } else {
+    NoConsensus(o, static_cast<int64_t>(m.size()), est);
   }
   return Status::Ok();
 }

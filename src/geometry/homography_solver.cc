@@ -301,6 +301,7 @@ void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homogra
       if (c2 >= count / 2) H = r, mask = std::move(mask2), count = c2;
     }
   }
+  const int refit_count = count;
   est.found = count >= o.min_inliers && NormaliseH(H);
   if (est.found) {
     // A homography with a (near) singular matrix collapses the plane: no useful answer.
@@ -313,6 +314,13 @@ void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homogra
     est.H = Homography{};
     est.inliers = 0;
     est.inlier_mask.clear();
+    est.failure = HomographyFailure::kDegenerateRefit;
+    est.failure_reason = "the least-squares refit of the best hypothesis (" +
+                         std::to_string(est.ransac_inliers) + " inliers) kept " +
+                         std::to_string(refit_count) +
+                         (refit_count < o.min_inliers
+                              ? ", fewer than min_inliers = " + std::to_string(o.min_inliers)
+                              : " inliers but its matrix is singular or not finite");
     return;
   }
   est.H = H;
@@ -320,9 +328,56 @@ void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homogra
   est.inlier_mask = std::move(mask);
 }
 
+bool DegenerateInput(const PointCorrespondences& m, HomographyEstimate& est) {
+  const size_t n = m.size();
+  if (n < 4) {
+    est.failure = HomographyFailure::kTooFewCorrespondences;
+    est.failure_reason = "at least 4 correspondences are needed, got " + std::to_string(n);
+    return true;
+  }
+  for (int img = 0; img < 2; ++img) {
+    const std::vector<float>& X = img == 0 ? m.x1 : m.x2;
+    const std::vector<float>& Y = img == 0 ? m.y1 : m.y2;
+    bool all_same = true;
+    for (size_t i = 1; i < n && all_same; ++i) all_same = X[i] == X[0] && Y[i] == Y[0];
+    if (all_same) {
+      est.failure = HomographyFailure::kIdenticalPoints;
+      est.failure_reason = "the points of image " + std::to_string(img + 1) +
+                           " are all identical (" + Num(X[0]) + ", " + Num(Y[0]) +
+                           "): no homography is defined";
+      return true;
+    }
+  }
+  return false;
+}
+
+void NoConsensus(const RansacOptions& o, int64_t n, HomographyEstimate& est) {
+  est.failure = HomographyFailure::kNoConsensus;
+  est.failure_reason = "no consensus: the best hypothesis has " +
+                       std::to_string(est.ransac_inliers) + " inliers of " + std::to_string(n) +
+                       " correspondences, fewer than min_inliers = " +
+                       std::to_string(o.min_inliers);
+}
+
 }  // namespace homography_internal
 
-Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& o) {
+const char* HomographyFailureName(HomographyFailure f) {
+  switch (f) {
+    case HomographyFailure::kNone:
+      return "none";
+    case HomographyFailure::kTooFewCorrespondences:
+      return "too_few_correspondences";
+    case HomographyFailure::kIdenticalPoints:
+      return "identical_points";
+    case HomographyFailure::kNoConsensus:
+      return "no_consensus";
+    case HomographyFailure::kDegenerateRefit:
+      return "degenerate_refit";
+  }
+  return "unknown";
+}
+
+Status CheckRansacOptions(const RansacOptions& o) {
   using homography_internal::Num;
   const std::string fn = "EstimateHomography: ";
   if (!(o.threshold_px > 0 && o.threshold_px <= 1e4)) {
@@ -344,15 +399,18 @@ Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& 
     return InvalidArgumentError(fn + "min_inliers must be >= 5, got " +
                                 std::to_string(o.min_inliers));
   }
+  return Status::Ok();
+}
+
+Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& o) {
+  using homography_internal::Num;
+  const std::string fn = "EstimateHomography: ";
+  PARVIS_RETURN_IF_ERROR(CheckRansacOptions(o));
   const size_t n = m.x1.size();
   if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n) {
     return InvalidArgumentError(fn + "x1, y1, x2, y2 must have the same length, got " +
                                 std::to_string(n) + ", " + std::to_string(m.y1.size()) + ", " +
                                 std::to_string(m.x2.size()) + ", " + std::to_string(m.y2.size()));
-  }
-  if (n < 4) {
-    return InvalidArgumentError(fn + "at least 4 correspondences are needed, got " +
-                                std::to_string(n));
   }
   if (n > (size_t{1} << 30)) {
     return InvalidArgumentError(fn + "at most 2^30 correspondences, got " + std::to_string(n));
@@ -364,17 +422,6 @@ Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& 
                                   std::to_string(i) + " is (" + Num(m.x1[i]) + ", " +
                                   Num(m.y1[i]) + ") -> (" + Num(m.x2[i]) + ", " + Num(m.y2[i]) +
                                   ")");
-    }
-  }
-  for (int img = 0; img < 2; ++img) {
-    const std::vector<float>& X = img == 0 ? m.x1 : m.x2;
-    const std::vector<float>& Y = img == 0 ? m.y1 : m.y2;
-    bool all_same = true;
-    for (size_t i = 1; i < n && all_same; ++i) all_same = X[i] == X[0] && Y[i] == Y[0];
-    if (all_same) {
-      return InvalidArgumentError(fn + "the points of image " + std::to_string(img + 1) +
-                                  " are all identical (" + Num(X[0]) + ", " + Num(Y[0]) +
-                                  "): no homography is defined");
     }
   }
   return Status::Ok();

@@ -60,9 +60,12 @@ void ExpectSame(const HomographyEstimate& a, const HomographyEstimate& b, const 
   EXPECT_EQ(a.hypotheses, b.hypotheses) << what;
   EXPECT_EQ(a.degenerate, b.degenerate) << what;
   EXPECT_EQ(a.inlier_mask, b.inlier_mask) << what;
+  EXPECT_EQ(a.failure, b.failure) << what;
+  EXPECT_EQ(a.failure_reason, b.failure_reason) << what;
 }
 
 TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
+  HomographyWorkspace ws;
   const PointCorrespondences m = Synthetic(301, 0.6, 0.5, 7, TrueH());
   for (uint64_t seed : {0ull, 12345ull}) {
     const RansacOptions o{.seed = seed, .refine = seed != 0};
@@ -74,7 +77,7 @@ TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
       for (int workers : {1, 2, 4}) {
         auto ex = MakeEx(workers);
         HomographyEstimate got;
-        ASSERT_TRUE(EstimateHomography(m, o, *ex, got).ok());
+        ASSERT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
         ExpectSame(want, got, std::string(hwy::TargetName(target)) + " workers " +
                                   std::to_string(workers) + " seed " + std::to_string(seed));
       }
@@ -84,6 +87,7 @@ TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
 }
 
 TEST(Homography, SeveralStagesAtALowInlierRatioStayIdentical) {
+  HomographyWorkspace ws;
   // 25 % inliers: log(0.005) / log(1 - 0.25^4) = 1354 hypotheses, 8 stages of 192.
   const PointCorrespondences m = Synthetic(400, 0.75, 0.5, 21, TrueH());
   const RansacOptions o{.seed = 5};
@@ -96,13 +100,13 @@ TEST(Homography, SeveralStagesAtALowInlierRatioStayIdentical) {
   for (int workers : {1, 2, 4}) {
     auto ex = MakeEx(workers);
     HomographyEstimate got;
-    ASSERT_TRUE(EstimateHomography(m, o, *ex, got).ok());
+    ASSERT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
     ExpectSame(want, got, "workers " + std::to_string(workers));
   }
   // A smaller stage: the same sampling streams, more checks.
   HomographyEstimate small;
   auto ex = MakeEx(2);
-  ASSERT_TRUE(EstimateHomography(m, {.stage_hypotheses = 16, .seed = 5}, *ex, small).ok());
+  ASSERT_TRUE(EstimateHomography(m, {.stage_hypotheses = 16, .seed = 5}, *ex, small, ws).ok());
   EXPECT_EQ(small.hypotheses, int64_t{small.stages} * 16);
   EXPECT_TRUE(small.found);
 }
@@ -110,17 +114,103 @@ TEST(Homography, SeveralStagesAtALowInlierRatioStayIdentical) {
 TEST(Homography, CountInliersRejectsBadArguments) {
   PointCorrespondences m = Synthetic(20, 0.0, 0.0, 1, TrueH());
   std::vector<uint8_t> mask = {7};
-  EXPECT_EQ(ref::CountInliers(m, TrueH(), 1.0, &mask), 20);
+  auto c = ref::CountInliers(m, TrueH(), 1.0, &mask);
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(*c, 20);
   EXPECT_EQ(mask.size(), 20u);
-  EXPECT_EQ(ref::CountInliers(m, TrueH(), 0.0), -1);
-  EXPECT_EQ(ref::CountInliers(m, TrueH(), std::nan("")), -1);
+  auto bad = [&](double threshold_px, const std::string& part) {
+    mask = {7};
+    auto r = ref::CountInliers(m, TrueH(), threshold_px, &mask);
+    ASSERT_FALSE(r.ok()) << part;
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << part;
+    EXPECT_NE(r.status().message().find(part), std::string::npos) << r.status().message();
+    EXPECT_EQ(mask, std::vector<uint8_t>{7});  // untouched on error
+  };
+  bad(0.0, "threshold_px");
+  bad(std::nan(""), "threshold_px");
+  bad(1e5, "threshold_px");
   m.x2.pop_back();
-  mask = {7};
-  EXPECT_EQ(ref::CountInliers(m, TrueH(), 1.0, &mask), -1);
-  EXPECT_EQ(mask, std::vector<uint8_t>{7});
+  bad(1.0, "same length");
+}
+
+TEST(Homography, ReusedWorkspaceGivesTheResultOfAFreshOne) {
+  // Growing, shrinking and growing again (the padded copy and the stage buffers are reused),
+  // and a change of stage_hypotheses: every estimate equals the one with a fresh workspace.
+  auto ex = MakeEx(2);
+  HomographyWorkspace reused;
+  int case_index = 0;
+  for (int n : {300, 37, 500, 64, 300}) {
+    for (int stage : {192, 40}) {
+      const PointCorrespondences m = Synthetic(n, 0.4, 0.5, 11 + n, TrueH());
+      const RansacOptions o{.stage_hypotheses = stage, .seed = 3};
+      HomographyEstimate got, want;
+      HomographyWorkspace fresh;
+      ASSERT_TRUE(EstimateHomography(m, o, *ex, got, reused).ok());
+      ASSERT_TRUE(EstimateHomography(m, o, *ex, want, fresh).ok());
+      ExpectSame(want, got, "case " + std::to_string(case_index++) + " n " + std::to_string(n));
+      EXPECT_TRUE(got.found);
+      EXPECT_EQ(got.failure, HomographyFailure::kNone);
+      EXPECT_TRUE(got.failure_reason.empty());
+    }
+  }
+  // A moved-from workspace is usable again.
+  HomographyWorkspace moved = std::move(reused);
+  const PointCorrespondences m = Synthetic(80, 0.2, 0.5, 4, TrueH());
+  HomographyEstimate a, b;
+  ASSERT_TRUE(EstimateHomography(m, {}, *ex, a, reused).ok());  // NOLINT(bugprone-use-after-move)
+  ASSERT_TRUE(EstimateHomography(m, {}, *ex, b, moved).ok());
+  ExpectSame(a, b, "moved");
+}
+
+TEST(Homography, DegenerateInputIsFoundFalseWithAReasonNotAnError) {
+  HomographyWorkspace ws;
+  auto ex = MakeEx(1);
+  const PointCorrespondences good = Synthetic(20, 0.0, 0.0, 1, TrueH());
+  auto expect_degenerate = [&](const PointCorrespondences& m, HomographyFailure failure,
+                               const std::string& part) {
+    HomographyEstimate est;
+    est.inliers = 77;
+    ASSERT_TRUE(EstimateHomography(m, {}, *ex, est, ws).ok()) << part;
+    HomographyEstimate r;
+    ASSERT_TRUE(ref::EstimateHomography(m, {}, r).ok()) << part;
+    for (const HomographyEstimate* e : {&est, &r}) {
+      EXPECT_FALSE(e->found) << part;
+      EXPECT_EQ(e->failure, failure) << part;
+      EXPECT_NE(e->failure_reason.find(part), std::string::npos) << e->failure_reason;
+      EXPECT_EQ(e->inliers, 0);
+      EXPECT_EQ(e->stages, 0);  // no stage run
+      EXPECT_EQ(e->hypotheses, 0);
+      EXPECT_TRUE(e->inlier_mask.empty());
+      for (double v : e->H) EXPECT_EQ(v, 0.0);
+    }
+  };
+  PointCorrespondences three;
+  for (int i = 0; i < 3; ++i) three.Add(good.x1[i], good.y1[i], good.x2[i], good.y2[i]);
+  expect_degenerate(three, HomographyFailure::kTooFewCorrespondences,
+                    "at least 4 correspondences are needed, got 3");
+  expect_degenerate(PointCorrespondences{}, HomographyFailure::kTooFewCorrespondences, "got 0");
+  PointCorrespondences same;
+  for (int i = 0; i < 10; ++i) same.Add(3, 4, static_cast<float>(i), static_cast<float>(i * i));
+  expect_degenerate(same, HomographyFailure::kIdenticalPoints, "image 1 are all identical (3, 4)");
+  PointCorrespondences same2;
+  for (int i = 0; i < 10; ++i) same2.Add(static_cast<float>(i), static_cast<float>(i * i), 7, 7);
+  expect_degenerate(same2, HomographyFailure::kIdenticalPoints, "image 2 are all identical");
+  EXPECT_STREQ(HomographyFailureName(HomographyFailure::kTooFewCorrespondences),
+               "too_few_correspondences");
+  EXPECT_STREQ(HomographyFailureName(HomographyFailure::kIdenticalPoints), "identical_points");
+  EXPECT_STREQ(HomographyFailureName(HomographyFailure::kNone), "none");
+  // The degenerate rules do not hide an invalid argument: a NaN among 3 points is an error.
+  PointCorrespondences nan3 = three;
+  nan3.x1[1] = std::numeric_limits<float>::quiet_NaN();
+  HomographyEstimate est;
+  EXPECT_EQ(EstimateHomography(nan3, {}, *ex, est, ws).code(), StatusCode::kInvalidArgument);
+  EXPECT_TRUE(CheckHomographyInput(three, {}).ok());
+  EXPECT_FALSE(CheckRansacOptions({.min_inliers = 4}).ok());
+  EXPECT_TRUE(CheckRansacOptions({}).ok());
 }
 
 TEST(Homography, SimdScoringEqualsReferenceOverTails) {
+  HomographyWorkspace ws;
   // Odd sizes around the vector lengths, models from noisy data: the per-target counts and
   // masks equal ref::CountInliers (inlier counts of the final refit go through the SIMD scorer).
   for (int n : {4, 5, 7, 8, 9, 15, 16, 17, 31, 33, 63, 65, 100}) {
@@ -132,7 +222,7 @@ TEST(Homography, SimdScoringEqualsReferenceOverTails) {
       hwy::SetSupportedTargetsForTest(target);
       auto ex = MakeEx(2);
       HomographyEstimate got;
-      ASSERT_TRUE(EstimateHomography(m, o, *ex, got).ok());
+      ASSERT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
       ExpectSame(want, got, std::string(hwy::TargetName(target)) + " n " + std::to_string(n));
     }
     hwy::SetSupportedTargetsForTest(0);
@@ -140,11 +230,12 @@ TEST(Homography, SimdScoringEqualsReferenceOverTails) {
 }
 
 TEST(Homography, AccurateWithHalfOutliers) {
+  HomographyWorkspace ws;
   const Homography H = TrueH();
   const PointCorrespondences m = Synthetic(1024, 0.5, 0.5, 3, H);
   auto ex = MakeEx(2);
   HomographyEstimate est;
-  ASSERT_TRUE(EstimateHomography(m, {}, *ex, est).ok());
+  ASSERT_TRUE(EstimateHomography(m, {}, *ex, est, ws).ok());
   ASSERT_TRUE(est.found);
   auto err = MeanCornerErrorPx(est.H, H, 640, 480);
   ASSERT_TRUE(err.ok());
@@ -173,6 +264,7 @@ TEST(Homography, StagesNeededFollowsTheConfidenceFormula) {
 }
 
 TEST(Homography, NoConsensusSaysSoAndReturnsNoMatrix) {
+  HomographyWorkspace ws;
   // Independent random points: no homography explains more than a handful.
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> u(0, 1000);
@@ -181,9 +273,12 @@ TEST(Homography, NoConsensusSaysSoAndReturnsNoMatrix) {
   auto ex = MakeEx(2);
   HomographyEstimate est;
   ASSERT_TRUE(EstimateHomography(m, {.threshold_px = 1.0, .max_stages = 3, .min_inliers = 20},
-                                 *ex, est)
+                                 *ex, est, ws)
                   .ok());
   EXPECT_FALSE(est.found);
+  EXPECT_EQ(est.failure, HomographyFailure::kNoConsensus);
+  EXPECT_NE(est.failure_reason.find("fewer than min_inliers = 20"), std::string::npos)
+      << est.failure_reason;
   EXPECT_EQ(est.inliers, 0);
   EXPECT_TRUE(est.inlier_mask.empty());
   for (double v : est.H) EXPECT_EQ(v, 0.0);
@@ -191,12 +286,14 @@ TEST(Homography, NoConsensusSaysSoAndReturnsNoMatrix) {
 }
 
 TEST(Homography, CollinearPointsAreDegenerateNotGarbage) {
+  HomographyWorkspace ws;
   PointCorrespondences m;
   for (int i = 0; i < 50; ++i) m.Add(i * 3.0f, i * 2.0f + 1, i * 1.5f, i * 4.0f);
   auto ex = MakeEx(1);
   HomographyEstimate est;
-  ASSERT_TRUE(EstimateHomography(m, {.max_stages = 2}, *ex, est).ok());
+  ASSERT_TRUE(EstimateHomography(m, {.max_stages = 2}, *ex, est, ws).ok());
   EXPECT_FALSE(est.found);
+  EXPECT_EQ(est.failure, HomographyFailure::kNoConsensus);
   EXPECT_EQ(est.degenerate, est.hypotheses);
   for (double v : est.H) EXPECT_EQ(v, 0.0);
 }
@@ -259,13 +356,14 @@ TEST(Homography, MeanCornerError) {
 }
 
 TEST(Homography, BadArgumentsNameTheParameter) {
+  HomographyWorkspace ws;
   const PointCorrespondences good = Synthetic(20, 0.0, 0.0, 1, TrueH());
   auto ex = MakeEx(1);
   auto expect_bad = [&](const PointCorrespondences& m, const RansacOptions& o,
                         const std::string& part) {
     HomographyEstimate est;
     est.inliers = 77;
-    const Status st = EstimateHomography(m, o, *ex, est);
+    const Status st = EstimateHomography(m, o, *ex, est, ws);
     EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << part;
     EXPECT_NE(st.message().find(part), std::string::npos) << st.message();
     HomographyEstimate r;
@@ -281,10 +379,6 @@ TEST(Homography, BadArgumentsNameTheParameter) {
   expect_bad(good, {.stage_hypotheses = 70000}, "stage_hypotheses");
   expect_bad(good, {.max_stages = 0}, "max_stages");
   expect_bad(good, {.min_inliers = 4}, "min_inliers");
-  PointCorrespondences three;
-  for (int i = 0; i < 3; ++i) three.Add(good.x1[i], good.y1[i], good.x2[i], good.y2[i]);
-  expect_bad(three, {}, "at least 4 correspondences");
-  expect_bad(PointCorrespondences{}, {}, "at least 4 correspondences");
   PointCorrespondences ragged = good;
   ragged.y2.pop_back();
   expect_bad(ragged, {}, "same length");
@@ -295,12 +389,7 @@ TEST(Homography, BadArgumentsNameTheParameter) {
       expect_bad(m, {}, "finite, correspondence 5");
     }
   }
-  PointCorrespondences same;
-  for (int i = 0; i < 10; ++i) same.Add(3, 4, static_cast<float>(i), static_cast<float>(i * i));
-  expect_bad(same, {}, "image 1 are all identical");
-  PointCorrespondences same2;
-  for (int i = 0; i < 10; ++i) same2.Add(static_cast<float>(i), static_cast<float>(i * i), 7, 7);
-  expect_bad(same2, {}, "image 2 are all identical");
+  // Too few or identical points are no error: DegenerateInputIsFoundFalseWithAReasonNotAnError.
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <string>
 #include <tuple>
 
@@ -104,14 +105,14 @@ void Resample(ImageView<const uint8_t> src, ImageView<uint8_t> dst, Executor& ex
 
 // Binomial [1 6 15 20 15 6 1] / 64 along rows then columns, clamped borders (exact integers,
 // one rounding at the end).
-void Smooth(ImageView<const uint8_t> src, ImageView<uint8_t> dst, Image<int32_t>& tmp,
+void Smooth(ImageView<const uint8_t> src, ImageView<uint8_t> dst, ImageView<int32_t> tmp,
             Executor& ex) {
   constexpr int kW[7] = {1, 6, 15, 20, 15, 6, 1};
   const int w = src.width(), h = src.height();
   ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
     for (int y = y0; y < y1; ++y) {
       const uint8_t* in = src.Row(y);
-      int32_t* out = tmp.view().Row(y);
+      int32_t* out = tmp.Row(y);
       for (int x = 0; x < w; ++x) {
         int s = 0;
         for (int k = -3; k <= 3; ++k) s += kW[k + 3] * in[std::clamp(x + k, 0, w - 1)];
@@ -124,26 +125,11 @@ void Smooth(ImageView<const uint8_t> src, ImageView<uint8_t> dst, Image<int32_t>
       uint8_t* out = dst.Row(y);
       for (int x = 0; x < w; ++x) {
         int s = 0;
-        for (int k = -3; k <= 3; ++k) s += kW[k + 3] * tmp.cview().Row(std::clamp(y + k, 0, h - 1))[x];
+        for (int k = -3; k <= 3; ++k) s += kW[k + 3] * tmp.Row(std::clamp(y + k, 0, h - 1))[x];
         out[x] = static_cast<uint8_t>((s + 2048) >> 12);
       }
     }
   });
-}
-
-Status CheckFeatureOptions(const FeatureOptions& o) {
-  const std::string fn = "DetectFeatures: ";
-  if (o.max_features < 1 || o.max_features > 100000) {
-    return InvalidArgumentError(fn + "max_features must be in [1, 100000], got " +
-                                std::to_string(o.max_features));
-  }
-  if (o.levels < 1 || o.levels > 16) {
-    return InvalidArgumentError(fn + "levels must be in [1, 16], got " + std::to_string(o.levels));
-  }
-  if (!(o.scale_factor > 1 && o.scale_factor <= 2)) {
-    return InvalidArgumentError(fn + "scale_factor must be in (1, 2], got " + Num(o.scale_factor));
-  }
-  return Status::Ok();
 }
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -194,10 +180,91 @@ void NearestAll(const std::vector<BinaryDescriptor>& query, const std::vector<Bi
   NearestAll(query, train, ex, out, HammingPortable);
 }
 
+// A view of the top-left width x height of `img`, reallocating it only when it is too small.
+template <typename T>
+Status EnsureView(Image<T>& img, int width, int height, ImageView<T>& view) {
+  if (img.width() < width || img.height() < height) {
+    auto grown = Image<T>::Create(std::max(width, img.width()), std::max(height, img.height()));
+    if (!grown.ok()) return grown.status();
+    img = std::move(*grown);
+  }
+  auto v = img.view().SubView(0, 0, width, height);
+  if (!v.ok()) return v.status();
+  view = *v;
+  return Status::Ok();
+}
+
 }  // namespace
 
+// Grown, never shrunk: each level is a sub-view of a buffer at least that large.
+struct FeatureWorkspace::Impl {
+  Image<uint8_t> level[2];  // ping-pong: level l - 1 is read while level l is written
+  Image<uint8_t> smooth;
+  Image<int32_t> tmp;       // the row pass of Smooth
+  HarrisWorkspace harris;
+  std::vector<HarrisCorner> corners, kept;
+};
+
+FeatureWorkspace::FeatureWorkspace() : impl_(std::make_unique<Impl>()) {}
+FeatureWorkspace::~FeatureWorkspace() = default;
+FeatureWorkspace::FeatureWorkspace(FeatureWorkspace&&) noexcept = default;
+FeatureWorkspace& FeatureWorkspace::operator=(FeatureWorkspace&&) noexcept = default;
+FeatureWorkspace::Impl& WorkspaceImpl(FeatureWorkspace& w) {
+  if (!w.impl_) w.impl_ = std::make_unique<FeatureWorkspace::Impl>();  // a moved-from one
+  return *w.impl_;
+}
+
+struct MatchWorkspace::Impl {
+  std::vector<Nearest> fwd, bwd;
+};
+
+MatchWorkspace::MatchWorkspace() : impl_(std::make_unique<Impl>()) {}
+MatchWorkspace::~MatchWorkspace() = default;
+MatchWorkspace::MatchWorkspace(MatchWorkspace&&) noexcept = default;
+MatchWorkspace& MatchWorkspace::operator=(MatchWorkspace&&) noexcept = default;
+MatchWorkspace::Impl& WorkspaceImpl(MatchWorkspace& w) {
+  if (!w.impl_) w.impl_ = std::make_unique<MatchWorkspace::Impl>();
+  return *w.impl_;
+}
+
+struct RegistrationWorkspace::Impl {
+  FeatureWorkspace features;
+  Features features1, features2;
+  MatchWorkspace matching;
+  std::vector<FeatureMatch> matches;
+  PointCorrespondences correspondences;
+  HomographyWorkspace ransac;
+};
+
+RegistrationWorkspace::RegistrationWorkspace() : impl_(std::make_unique<Impl>()) {}
+RegistrationWorkspace::~RegistrationWorkspace() = default;
+RegistrationWorkspace::RegistrationWorkspace(RegistrationWorkspace&&) noexcept = default;
+RegistrationWorkspace& RegistrationWorkspace::operator=(RegistrationWorkspace&&) noexcept = default;
+RegistrationWorkspace::Impl& WorkspaceImpl(RegistrationWorkspace& w) {
+  if (!w.impl_) w.impl_ = std::make_unique<RegistrationWorkspace::Impl>();
+  return *w.impl_;
+}
+
+Status CheckFeatureOptions(const FeatureOptions& o) {
+  const std::string fn = "DetectFeatures: ";
+  if (o.max_features < 1 || o.max_features > 100000) {
+    return InvalidArgumentError(fn + "max_features must be in [1, 100000], got " +
+                                std::to_string(o.max_features));
+  }
+  if (o.levels < 1 || o.levels > 16) {
+    return InvalidArgumentError(fn + "levels must be in [1, 16], got " + std::to_string(o.levels));
+  }
+  if (!(o.scale_factor > 1 && o.scale_factor <= 2)) {
+    return InvalidArgumentError(fn + "scale_factor must be in (1, 2], got " + Num(o.scale_factor));
+  }
+  if (Status st = CheckHarrisOptions(o.harris, kMinLevelSize, kMinLevelSize); !st.ok()) {
+    return InvalidArgumentError(fn + "harris: " + st.message());
+  }
+  return Status::Ok();
+}
+
 Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& o, Executor& ex,
-                      Features& features) {
+                      Features& features, FeatureWorkspace& workspace, FeatureStats* stats) {
   PARVIS_RETURN_IF_ERROR(CheckFeatureOptions(o));
   if (image.empty() || image.width() < kMinLevelSize || image.height() < kMinLevelSize) {
     return InvalidArgumentError("DetectFeatures: image must be at least " +
@@ -206,47 +273,50 @@ Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& o, E
                                 std::to_string(image.width()) + "x" +
                                 std::to_string(image.height()));
   }
+  FeatureWorkspace::Impl& W = WorkspaceImpl(workspace);
   features.keypoints.clear();
   features.descriptors.clear();
+  FeatureStats st;
   const double q = 1.0 / o.scale_factor;
   const double first_share = (1 - q) / (1 - std::pow(q, o.levels));
   const std::array<PatternPair, 256>& pattern = Pattern();
-  Image<uint8_t> prev;
-  HarrisWorkspace hws;
-  std::vector<HarrisCorner> corners;
+  std::vector<HarrisCorner>& corners = W.corners;
+  std::vector<HarrisCorner>& kept = W.kept;
+  ImageView<const uint8_t> prev;
   for (int l = 0; l < o.levels; ++l) {
     const double f = std::pow(o.scale_factor, l);
     const int lw = static_cast<int>(std::lround(image.width() / f));
     const int lh = static_cast<int>(std::lround(image.height() / f));
     if (lw < kMinLevelSize || lh < kMinLevelSize) break;
-    auto lev = Image<uint8_t>::Create(lw, lh);
-    if (!lev.ok()) return lev.status();
-    if (l == 0) {
-      for (int y = 0; y < lh; ++y) std::copy(image.Row(y), image.Row(y) + lw, lev->view().Row(y));
-    } else {
-      Resample(prev.cview(), lev->view(), ex);
+    // Level 0 is the image itself; level l is resampled from level l - 1.
+    ImageView<const uint8_t> L = image;
+    if (l > 0) {
+      ImageView<uint8_t> lev;
+      PARVIS_RETURN_IF_ERROR(EnsureView(W.level[l % 2], lw, lh, lev));
+      Resample(prev, lev, ex);
+      L = lev;
     }
     const int want = static_cast<int>(std::lround(o.max_features * first_share * std::pow(q, l)));
-    HarrisOptions ho{.window = 5, .k = 0.04, .threshold = 0, .relative_threshold = 1e-3,
-                     .nms_radius = 2, .max_corners = 0, .subpixel = true};
-    PARVIS_RETURN_IF_ERROR(HarrisCorners(lev->cview(), ho, ex, corners, hws));
-    std::vector<HarrisCorner> kept;
+    PARVIS_RETURN_IF_ERROR(HarrisCorners(L, o.harris, ex, corners, W.harris));
+    ++st.levels;
+    st.corners += static_cast<int64_t>(corners.size());
+    kept.clear();
     for (const HarrisCorner& c : corners) {
       if (static_cast<int>(kept.size()) >= want) break;
       const int x = static_cast<int>(std::lround(c.x)), y = static_cast<int>(std::lround(c.y));
       if (x >= kBorder && y >= kBorder && x < lw - kBorder && y < lh - kBorder) kept.push_back(c);
     }
-    auto smooth = Image<uint8_t>::Create(lw, lh);
-    auto tmp = Image<int32_t>::Create(lw, lh);
-    if (!smooth.ok()) return smooth.status();
-    if (!tmp.ok()) return tmp.status();
-    Smooth(lev->cview(), smooth->view(), *tmp, ex);
+    ImageView<uint8_t> smooth;
+    ImageView<int32_t> tmp;
+    PARVIS_RETURN_IF_ERROR(EnsureView(W.smooth, lw, lh, smooth));
+    PARVIS_RETURN_IF_ERROR(EnsureView(W.tmp, lw, lh, tmp));
+    Smooth(L, smooth, tmp, ex);
     const size_t base = features.keypoints.size();
     features.keypoints.resize(base + kept.size());
     features.descriptors.resize(base + kept.size());
     const double sx = static_cast<double>(image.width()) / lw;
     const double sy = static_cast<double>(image.height()) / lh;
-    const ImageView<const uint8_t> L = lev->cview(), S = smooth->cview();
+    const ImageView<const uint8_t> S = smooth;
     constexpr int kChunk = 64;
     const int64_t n = static_cast<int64_t>(kept.size());
     ex.ParallelFor(0, (n + kChunk - 1) / kChunk, [&](int64_t t, int) {
@@ -282,16 +352,24 @@ Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& o, E
         features.descriptors[base + i] = d;
       }
     });
-    prev = std::move(*lev);
+    prev = L;
+  }
+  st.keypoints = static_cast<int>(features.keypoints.size());
+  if (stats) *stats = st;
+  return Status::Ok();
+}
+
+Status CheckMatchOptions(const MatchOptions& o) {
+  if (!(o.ratio > 0 && o.ratio <= 1)) {
+    return InvalidArgumentError("MatchFeatures: ratio must be in (0, 1], got " + Num(o.ratio));
   }
   return Status::Ok();
 }
 
 Status MatchFeatures(const Features& f1, const Features& f2, const MatchOptions& o, Executor& ex,
-                     std::vector<FeatureMatch>& matches) {
-  if (!(o.ratio > 0 && o.ratio <= 1)) {
-    return InvalidArgumentError("MatchFeatures: ratio must be in (0, 1], got " + Num(o.ratio));
-  }
+                     std::vector<FeatureMatch>& matches, MatchWorkspace& workspace,
+                     MatchStats* stats) {
+  PARVIS_RETURN_IF_ERROR(CheckMatchOptions(o));
   for (const Features* f : {&f1, &f2}) {
     if (f->keypoints.size() != f->descriptors.size()) {
       return InvalidArgumentError("MatchFeatures: features" + std::string(f == &f1 ? "1" : "2") +
@@ -301,8 +379,14 @@ Status MatchFeatures(const Features& f1, const Features& f2, const MatchOptions&
     }
   }
   matches.clear();
-  if (f1.descriptors.empty() || f2.descriptors.empty()) return Status::Ok();
-  std::vector<Nearest> fwd, bwd;
+  MatchStats st;
+  st.queries = static_cast<int>(f1.descriptors.size());
+  if (f1.descriptors.empty() || f2.descriptors.empty()) {
+    if (stats) *stats = st;
+    return Status::Ok();
+  }
+  MatchWorkspace::Impl& W = WorkspaceImpl(workspace);
+  std::vector<Nearest>&fwd = W.fwd, &bwd = W.bwd;
   NearestAll(f1.descriptors, f2.descriptors, ex, fwd);
   if (o.mutual) NearestAll(f2.descriptors, f1.descriptors, ex, bwd);
   for (size_t i = 0; i < fwd.size(); ++i) {
@@ -311,11 +395,16 @@ Status MatchFeatures(const Features& f1, const Features& f2, const MatchOptions&
     // Ratio test; with one train feature there is no second nearest and it passes.
     if (o.ratio < 1 && b.d2 != std::numeric_limits<int>::max() &&
         !(b.d1 < o.ratio * b.d2)) {
+      ++st.ratio_rejected;
       continue;
     }
-    if (o.mutual && bwd[b.index].index != static_cast<int>(i)) continue;
+    if (o.mutual && bwd[b.index].index != static_cast<int>(i)) {
+      ++st.mutual_rejected;
+      continue;
+    }
     matches.push_back({static_cast<int>(i), b.index, b.d1});
   }
+  if (stats) *stats = st;
   return Status::Ok();
 }
 
@@ -522,66 +611,70 @@ Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimat
   return Status::Ok();
 }
 
-Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> image2,
-                      const RegistrationOptions& o, Executor& ex, RegistrationResult& r) {
+Status CheckRegistrationOptions(const RegistrationOptions& o) {
   PARVIS_RETURN_IF_ERROR(CheckFeatureOptions(o.features));
   if (!(o.matching.ratio > 0 && o.matching.ratio <= 1)) {
     return InvalidArgumentError("RegisterImages: matching.ratio must be in (0, 1], got " +
                                 Num(o.matching.ratio));
   }
   PARVIS_RETURN_IF_ERROR(CheckVerificationOptions(o.verification, "RegisterImages: "));
-  {
-    // The RANSAC options, checked on a valid dummy input so the message names the option.
-    PointCorrespondences dummy;
-    for (int i = 0; i < 4; ++i) dummy.Add(i, i * i, i, i * i);
-    PARVIS_RETURN_IF_ERROR(CheckHomographyInput(dummy, o.ransac));
-  }
+  return CheckRansacOptions(o.ransac);
+}
+
+Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> image2,
+                      const RegistrationOptions& o, Executor& ex, RegistrationResult& r,
+                      RegistrationWorkspace& workspace) {
+  PARVIS_RETURN_IF_ERROR(CheckRegistrationOptions(o));
+  RegistrationWorkspace::Impl& W = WorkspaceImpl(workspace);
   r = RegistrationResult{};
   const auto t0 = Clock::now();
-  Features f1, f2;
-  PARVIS_RETURN_IF_ERROR(DetectFeatures(image1, o.features, ex, f1).WithContext("image1"));
-  PARVIS_RETURN_IF_ERROR(DetectFeatures(image2, o.features, ex, f2).WithContext("image2"));
+  Features &f1 = W.features1, &f2 = W.features2;
+  PARVIS_RETURN_IF_ERROR(
+      DetectFeatures(image1, o.features, ex, f1, W.features).WithContext("image1"));
+  PARVIS_RETURN_IF_ERROR(
+      DetectFeatures(image2, o.features, ex, f2, W.features).WithContext("image2"));
   const auto t1 = Clock::now();
-  std::vector<FeatureMatch> m;
-  PARVIS_RETURN_IF_ERROR(MatchFeatures(f1, f2, o.matching, ex, m));
+  std::vector<FeatureMatch>& m = W.matches;
+  PARVIS_RETURN_IF_ERROR(MatchFeatures(f1, f2, o.matching, ex, m, W.matching));
   const auto t2 = Clock::now();
   r.features1 = static_cast<int>(f1.keypoints.size());
   r.features2 = static_cast<int>(f2.keypoints.size());
   r.matches = static_cast<int>(m.size());
   r.detect_ms = Ms(t0, t1);
   r.match_ms = Ms(t1, t2);
-  PointCorrespondences pc;
+  PointCorrespondences& pc = W.correspondences;
+  for (auto* v : {&pc.x1, &pc.y1, &pc.x2, &pc.y2}) v->clear();
   for (const FeatureMatch& fm : m) {
     const Keypoint& a = f1.keypoints[fm.index1];
     const Keypoint& b = f2.keypoints[fm.index2];
     pc.Add(a.x, a.y, b.x, b.y);
   }
-  if (pc.size() < 4) {
-    r.rejection = RegistrationRejection::kTooFewMatches;
-    r.rejected_reason = std::to_string(pc.size()) + " matches, fewer than the 4 a homography needs";
-    return Status::Ok();
-  }
-  Status st = EstimateHomography(pc, o.ransac, ex, r.estimate);
-  // Matches whose points are all identical in one image: no homography, not a caller error.
-  if (!st.ok() && st.code() == StatusCode::kInvalidArgument) {
-    r.estimate = HomographyEstimate{};
-    r.rejection = RegistrationRejection::kTooFewMatches;
-    r.rejected_reason = "the matches do not determine a homography: " + st.message();
-    st = Status::Ok();
-  }
-  PARVIS_RETURN_IF_ERROR(st);
+  PARVIS_RETURN_IF_ERROR(EstimateHomography(pc, o.ransac, ex, r.estimate, W.ransac));
   r.ransac_ms = Ms(t2, Clock::now());
-  if (r.rejection != RegistrationRejection::kNone) return Status::Ok();
-  if (!r.estimate.found) {
-    r.rejection = RegistrationRejection::kNoConsensus;
-    r.rejected_reason = "no consensus: the best hypothesis has " +
-                        std::to_string(r.estimate.ransac_inliers) + " inliers of " +
-                        std::to_string(pc.size()) + " matches" +
-                        (r.estimate.ransac_inliers < o.ransac.min_inliers
-                             ? ", fewer than min_inliers = " + std::to_string(o.ransac.min_inliers)
-                             : ", but its least-squares refit kept fewer than min_inliers = " +
-                                   std::to_string(o.ransac.min_inliers) + " or was degenerate");
-    return Status::Ok();
+  switch (r.estimate.failure) {
+    case HomographyFailure::kNone:
+      break;
+    case HomographyFailure::kTooFewCorrespondences:
+      r.rejection = RegistrationRejection::kTooFewMatches;
+      r.rejected_reason =
+          std::to_string(pc.size()) + " matches, fewer than the 4 a homography needs";
+      return Status::Ok();
+    case HomographyFailure::kIdenticalPoints:
+      r.rejection = RegistrationRejection::kTooFewMatches;
+      r.rejected_reason = "the matches do not determine a homography: EstimateHomography: " +
+                          r.estimate.failure_reason;
+      return Status::Ok();
+    case HomographyFailure::kNoConsensus:
+    case HomographyFailure::kDegenerateRefit:
+      r.rejection = RegistrationRejection::kNoConsensus;
+      r.rejected_reason =
+          "no consensus: the best hypothesis has " + std::to_string(r.estimate.ransac_inliers) +
+          " inliers of " + std::to_string(pc.size()) + " matches" +
+          (r.estimate.ransac_inliers < o.ransac.min_inliers
+               ? ", fewer than min_inliers = " + std::to_string(o.ransac.min_inliers)
+               : ", but its least-squares refit kept fewer than min_inliers = " +
+                     std::to_string(o.ransac.min_inliers) + " or was degenerate");
+      return Status::Ok();
   }
   r.model_inliers = r.estimate.inliers;
   PARVIS_RETURN_IF_ERROR(VerifyRegistration(

@@ -69,6 +69,7 @@ Homography Inverse(const Homography& h) {
 }
 
 TEST(Registration, RecoversAKnownHomographyIdenticallyForAnyWorkerCount) {
+  RegistrationWorkspace rws;
   const Image<uint8_t> img1 = Texture(320, 240, 11);
   const double c = std::cos(0.25) * 0.9, s = std::sin(0.25) * 0.9;
   const Homography H = {c, -s, 50, s, c, -10, 1e-4, 5e-5, 1};
@@ -77,7 +78,7 @@ TEST(Registration, RecoversAKnownHomographyIdenticallyForAnyWorkerCount) {
   for (int workers : {1, 2, 4}) {
     auto ex = MakeEx(workers);
     RegistrationResult r;
-    ASSERT_TRUE(RegisterImages(img1.cview(), img2.cview(), {}, *ex, r).ok());
+    ASSERT_TRUE(RegisterImages(img1.cview(), img2.cview(), {}, *ex, r, rws).ok());
     ASSERT_TRUE(r.estimate.found) << r.matches << " matches";
     EXPECT_GT(r.matches, 50);
     EXPECT_LT(*MeanCornerErrorPx(r.estimate.H, H, 320, 240), 1.0);
@@ -93,14 +94,16 @@ TEST(Registration, RecoversAKnownHomographyIdenticallyForAnyWorkerCount) {
 }
 
 TEST(Registration, MatchingAFeatureSetWithItselfIsTheIdentity) {
+  FeatureWorkspace fws;
+  MatchWorkspace mws;
   const Image<uint8_t> img = Texture(160, 120, 3);
   auto ex = MakeEx(2);
   Features f;
-  ASSERT_TRUE(DetectFeatures(img.cview(), {.max_features = 300}, *ex, f).ok());
+  ASSERT_TRUE(DetectFeatures(img.cview(), {.max_features = 300}, *ex, f, fws).ok());
   ASSERT_GT(f.keypoints.size(), 20u);
   EXPECT_LE(f.keypoints.size(), 300u);
   std::vector<FeatureMatch> m;
-  ASSERT_TRUE(MatchFeatures(f, f, {.ratio = 1.0, .mutual = false}, *ex, m).ok());
+  ASSERT_TRUE(MatchFeatures(f, f, {.ratio = 1.0, .mutual = false}, *ex, m, mws).ok());
   ASSERT_EQ(m.size(), f.keypoints.size());
   int same = 0;
   for (const FeatureMatch& fm : m) {
@@ -111,15 +114,17 @@ TEST(Registration, MatchingAFeatureSetWithItselfIsTheIdentity) {
 }
 
 TEST(Registration, MutualMatchesAreTheMutualSubsetOfTheRatioMatches) {
+  FeatureWorkspace fws;
+  MatchWorkspace mws;
   const Image<uint8_t> a = Texture(160, 120, 4), b = Texture(160, 120, 5);
   auto ex = MakeEx(2);
   Features fa, fb;
-  ASSERT_TRUE(DetectFeatures(a.cview(), {.max_features = 200}, *ex, fa).ok());
-  ASSERT_TRUE(DetectFeatures(b.cview(), {.max_features = 200}, *ex, fb).ok());
+  ASSERT_TRUE(DetectFeatures(a.cview(), {.max_features = 200}, *ex, fa, fws).ok());
+  ASSERT_TRUE(DetectFeatures(b.cview(), {.max_features = 200}, *ex, fb, fws).ok());
   std::vector<FeatureMatch> plain, mutual, back;
-  ASSERT_TRUE(MatchFeatures(fa, fb, {.ratio = 1.0}, *ex, plain).ok());
-  ASSERT_TRUE(MatchFeatures(fa, fb, {.ratio = 1.0, .mutual = true}, *ex, mutual).ok());
-  ASSERT_TRUE(MatchFeatures(fb, fa, {.ratio = 1.0}, *ex, back).ok());
+  ASSERT_TRUE(MatchFeatures(fa, fb, {.ratio = 1.0}, *ex, plain, mws).ok());
+  ASSERT_TRUE(MatchFeatures(fa, fb, {.ratio = 1.0, .mutual = true}, *ex, mutual, mws).ok());
+  ASSERT_TRUE(MatchFeatures(fb, fa, {.ratio = 1.0}, *ex, back, mws).ok());
   ASSERT_EQ(plain.size(), fa.keypoints.size());
   size_t want = 0;
   for (const FeatureMatch& m : plain) want += back[m.index2].index2 == m.index1;
@@ -127,7 +132,99 @@ TEST(Registration, MutualMatchesAreTheMutualSubsetOfTheRatioMatches) {
   EXPECT_LT(mutual.size(), plain.size());
 }
 
+TEST(Registration, ReusedWorkspacesGiveTheResultsOfFreshOnes) {
+  // Two image sizes, the larger first (the buffers are then sub-viewed) and again after the
+  // smaller (no state from the smaller pair may leak).
+  auto ex = MakeEx(2);
+  RegistrationWorkspace reused;
+  FeatureWorkspace reused_features;
+  for (int size : {320, 160, 320}) {
+    const Image<uint8_t> img1 = Texture(size, size * 3 / 4, 11 + size);
+    const double c = std::cos(0.2), s = std::sin(0.2);
+    const Homography H = {c, -s, 20, s, c, -5, 0, 0, 1};
+    const Image<uint8_t> img2 = Warp(img1, Inverse(H));
+    RegistrationResult got, want;
+    RegistrationWorkspace fresh;
+    ASSERT_TRUE(RegisterImages(img1.cview(), img2.cview(), {}, *ex, got, reused).ok());
+    ASSERT_TRUE(RegisterImages(img1.cview(), img2.cview(), {}, *ex, want, fresh).ok());
+    EXPECT_EQ(got.features1, want.features1) << size;
+    EXPECT_EQ(got.features2, want.features2) << size;
+    EXPECT_EQ(got.matches, want.matches) << size;
+    EXPECT_EQ(got.estimate.found, want.estimate.found) << size;
+    EXPECT_EQ(got.estimate.H, want.estimate.H) << size;
+    EXPECT_EQ(got.estimate.inlier_mask, want.estimate.inlier_mask) << size;
+    EXPECT_EQ(got.rejected_reason, want.rejected_reason) << size;
+    EXPECT_GT(got.matches, 10) << size;
+
+    Features a, b;
+    FeatureWorkspace fresh_features;
+    FeatureStats stats;
+    ASSERT_TRUE(DetectFeatures(img1.cview(), {}, *ex, a, reused_features, &stats).ok());
+    ASSERT_TRUE(DetectFeatures(img1.cview(), {}, *ex, b, fresh_features).ok());
+    ASSERT_EQ(a.keypoints.size(), b.keypoints.size()) << size;
+    for (size_t i = 0; i < a.keypoints.size(); ++i) {
+      EXPECT_EQ(a.keypoints[i].x, b.keypoints[i].x);
+      EXPECT_EQ(a.keypoints[i].y, b.keypoints[i].y);
+      EXPECT_EQ(a.keypoints[i].level, b.keypoints[i].level);
+    }
+    EXPECT_EQ(a.descriptors, b.descriptors) << size;
+    EXPECT_EQ(stats.keypoints, static_cast<int>(a.keypoints.size()));
+    EXPECT_GE(stats.corners, stats.keypoints);
+    EXPECT_GE(stats.levels, 1);
+  }
+}
+
+TEST(Registration, HarrisOptionsComeFromFeatureOptions) {
+  const Image<uint8_t> img = Texture(200, 150, 8);
+  auto ex = MakeEx(2);
+  FeatureWorkspace ws;
+  // The defaults are the detector's documented values (HCD_5x5, NMS 2, 1e-3, subpixel).
+  const FeatureOptions defaults;
+  EXPECT_EQ(defaults.harris.window, 5);
+  EXPECT_EQ(defaults.harris.k, 0.04);
+  EXPECT_EQ(defaults.harris.relative_threshold, 1e-3);
+  EXPECT_EQ(defaults.harris.nms_radius, 2);
+  EXPECT_EQ(defaults.harris.max_corners, 0);
+  EXPECT_TRUE(defaults.harris.subpixel);
+  Features def, coarse;
+  FeatureStats def_stats, coarse_stats;
+  ASSERT_TRUE(DetectFeatures(img.cview(), {}, *ex, def, ws, &def_stats).ok());
+  FeatureOptions o;
+  o.harris.nms_radius = 8;  // far fewer local maxima
+  ASSERT_TRUE(DetectFeatures(img.cview(), o, *ex, coarse, ws, &coarse_stats).ok());
+  EXPECT_LT(coarse_stats.corners, def_stats.corners);
+  FeatureOptions bad;
+  bad.harris.window = 4;
+  const Status st = DetectFeatures(img.cview(), bad, *ex, coarse, ws);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("harris"), std::string::npos) << st.message();
+  EXPECT_FALSE(CheckFeatureOptions(bad).ok());
+  EXPECT_FALSE(CheckRegistrationOptions({.features = bad}).ok());
+  EXPECT_TRUE(CheckRegistrationOptions({}).ok());
+  EXPECT_FALSE(CheckMatchOptions({.ratio = 0}).ok());
+  EXPECT_TRUE(CheckMatchOptions({}).ok());
+}
+
+TEST(Registration, MatchStatsCountTheRejections) {
+  FeatureWorkspace fws;
+  MatchWorkspace mws;
+  const Image<uint8_t> a = Texture(160, 120, 4), b = Texture(160, 120, 5);
+  auto ex = MakeEx(2);
+  Features fa, fb;
+  ASSERT_TRUE(DetectFeatures(a.cview(), {.max_features = 200}, *ex, fa, fws).ok());
+  ASSERT_TRUE(DetectFeatures(b.cview(), {.max_features = 200}, *ex, fb, fws).ok());
+  std::vector<FeatureMatch> m;
+  MatchStats st;
+  ASSERT_TRUE(MatchFeatures(fa, fb, {.ratio = 0.8, .mutual = true}, *ex, m, mws, &st).ok());
+  EXPECT_EQ(st.queries, static_cast<int>(fa.keypoints.size()));
+  EXPECT_EQ(st.queries, static_cast<int>(m.size()) + st.ratio_rejected + st.mutual_rejected);
+  EXPECT_GT(st.ratio_rejected, 0);
+}
+
 TEST(Registration, BadArguments) {
+  FeatureWorkspace fws;
+  MatchWorkspace mws;
+  RegistrationWorkspace rws;
   auto ex = MakeEx(1);
   const Image<uint8_t> img = Texture(64, 64, 1);
   const Image<uint8_t> tiny = Texture(32, 40, 1);
@@ -136,27 +233,27 @@ TEST(Registration, BadArguments) {
     EXPECT_EQ(st.code(), StatusCode::kInvalidArgument) << part;
     EXPECT_NE(st.message().find(part), std::string::npos) << st.message();
   };
-  bad(DetectFeatures(tiny.cview(), {}, *ex, f), "at least 33x33");
-  bad(DetectFeatures(ImageView<const uint8_t>(), {}, *ex, f), "at least 33x33");
-  bad(DetectFeatures(img.cview(), {.max_features = 0}, *ex, f), "max_features");
-  bad(DetectFeatures(img.cview(), {.levels = 0}, *ex, f), "levels");
-  bad(DetectFeatures(img.cview(), {.levels = 17}, *ex, f), "levels");
-  bad(DetectFeatures(img.cview(), {.scale_factor = 1.0}, *ex, f), "scale_factor");
-  bad(DetectFeatures(img.cview(), {.scale_factor = 2.5}, *ex, f), "scale_factor");
+  bad(DetectFeatures(tiny.cview(), {}, *ex, f, fws), "at least 33x33");
+  bad(DetectFeatures(ImageView<const uint8_t>(), {}, *ex, f, fws), "at least 33x33");
+  bad(DetectFeatures(img.cview(), {.max_features = 0}, *ex, f, fws), "max_features");
+  bad(DetectFeatures(img.cview(), {.levels = 0}, *ex, f, fws), "levels");
+  bad(DetectFeatures(img.cview(), {.levels = 17}, *ex, f, fws), "levels");
+  bad(DetectFeatures(img.cview(), {.scale_factor = 1.0}, *ex, f, fws), "scale_factor");
+  bad(DetectFeatures(img.cview(), {.scale_factor = 2.5}, *ex, f, fws), "scale_factor");
   std::vector<FeatureMatch> m;
-  bad(MatchFeatures(f, f, {.ratio = 0}, *ex, m), "ratio");
-  bad(MatchFeatures(f, f, {.ratio = 1.5}, *ex, m), "ratio");
+  bad(MatchFeatures(f, f, {.ratio = 0}, *ex, m, mws), "ratio");
+  bad(MatchFeatures(f, f, {.ratio = 1.5}, *ex, m, mws), "ratio");
   Features broken;
   broken.keypoints.resize(2);
-  bad(MatchFeatures(broken, f, {}, *ex, m), "descriptors");
+  bad(MatchFeatures(broken, f, {}, *ex, m, mws), "descriptors");
   RegistrationResult r;
-  bad(RegisterImages(img.cview(), tiny.cview(), {}, *ex, r), "image2");
-  bad(RegisterImages(img.cview(), img.cview(), {.ransac = {.threshold_px = -1}}, *ex, r),
+  bad(RegisterImages(img.cview(), tiny.cview(), {}, *ex, r, rws), "image2");
+  bad(RegisterImages(img.cview(), img.cview(), {.ransac = {.threshold_px = -1}}, *ex, r, rws),
       "threshold_px");
-  bad(RegisterImages(img.cview(), img.cview(), {.matching = {.ratio = 2}}, *ex, r), "ratio");
+  bad(RegisterImages(img.cview(), img.cview(), {.matching = {.ratio = 2}}, *ex, r, rws), "ratio");
   // A flat image: no features, no consensus, not an error.
   Image<uint8_t> flat = std::move(*Image<uint8_t>::Create(64, 64));
-  ASSERT_TRUE(RegisterImages(flat.cview(), flat.cview(), {}, *ex, r).ok());
+  ASSERT_TRUE(RegisterImages(flat.cview(), flat.cview(), {}, *ex, r, rws).ok());
   EXPECT_FALSE(r.estimate.found);
   for (double v : r.estimate.H) EXPECT_EQ(v, 0.0);
   EXPECT_EQ(r.rejection, RegistrationRejection::kTooFewMatches);
@@ -164,12 +261,13 @@ TEST(Registration, BadArguments) {
 }
 
 TEST(Registration, UnrelatedTexturesAreNotRegistered) {
+  RegistrationWorkspace rws;
   auto ex = MakeEx(2);
   int refused_models = 0;
   for (uint32_t seed = 1; seed <= 8; ++seed) {
     const Image<uint8_t> a = Texture(320, 240, seed), b = Texture(320, 240, 100 + seed);
     RegistrationResult r;
-    ASSERT_TRUE(RegisterImages(a.cview(), b.cview(), {}, *ex, r).ok());
+    ASSERT_TRUE(RegisterImages(a.cview(), b.cview(), {}, *ex, r, rws).ok());
     EXPECT_GT(r.matches, 50) << seed;  // plenty of (false) matches to find a chance model in
     EXPECT_FALSE(r.estimate.found)
         << seed << ": " << r.model_inliers << " inliers of " << r.matches;
@@ -191,7 +289,7 @@ TEST(Registration, UnrelatedTexturesAreNotRegistered) {
       RegistrationResult off;
       const RegistrationOptions no_check{
           .verification = {.alpha = 0, .beta = 0, .check_geometry = false}};
-      ASSERT_TRUE(RegisterImages(a.cview(), b.cview(), no_check, *ex, off).ok());
+      ASSERT_TRUE(RegisterImages(a.cview(), b.cview(), no_check, *ex, off, rws).ok());
       EXPECT_TRUE(off.estimate.found);
       EXPECT_EQ(off.estimate.inliers, r.model_inliers);
     } else {
@@ -224,6 +322,7 @@ PointCorrespondences MapGrid(const Homography& H, int w, int h) {
 }
 
 TEST(Registration, VerificationRules) {
+  RegistrationWorkspace rws;
   const int w = 320, h = 240;
   const VerificationOptions geometry_only{.alpha = 0, .beta = 0};
   RegistrationRejection why = RegistrationRejection::kNone;
@@ -303,7 +402,7 @@ TEST(Registration, VerificationRules) {
   RegistrationResult r;
   const Image<uint8_t> img = Texture(64, 64, 1);
   auto ex = MakeEx(1);
-  bad(RegisterImages(img.cview(), img.cview(), {.verification = {.beta = 2}}, *ex, r),
+  bad(RegisterImages(img.cview(), img.cview(), {.verification = {.beta = 2}}, *ex, r, rws),
       "verification.beta");
 }
 

@@ -14,7 +14,7 @@
 #include "parvis/core/image_io.h"
 #include "parvis/core/simd.h"
 #include "parvis/features/harris.h"
-#include "parvis/features/repeatability.h"
+#include "parvis/geometry/repeatability.h"
 
 namespace parvis::cli {
 namespace {
@@ -201,8 +201,9 @@ int RunEvalHarris(const EvalArgs& a) {
     if (Status st = HarrisCorners(img->cview(), *opt, **ex, cn); !st.ok()) {
       return Fail(st.WithContext(path));
     }
-    auto rep = CornerRepeatability(c1, img1->width(), img1->height(), cn, img->width(),
-                                   img->height(), *H);
+    auto rep =
+        CornerRepeatability({.corners = c1, .width = img1->width(), .height = img1->height()},
+                            {.corners = cn, .width = img->width(), .height = img->height()}, *H);
     if (!rep.ok()) return Fail(rep.status());
     pairs.push_back({{"pair", "1->" + std::to_string(n)},
                      {"repeatability", rep->repeatability},

@@ -18,6 +18,7 @@
 #include "parvis/geometry/homography.h"
 #include "parvis/geometry/matches_csv.h"
 #include "parvis/geometry/registration.h"
+#include "parvis/geometry/repeatability.h"
 
 namespace parvis::cli {
 namespace {
@@ -163,11 +164,13 @@ int RunHomography(const HomographyArgs& a) {
   }
   const RegistrationOptions ropt{.ransac = *opt};
   HomographyEstimate est;
+  HomographyWorkspace hws;
   RegistrationResult reg;
+  RegistrationWorkspace rws;
   std::vector<double> gen, ver, fin;
   auto timed_ms = TimedRuns(a.repeat, [&](bool timed) {
-    Status st = from_csv ? EstimateHomography(m, *opt, **ex, est)
-                         : RegisterImages(g1.cview(), g2.cview(), ropt, **ex, reg);
+    Status st = from_csv ? EstimateHomography(m, *opt, **ex, est, hws)
+                         : RegisterImages(g1.cview(), g2.cview(), ropt, **ex, reg, rws);
     const HomographyEstimate& e = from_csv ? est : reg.estimate;
     if (st.ok() && timed) {
       gen.push_back(e.generation_ms), ver.push_back(e.verification_ms);
@@ -177,6 +180,14 @@ int RunHomography(const HomographyArgs& a) {
   });
   if (!timed_ms.ok()) return Fail(timed_ms.status());
   const std::vector<double>& ms = *timed_ms;
+  // A CSV that cannot determine a homography (fewer than 4 correspondences, all points of one
+  // image identical) is a bad input file for this command (exit 2), though the library answers
+  // found = false for it.
+  if (from_csv && (est.failure == HomographyFailure::kTooFewCorrespondences ||
+                   est.failure == HomographyFailure::kIdenticalPoints)) {
+    return Fail(InvalidArgumentError("EstimateHomography: " + est.failure_reason)
+                    .WithContext(a.matches));
+  }
   if (!from_csv) est = reg.estimate;
   if (!a.warped.empty() && est.found) {
     auto rgb1 = ReadRgb8(a.images[0]);
@@ -258,6 +269,7 @@ int RunEvalHomography(const EvalArgs& a) {
   auto img1 = ReadGreyImage(first);
   if (!img1.ok()) return Fail(img1.status());
   const RegistrationOptions ropt{.ransac = *opt};
+  RegistrationWorkspace rws;
   Json pairs = Json::array();
   double sum = 0;
   int failed = 0;
@@ -271,7 +283,7 @@ int RunEvalHomography(const EvalArgs& a) {
     if (!img.ok()) return Fail(img.status());
     RegistrationResult r;
     const auto t0 = Clock::now();
-    if (Status st = RegisterImages(img1->cview(), img->cview(), ropt, **ex, r); !st.ok()) {
+    if (Status st = RegisterImages(img1->cview(), img->cview(), ropt, **ex, r, rws); !st.ok()) {
       return Fail(st.WithContext(path));
     }
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();

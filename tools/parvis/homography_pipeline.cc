@@ -39,38 +39,36 @@ class HomographyPipeline final : public Pipeline {
                                   ", not the size given to Prepare");
     }
     PARVIS_RETURN_IF_ERROR(RgbToGrey(frame.left.cview(), grey_.view()));
-    PARVIS_RETURN_IF_ERROR(DetectFeatures(grey_.cview(), options_.features, executor, cur_));
+    PARVIS_RETURN_IF_ERROR(DetectFeatures(grey_.cview(), options_.features, executor, cur_, features_ws_));
     estimate_ = HomographyEstimate{};
     matches_ = 0;
     model_inliers_ = 0;
     rejected_reason_.clear();
     if (have_prev_) {
-      PARVIS_RETURN_IF_ERROR(MatchFeatures(prev_, cur_, options_.matching, executor, m_));
+      PARVIS_RETURN_IF_ERROR(MatchFeatures(prev_, cur_, options_.matching, executor, m_, match_ws_));
       matches_ = static_cast<int>(m_.size());
-      PointCorrespondences pc;
+      PointCorrespondences& pc = pc_;
+      for (auto* v : {&pc.x1, &pc.y1, &pc.x2, &pc.y2}) v->clear();
       for (const FeatureMatch& fm : m_) {
         const Keypoint& a = prev_.keypoints[fm.index1];
         const Keypoint& b = cur_.keypoints[fm.index2];
         pc.Add(a.x, a.y, b.x, b.y);
       }
-      if (pc.size() >= 4) {
-        Status st = EstimateHomography(pc, options_.ransac, executor, estimate_);
-        // Matches all at one point: no homography, not an error of the stream.
-        if (!st.ok() && st.code() != StatusCode::kInvalidArgument) return st;
-        if (!st.ok()) estimate_ = HomographyEstimate{};
-        if (estimate_.found) {
-          // The same acceptance as RegisterImages (docs/homography.md, "Verification"): a
-          // chance consensus between unrelated frames is no homography.
-          RegistrationRejection why = RegistrationRejection::kNone;
-          std::string reason;
-          PARVIS_RETURN_IF_ERROR(VerifyRegistration(
-              pc, estimate_, grey_.width(), grey_.height(), grey_.width(), grey_.height(),
-              options_.ransac.threshold_px, options_.verification, why, reason));
-          if (why != RegistrationRejection::kNone) {
-            model_inliers_ = estimate_.inliers;
-            estimate_ = HomographyEstimate{};
-            rejected_reason_ = reason;
-          }
+      // Fewer than 4 matches or all at one point: found = false, not an error of the stream.
+      PARVIS_RETURN_IF_ERROR(
+          EstimateHomography(pc, options_.ransac, executor, estimate_, homography_ws_));
+      if (estimate_.found) {
+        // The same acceptance as RegisterImages (docs/homography.md, "Verification"): a
+        // chance consensus between unrelated frames is no homography.
+        RegistrationRejection why = RegistrationRejection::kNone;
+        std::string reason;
+        PARVIS_RETURN_IF_ERROR(VerifyRegistration(
+            pc, estimate_, grey_.width(), grey_.height(), grey_.width(), grey_.height(),
+            options_.ransac.threshold_px, options_.verification, why, reason));
+        if (why != RegistrationRejection::kNone) {
+          model_inliers_ = estimate_.inliers;
+          estimate_ = HomographyEstimate{};
+          rejected_reason_ = reason;
         }
       }
     }
@@ -114,6 +112,10 @@ class HomographyPipeline final : public Pipeline {
   Image<uint8_t> grey_;
   Features prev_, cur_;
   std::vector<FeatureMatch> m_;
+  PointCorrespondences pc_;
+  FeatureWorkspace features_ws_;
+  MatchWorkspace match_ws_;
+  HomographyWorkspace homography_ws_;
   HomographyEstimate estimate_;
   int matches_ = 0;
   int model_inliers_ = 0;        // inliers of a model the verification refused

@@ -4,9 +4,10 @@
 //
 //   parvis::PointCorrespondences m;                       // structure of arrays
 //   m.Add(x1, y1, x2, y2);                                // ... once per correspondence
+//   parvis::HomographyWorkspace ws;                       // reused call after call
 //   parvis::HomographyEstimate est;
-//   PARVIS_RETURN_IF_ERROR(parvis::EstimateHomography(m, {.threshold_px = 3}, executor, est));
-//   if (est.found) Use(est.H);                            // else: no consensus, H is all zero
+//   PARVIS_RETURN_IF_ERROR(parvis::EstimateHomography(m, {.threshold_px = 3}, executor, est, ws));
+//   if (est.found) Use(est.H);  // else est.failure / est.failure_reason say why; H is all zero
 //
 // Contract:
 //  - H (row-major) maps image-1 pixels to image 2, 0-based pixel coordinates:
@@ -24,18 +25,28 @@
 //    Levenberg-Marquardt refinement of the transfer error (refine). found is false (H all zero,
 //    inliers 0) when the best model has fewer than min_inliers inliers or the refit is
 //    degenerate: never a garbage matrix.
+//  - Valid input that cannot determine a homography (fewer than 4 correspondences, the points
+//    of one image all identical) is no error either: found = false, no stage is run, and
+//    `failure` says why. Errors (InvalidArgument) are for invalid arguments only: options out
+//    of range, arrays of different lengths, non-finite coordinates, more than 2^30 points.
 //  - H is scaled so that H[8] = 1 (or the Frobenius norm is 1 when |H[8]| is tiny).
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "parvis/core/executor.h"
 #include "parvis/core/export.h"
 #include "parvis/core/status.h"
-#include "parvis/features/repeatability.h"  // parvis::Homography (row-major 3x3)
 
 namespace parvis {
+
+// Row-major 3x3 matrix mapping pixel coordinates of image 1 to image N: x_N ~ H x_1
+// (0-based pixel coordinates, docs/harris.md).
+using Homography = std::array<double, 9>;
 
 // Correspondences (x1[i], y1[i]) in image 1 <-> (x2[i], y2[i]) in image 2, pixels, as a
 // structure of arrays (the four vectors have the same length).
@@ -57,8 +68,21 @@ struct RansacOptions {
   bool refine = false;         // Levenberg-Marquardt refinement after the least-squares refit
 };
 
+// Why EstimateHomography answered found = false (kNone when it found a homography).
+enum class HomographyFailure : uint8_t {
+  kNone = 0,
+  kTooFewCorrespondences,  // fewer than the 4 a homography needs (no stage run)
+  kIdenticalPoints,        // the points of image 1 or of image 2 all identical (no stage run)
+  kNoConsensus,            // the best hypothesis has fewer than min_inliers inliers
+  kDegenerateRefit,        // the refit kept fewer than min_inliers or gave a singular matrix
+};
+
+// "none", "too_few_correspondences", "identical_points", "no_consensus", "degenerate_refit".
+PARVIS_API const char* HomographyFailureName(HomographyFailure failure);
+
+// The result and the statistics of one estimation (the stats struct of the kernel).
 struct HomographyEstimate {
-  bool found = false;             // false: no consensus; H is all zero, inliers 0
+  bool found = false;             // false: no homography (see failure); H all zero, inliers 0
   Homography H{};                 // image 1 -> image 2 (see the contract)
   int inliers = 0;                // inliers of the final H
   int stages = 0;                 // stages run
@@ -71,21 +95,46 @@ struct HomographyEstimate {
   double verification_ms = 0;     // scoring of the hypotheses
   double refinement_ms = 0;       // refit, refinement and the final scoring
   std::vector<uint8_t> inlier_mask;  // 1 per correspondence of the final H (empty if !found)
+  HomographyFailure failure = HomographyFailure::kNone;  // kNone iff found
+  std::string failure_reason;  // empty iff found; else the rule and the numbers
 };
 
-// The checks EstimateHomography makes (InvalidArgument naming the parameter, the rule and the
-// value): options in range; at least 4 correspondences; equal array lengths; every coordinate
-// finite; the points of neither image all identical.
+// The padded structure-of-arrays copy of the points and the per-stage hypothesis buffers,
+// reused from call to call: no allocation once the number of correspondences and
+// stage_hypotheses stop growing (the refit and the output mask still allocate). Move-only; one
+// per concurrent caller.
+class PARVIS_API HomographyWorkspace {
+ public:
+  HomographyWorkspace();
+  ~HomographyWorkspace();
+  HomographyWorkspace(HomographyWorkspace&&) noexcept;
+  HomographyWorkspace& operator=(HomographyWorkspace&&) noexcept;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+  friend Impl& WorkspaceImpl(HomographyWorkspace&);
+};
+
+// The checks EstimateHomography makes on options (InvalidArgument naming the option, the rule
+// and the value).
+PARVIS_API Status CheckRansacOptions(const RansacOptions& options);
+
+// All the checks EstimateHomography makes: CheckRansacOptions, equal array lengths, at most
+// 2^30 correspondences, every coordinate finite. Too few or identical points pass (they give
+// found = false, not an error).
 PARVIS_API Status CheckHomographyInput(const PointCorrespondences& matches,
                                        const RansacOptions& options);
 
 // Fast path: stages of M hypotheses, each stage one parallel loop over fixed chunks of 8
 // hypotheses (generate the chunk, then verify it) with the executor; scoring in SIMD (Highway) over a padded copy of the
 // points. `estimate` is replaced. Identical to ref::EstimateHomography for any worker count and
-// SIMD target (the time fields aside). Not thread-safe for concurrent calls on one Executor.
+// SIMD target and for a fresh or a reused workspace (the time fields aside). Not thread-safe
+// for concurrent calls on one Executor or one workspace.
 PARVIS_API Status EstimateHomography(const PointCorrespondences& matches,
                                      const RansacOptions& options, Executor& executor,
-                                     HomographyEstimate& estimate);
+                                     HomographyEstimate& estimate, HomographyWorkspace& workspace);
 
 // Least-squares normalised DLT (Hartley; h33 = 1 in normalised coordinates) on the correspondences with mask[i] != 0 (mask empty:
 // all), at least 4 of them. InvalidArgument on bad input; InvalidArgument "degenerate" when the
@@ -105,10 +154,10 @@ namespace ref {
 PARVIS_API Status EstimateHomography(const PointCorrespondences& matches,
                                      const RansacOptions& options, HomographyEstimate& estimate);
 // Inliers of H (the contract's test, scalar); mask (if not null) gets 1 per inlier.
-// -1 (and mask untouched) when x1, y1, x2, y2 differ in length or threshold_px is not in
-// (0, 10000].
-PARVIS_API int CountInliers(const PointCorrespondences& matches, const Homography& H,
-                            double threshold_px, std::vector<uint8_t>* mask = nullptr);
+// InvalidArgument (and mask untouched) when x1, y1, x2, y2 differ in length or threshold_px is
+// not in (0, 10000].
+PARVIS_API Result<int> CountInliers(const PointCorrespondences& matches, const Homography& H,
+                                    double threshold_px, std::vector<uint8_t>* mask = nullptr);
 }  // namespace ref
 
 // Name of the Highway target the model scoring of EstimateHomography and CountInliers dispatch to on this CPU ("AVX3", "SVE2", "NEON", ...),

@@ -3,16 +3,22 @@
 // matching with a ratio and a mutual test, then P-RANSAC (parvis/geometry/homography.h).
 // Contract and figures: docs/homography.md.
 //
+//   parvis::RegistrationWorkspace ws;          // reused pair after pair
 //   parvis::RegistrationResult r;
-//   PARVIS_RETURN_IF_ERROR(parvis::RegisterImages(grey1, grey2, {}, executor, r));
+//   PARVIS_RETURN_IF_ERROR(parvis::RegisterImages(grey1, grey2, {}, executor, r, ws));
 //   if (r.estimate.found) Use(r.estimate.H);   // image 1 pixels -> image 2, 0-based
+//
+// The pieces on their own (frame-to-frame registration keeps the previous frame's features):
+//   parvis::FeatureWorkspace fws;  parvis::MatchWorkspace mws;  parvis::HomographyWorkspace hws;
+//   PARVIS_RETURN_IF_ERROR(parvis::DetectFeatures(grey, {}, executor, features, fws));
+//   PARVIS_RETURN_IF_ERROR(parvis::MatchFeatures(prev, features, {}, executor, matches, mws));
 //
 // Contract:
 //  - Pyramid: level 0 is the image; level l (l < levels) is level l-1 resampled bilinearly to
 //    round(width / scale_factor^l) x round(height / scale_factor^l) (pixel centres aligned:
 //    x_{l-1} = (x_l + 0.5) * w_{l-1} / w_l - 0.5); levels smaller than 2 * 16 + 1 are skipped.
-//  - Corners: HarrisCorners (HCD_5x5, k 0.04, NMS radius 2, relative threshold 1e-3, subpixel)
-//    per level,
+//  - Corners: HarrisCorners with FeatureOptions::harris (default HCD_5x5, k 0.04, NMS radius 2,
+//    relative threshold 1e-3, subpixel) per level,
 //    the strongest ones at least 16 pixels from the level's border; level l gets a share
 //    max_features (1 - q) q^l / (1 - q^levels), q = 1 / scale_factor (ORB's distribution).
 //  - Orientation: the angle of the intensity centroid of the disc of radius 15 around the
@@ -38,6 +44,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -45,6 +52,7 @@
 #include "parvis/core/export.h"
 #include "parvis/core/image.h"
 #include "parvis/core/status.h"
+#include "parvis/features/harris.h"
 #include "parvis/geometry/homography.h"
 
 namespace parvis {
@@ -53,6 +61,10 @@ struct FeatureOptions {
   int max_features = 2000;     // total over the levels, [1, 100000]
   int levels = 8;              // pyramid levels, [1, 16]
   double scale_factor = 1.2;   // ratio of consecutive level sizes, (1, 2]
+  // The corner detector run on every level (CheckHarrisOptions for a 33 x 33 level). Its
+  // max_corners caps the corners before the border and per-level share rules: keep 0 (all).
+  HarrisOptions harris{.window = 5, .k = 0.04, .threshold = 0, .relative_threshold = 1e-3,
+                       .nms_radius = 2, .max_corners = 0, .subpixel = true};
 };
 
 struct Keypoint {
@@ -69,9 +81,38 @@ struct Features {
   std::vector<BinaryDescriptor> descriptors;  // one per keypoint
 };
 
-// image: grey, at least 33 x 33. `features` is replaced. InvalidArgument on bad options.
+struct FeatureStats {
+  int levels = 0;          // pyramid levels used (levels under 33 x 33 are skipped)
+  int64_t corners = 0;     // Harris corners found over the levels, before the per-level share
+  int keypoints = 0;       // features kept (= features.keypoints.size())
+};
+
+// The pyramid levels, the smoothed level and its row sums, the Harris workspace and the corner
+// lists, reused from call to call: no allocation once the image size stops growing (a
+// smaller image uses sub-views of the buffers). Move-only; one per concurrent caller.
+class PARVIS_API FeatureWorkspace {
+ public:
+  FeatureWorkspace();
+  ~FeatureWorkspace();
+  FeatureWorkspace(FeatureWorkspace&&) noexcept;
+  FeatureWorkspace& operator=(FeatureWorkspace&&) noexcept;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+  friend Impl& WorkspaceImpl(FeatureWorkspace&);
+};
+
+// The checks DetectFeatures makes on options (InvalidArgument naming the option).
+PARVIS_API Status CheckFeatureOptions(const FeatureOptions& options);
+
+// image: grey, at least 33 x 33. `features` is replaced. InvalidArgument on bad options or a
+// smaller image. Identical for any worker count and for a fresh or a reused workspace. Not
+// thread-safe for concurrent calls on one Executor or one workspace.
 PARVIS_API Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& options,
-                                 Executor& executor, Features& features);
+                                 Executor& executor, Features& features,
+                                 FeatureWorkspace& workspace, FeatureStats* stats = nullptr);
 
 struct MatchOptions {
   double ratio = 0.8;   // Lowe's ratio test, in (0, 1]; 1 = off
@@ -86,10 +127,38 @@ struct FeatureMatch {
   int distance = 0;            // Hamming, bits
 };
 
-// `matches` is replaced, sorted by index1.
+struct MatchStats {
+  int queries = 0;          // features of image 1 looked up
+  int ratio_rejected = 0;   // dropped by the ratio test
+  int mutual_rejected = 0;  // dropped by the mutual test (after the ratio test)
+};
+
+// The nearest-neighbour tables of both directions, reused from call to call (no allocation
+// once the feature counts stop growing). Move-only; one per concurrent caller.
+class PARVIS_API MatchWorkspace {
+ public:
+  MatchWorkspace();
+  ~MatchWorkspace();
+  MatchWorkspace(MatchWorkspace&&) noexcept;
+  MatchWorkspace& operator=(MatchWorkspace&&) noexcept;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+  friend Impl& WorkspaceImpl(MatchWorkspace&);
+};
+
+// The checks MatchFeatures makes on options (InvalidArgument naming the option).
+PARVIS_API Status CheckMatchOptions(const MatchOptions& options);
+
+// `matches` is replaced, sorted by index1. InvalidArgument on bad options or features whose
+// keypoint and descriptor counts differ. Identical for any worker count. Not thread-safe for
+// concurrent calls on one Executor or one workspace.
 PARVIS_API Status MatchFeatures(const Features& features1, const Features& features2,
                                 const MatchOptions& options, Executor& executor,
-                                std::vector<FeatureMatch>& matches);
+                                std::vector<FeatureMatch>& matches, MatchWorkspace& workspace,
+                                MatchStats* stats = nullptr);
 
 // When a registration's model is believed (docs/homography.md, "Verification"). Why a rule
 // beyond min_inliers: a pyramid finds one corner at several levels, and those copies often match
@@ -124,7 +193,8 @@ struct RegistrationOptions {
 enum class RegistrationRejection : uint8_t {
   kNone = 0,
   kTooFewMatches,   // fewer than 4 matches, or the matches of one image all at one point
-  kNoConsensus,     // EstimateHomography found no model (min_inliers, degenerate refit)
+                    // (HomographyFailure kTooFewCorrespondences, kIdenticalPoints)
+  kNoConsensus,     // EstimateHomography found no model (kNoConsensus, kDegenerateRefit)
   kInlierCount,     // inliers <= alpha + beta * matches in the overlap (Brown & Lowe)
   kOutline,         // image 1's outline maps through infinity, folded, or mirrored
   kInliersOnALine,  // the inliers of one image lie within a strip narrower than threshold_px
@@ -145,13 +215,36 @@ struct RegistrationResult {
   double detect_ms = 0, match_ms = 0, ransac_ms = 0;
 };
 
+// Everything RegisterImages needs from call to call: a FeatureWorkspace (shared by both
+// images), the features of both images, a MatchWorkspace, the matches and correspondences and a
+// HomographyWorkspace. No allocation once the image sizes and feature counts stop growing
+// (the result's strings and mask aside). Move-only; one per concurrent caller.
+class PARVIS_API RegistrationWorkspace {
+ public:
+  RegistrationWorkspace();
+  ~RegistrationWorkspace();
+  RegistrationWorkspace(RegistrationWorkspace&&) noexcept;
+  RegistrationWorkspace& operator=(RegistrationWorkspace&&) noexcept;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+  friend Impl& WorkspaceImpl(RegistrationWorkspace&);
+};
+
+// The checks RegisterImages makes on options: CheckFeatureOptions, the matching ratio,
+// CheckRansacOptions and the verification options (InvalidArgument naming the option).
+PARVIS_API Status CheckRegistrationOptions(const RegistrationOptions& options);
+
 // Features of both images, matching, P-RANSAC on the matches, verification. Valid images with
 // no believable homography (fewer than 4 matches, no consensus, a model the verification
 // refuses) are not an error: the result says found = false and why. InvalidArgument on bad
-// options (naming the option) or images under 33 x 33.
+// options (naming the option) or images under 33 x 33. `result` is the stats struct too
+// (counts and times). Identical for any worker count and for a fresh or a reused workspace.
 PARVIS_API Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> image2,
                                  const RegistrationOptions& options, Executor& executor,
-                                 RegistrationResult& result);
+                                 RegistrationResult& result, RegistrationWorkspace& workspace);
 
 // The verification step of RegisterImages on its own, for callers that match features
 // themselves (frame-to-frame registration): `estimate` from EstimateHomography on `matches`

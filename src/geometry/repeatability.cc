@@ -1,5 +1,5 @@
 // Corner repeatability under a homography, and the Oxford homography file reader.
-#include "parvis/features/repeatability.h"
+#include "parvis/geometry/repeatability.h"
 
 #include <cmath>
 #include <cstdint>
@@ -38,21 +38,27 @@ Result<Homography> ReadHomography(const std::string& path) {
   return h;
 }
 
-Result<Repeatability> CornerRepeatability(const std::vector<HarrisCorner>& c1, int w1, int h1,
-                                          const std::vector<HarrisCorner>& cn, int wn, int hn,
-                                          const Homography& H, double tol) {
+Status CheckRepeatabilityOptions(const RepeatabilityOptions& o) {
+  if (!(o.tolerance_px > 0.0) || !std::isfinite(o.tolerance_px)) {
+    return InvalidArgumentError("CornerRepeatability: tolerance_px must be finite and > 0, got " +
+                                std::to_string(o.tolerance_px));
+  }
+  return Status::Ok();
+}
+
+Result<Repeatability> CornerRepeatability(const CornerImage& image1, const CornerImage& image_n,
+                                          const Homography& H, const RepeatabilityOptions& o) {
+  const int w1 = image1.width, h1 = image1.height, wn = image_n.width, hn = image_n.height;
   if (w1 < 1 || h1 < 1 || wn < 1 || hn < 1) {
     return InvalidArgumentError("CornerRepeatability: image sizes must be >= 1x1, got " +
                                 std::to_string(w1) + "x" + std::to_string(h1) + " and " +
                                 std::to_string(wn) + "x" + std::to_string(hn));
   }
-  if (!(tol > 0.0) || !std::isfinite(tol)) {
-    return InvalidArgumentError("CornerRepeatability: tolerance_px must be finite and > 0, got " +
-                                std::to_string(tol));
-  }
+  PARVIS_RETURN_IF_ERROR(CheckRepeatabilityOptions(o));
+  const double tol = o.tolerance_px;
   Repeatability r;
   const double tol2 = tol * tol;
-  for (const HarrisCorner& p : c1) {
+  for (const HarrisCorner& p : image1.corners) {
     const double x = p.x, y = p.y;
     const double wz = H[6] * x + H[7] * y + H[8];
     if (!(std::abs(wz) > 1e-12)) continue;
@@ -60,7 +66,7 @@ Result<Repeatability> CornerRepeatability(const std::vector<HarrisCorner>& c1, i
     const double v = (H[3] * x + H[4] * y + H[5]) / wz;
     if (!(u >= 0 && u <= wn - 1 && v >= 0 && v <= hn - 1)) continue;
     ++r.visible;
-    for (const HarrisCorner& q : cn) {
+    for (const HarrisCorner& q : image_n.corners) {
       const double dx = q.x - u, dy = q.y - v;
       if (dx * dx + dy * dy <= tol2) {
         ++r.repeated;
