@@ -723,7 +723,8 @@ Status DetectImpl(ImageView<const P> image, const HogModel& model, const HogDete
       }
     }
   }
-  PARVIS_RETURN_IF_ERROR(GroupHogHits(hits, o.group_threshold, o.group_eps, detections));
+  PARVIS_RETURN_IF_ERROR(GroupHogHits(
+      hits, {.group_threshold = o.group_threshold, .group_eps = o.group_eps}, detections));
   if (o.person_box) {
     for (HogDetection& d : detections) {
       d = {d.x + 0.1 * d.w, d.y + 0.07 * d.h, 0.8 * d.w, 0.8 * d.h, d.score};
@@ -807,15 +808,23 @@ Status HogDetect(ImageView<const uint8_t> image, const HogModel& model, const Ho
   return DetectImpl(image, model, o, ex, detections, ws, stats);
 }
 
-Status GroupHogHits(const std::vector<HogDetection>& hits, int group_threshold, double eps,
-                    std::vector<HogDetection>& groups) {
-  if (group_threshold < 0) {
+Status CheckHogGroupOptions(const HogGroupOptions& o) {
+  if (o.group_threshold < 0) {
     return InvalidArgumentError("GroupHogHits: group_threshold must be >= 0, got " +
-                                std::to_string(group_threshold));
+                                std::to_string(o.group_threshold));
   }
-  if (!(eps >= 0.0 && eps <= 1.0)) {
-    return InvalidArgumentError("GroupHogHits: group_eps must be in [0, 1], got " + Num(eps));
+  if (!(o.group_eps >= 0.0 && o.group_eps <= 1.0)) {
+    return InvalidArgumentError("GroupHogHits: group_eps must be in [0, 1], got " +
+                                Num(o.group_eps));
   }
+  return Status::Ok();
+}
+
+Status GroupHogHits(const std::vector<HogDetection>& hits, const HogGroupOptions& options,
+                    std::vector<HogDetection>& groups) {
+  PARVIS_RETURN_IF_ERROR(CheckHogGroupOptions(options));
+  const int group_threshold = options.group_threshold;
+  const double eps = options.group_eps;
   for (const HogDetection& h : hits) {
     if (!(std::isfinite(h.x) && std::isfinite(h.y) && h.w >= 0 && h.h >= 0 && std::isfinite(h.w) &&
           std::isfinite(h.h) && std::isfinite(h.score))) {

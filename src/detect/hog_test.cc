@@ -276,18 +276,25 @@ TEST(HogGroup, ClustersNeedMoreThanThresholdHits) {
       {300, 50, 64, 128, 3.0},   // alone
   };
   std::vector<HogDetection> g;
-  ASSERT_TRUE(GroupHogHits(hits, 2, 0.2, g).ok());
+  ASSERT_TRUE(GroupHogHits(hits, {.group_threshold = 2, .group_eps = 0.2}, g).ok());
   ASSERT_EQ(g.size(), 1u);
   EXPECT_NEAR(g[0].x, 304.0 / 3, 1e-12);
   EXPECT_NEAR(g[0].y, 304.0 / 3, 1e-12);
   EXPECT_EQ(g[0].score, 1.5);
-  ASSERT_TRUE(GroupHogHits(hits, 0, 0.2, g).ok());  // 0: every hit, sorted by score
+  ASSERT_TRUE(GroupHogHits(hits, {.group_threshold = 0}, g).ok());  // 0: every hit, sorted by score
   ASSERT_EQ(g.size(), 4u);
   EXPECT_EQ(g[0].score, 3.0);
-  EXPECT_FALSE(GroupHogHits(hits, -1, 0.2, g).ok());
-  EXPECT_FALSE(GroupHogHits(hits, 2, 1.5, g).ok());
+  EXPECT_FALSE(GroupHogHits(hits, {.group_threshold = -1}, g).ok());
+  EXPECT_FALSE(GroupHogHits(hits, {.group_eps = 1.5}, g).ok());
+  EXPECT_NE(CheckHogGroupOptions({.group_eps = 1.5}).message().find("group_eps"),
+            std::string::npos);
+  EXPECT_TRUE(CheckHogGroupOptions({}).ok());
+  // The defaults are HogDetect's: grouping by hand gives what HogDetect's options would.
+  const HogDetectOptions detect_defaults;
+  EXPECT_EQ(HogGroupOptions{}.group_threshold, detect_defaults.group_threshold);
+  EXPECT_EQ(HogGroupOptions{}.group_eps, detect_defaults.group_eps);
   hits.push_back({NAN, 0, 1, 1, 0});
-  EXPECT_FALSE(GroupHogHits(hits, 2, 0.2, g).ok());
+  EXPECT_FALSE(GroupHogHits(hits, {.group_threshold = 2, .group_eps = 0.2}, g).ok());
 }
 
 TEST(HogResize, IdentityAndConstant) {

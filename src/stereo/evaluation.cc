@@ -201,9 +201,19 @@ int MaskOrder(const std::string& name) {
 
 }  // namespace
 
-Result<double> BadPixelPercent(ImageView<const float> disparity, ImageView<const float> gt_px,
-                               ImageView<const uint8_t> mask, uint8_t counted_value,
-                               double threshold_px, int64_t* counted) {
+Status CheckBadPixelOptions(const BadPixelOptions& o) {
+  if (!(o.threshold_px >= 0) || !std::isfinite(o.threshold_px)) {
+    return InvalidArgumentError("BadPixelPercent: threshold_px must be finite and >= 0, got " +
+                                std::to_string(o.threshold_px));
+  }
+  return Status::Ok();
+}
+
+Result<BadPixelScore> BadPixelPercent(ImageView<const float> disparity,
+                                      ImageView<const float> gt_px, ImageView<const uint8_t> mask,
+                                      const BadPixelOptions& options) {
+  const uint8_t counted_value = options.counted_value;
+  const double threshold_px = options.threshold_px;
   if (disparity.empty()) return InvalidArgumentError("BadPixelPercent: disparity is empty");
   if (!SameSize(disparity, gt_px)) {
     return InvalidArgumentError("BadPixelPercent: ground truth size " +
@@ -217,10 +227,7 @@ Result<double> BadPixelPercent(ImageView<const float> disparity, ImageView<const
                                 " must equal disparity size " +
                                 SizeString(disparity.width(), disparity.height()));
   }
-  if (!(threshold_px >= 0) || !std::isfinite(threshold_px)) {
-    return InvalidArgumentError("BadPixelPercent: threshold_px must be finite and >= 0, got " +
-                                std::to_string(threshold_px));
-  }
+  PARVIS_RETURN_IF_ERROR(CheckBadPixelOptions(options));
   int64_t n = 0, bad = 0;
   for (int y = 0; y < disparity.height(); ++y) {
     const float* d = disparity.Row(y);
@@ -233,8 +240,11 @@ Result<double> BadPixelPercent(ImageView<const float> disparity, ImageView<const
       if (!std::isfinite(d[x]) || std::fabs(double{d[x]} - double{g[x]}) > threshold_px) ++bad;
     }
   }
-  if (counted != nullptr) *counted = n;
-  return n == 0 ? 0.0 : 100.0 * static_cast<double>(bad) / static_cast<double>(n);
+  BadPixelScore score;
+  score.counted_pixels = n;
+  score.bad_pixels = bad;
+  score.bad_percent = n == 0 ? 0.0 : 100.0 * static_cast<double>(bad) / static_cast<double>(n);
+  return score;
 }
 
 Result<StereoScene> LoadStereoScene(const std::string& dir) {
@@ -252,7 +262,7 @@ Result<StereoScene> LoadStereoScene(const std::string& dir) {
   fs::path norm = fs::path(dir).lexically_normal();
   if (norm.filename().empty()) norm = norm.parent_path();  // "a/teddy/" -> "a/teddy"
   scene.name = norm.filename().string();
-  scene.max_disp = meta->max_disp;
+  scene.num_disparities = meta->max_disp;  // the file's "max_disp" is the library's D
   scene.bad_threshold_px = meta->bad_threshold_px;
   scene.mask_counted_value = meta->mask_counted_value;
 
@@ -268,10 +278,10 @@ Result<StereoScene> LoadStereoScene(const std::string& dir) {
                                 " must equal left.png size " +
                                 SizeString(scene.left.width(), scene.left.height()));
   }
-  if (scene.max_disp >= scene.left.width()) {
+  if (scene.num_disparities >= scene.left.width()) {
     return InvalidArgumentError(meta_path + ": max_disp must be < image width " +
                                 std::to_string(scene.left.width()) + ", got " +
-                                std::to_string(scene.max_disp));
+                                std::to_string(scene.num_disparities));
   }
 
   std::string gt_path = (root / "disp_left.png").string();
@@ -337,10 +347,12 @@ Result<SceneScore> EvaluateDisparity(const StereoScene& scene, ImageView<const f
   auto add = [&](const std::string& name, ImageView<const uint8_t> mask) -> Status {
     RegionScore r;
     r.name = name;
-    auto pct = BadPixelPercent(disparity, scene.gt_px.cview(), mask, scene.mask_counted_value,
-                               scene.bad_threshold_px, &r.counted_pixels);
+    auto pct = BadPixelPercent(
+        disparity, scene.gt_px.cview(), mask,
+        {.counted_value = scene.mask_counted_value, .threshold_px = scene.bad_threshold_px});
     if (!pct.ok()) return pct.status();
-    r.bad_percent = *pct;
+    r.bad_percent = pct->bad_percent;
+    r.counted_pixels = pct->counted_pixels;
     score.regions.push_back(r);
     return Status::Ok();
   };

@@ -32,16 +32,16 @@ TEST(BadPixelPercent, ExactPercentagesOnHandMadeMaps) {
   // 2x2: errors 0, 1.0 (not bad: > threshold is bad), 1.5 (bad), invalid output (bad).
   Image<float> gt = Make<float>(2, 2, {1, 2, 3, 4});
   Image<float> d = Make<float>(2, 2, {1, 3, 4.5f, kInf});
-  int64_t n = 0;
-  auto pct = BadPixelPercent(d.cview(), gt.cview(), {}, 255, 1.0, &n);
+  auto pct = BadPixelPercent(d.cview(), gt.cview(), {}, {});
   ASSERT_TRUE(pct.ok());
-  EXPECT_EQ(n, 4);
-  EXPECT_DOUBLE_EQ(*pct, 50.0);
+  EXPECT_EQ(pct->counted_pixels, 4);
+  EXPECT_EQ(pct->bad_pixels, 2);
+  EXPECT_DOUBLE_EQ(pct->bad_percent, 50.0);
   // NaN output is invalid too.
   Image<float> d_nan = Make<float>(2, 2, {1, 2, 3, std::nanf("")});
-  EXPECT_DOUBLE_EQ(*BadPixelPercent(d_nan.cview(), gt.cview(), {}, 255, 1.0), 25.0);
+  EXPECT_DOUBLE_EQ(BadPixelPercent(d_nan.cview(), gt.cview(), {}, {})->bad_percent, 25.0);
   // Threshold 0.5 makes the 1.0 error bad as well.
-  EXPECT_DOUBLE_EQ(*BadPixelPercent(d.cview(), gt.cview(), {}, 255, 0.5), 75.0);
+  EXPECT_DOUBLE_EQ(BadPixelPercent(d.cview(), gt.cview(), {}, {.threshold_px = 0.5})->bad_percent, 75.0);
 }
 
 TEST(BadPixelPercent, MaskAndUnknownGroundTruthSelectCountedPixels) {
@@ -49,41 +49,46 @@ TEST(BadPixelPercent, MaskAndUnknownGroundTruthSelectCountedPixels) {
   Image<float> gt = Make<float>(3, 2, {1, 1, kInf, 1, 1, 1});
   Image<float> d = Make<float>(3, 2, {1, 5, 5, 5, 1, 1});
   Image<uint8_t> mask = Make<uint8_t>(3, 2, {255, 255, 255, 128, 255, 0});
-  int64_t n = 0;
   // Counted: (0,0) ok, (1,0) bad, (2,0) unknown GT -> skipped, (1,1) ok -> 1 of 3.
-  auto pct = BadPixelPercent(d.cview(), gt.cview(), mask.cview(), 255, 1.0, &n);
+  auto pct = BadPixelPercent(d.cview(), gt.cview(), mask.cview(), {});
   ASSERT_TRUE(pct.ok());
-  EXPECT_EQ(n, 3);
-  EXPECT_DOUBLE_EQ(*pct, 100.0 / 3.0);
+  EXPECT_EQ(pct->counted_pixels, 3);
+  EXPECT_EQ(pct->bad_pixels, 1);
+  EXPECT_DOUBLE_EQ(pct->bad_percent, 100.0 / 3.0);
   // Counting the 128 pixels instead: only (0,1), which is bad.
-  EXPECT_DOUBLE_EQ(*BadPixelPercent(d.cview(), gt.cview(), mask.cview(), 128, 1.0, &n), 100.0);
-  EXPECT_EQ(n, 1);
+  pct = BadPixelPercent(d.cview(), gt.cview(), mask.cview(), {.counted_value = 128});
+  EXPECT_DOUBLE_EQ(pct->bad_percent, 100.0);
+  EXPECT_EQ(pct->counted_pixels, 1);
   // Nothing counted: 0 %, not NaN.
   Image<uint8_t> none = Make<uint8_t>(3, 2, {0, 0, 0, 0, 0, 0});
-  EXPECT_DOUBLE_EQ(*BadPixelPercent(d.cview(), gt.cview(), none.cview(), 255, 1.0, &n), 0.0);
-  EXPECT_EQ(n, 0);
+  pct = BadPixelPercent(d.cview(), gt.cview(), none.cview(), {});
+  EXPECT_DOUBLE_EQ(pct->bad_percent, 0.0);
+  EXPECT_EQ(pct->counted_pixels, 0);
+  EXPECT_EQ(pct->bad_pixels, 0);
 }
 
 TEST(BadPixelPercent, QuarterPixelGroundTruthAtTheThreshold) {
   // gt 52.75 (teddy stores 211 / 4): estimate 51.75 is exactly 1.0 off (good), 51.5 is bad.
   Image<float> gt = Make<float>(2, 1, {211 / 4.0f, 211 / 4.0f});
   Image<float> d = Make<float>(2, 1, {51.75f, 51.5f});
-  EXPECT_DOUBLE_EQ(*BadPixelPercent(d.cview(), gt.cview(), {}, 255, 1.0), 50.0);
+  EXPECT_DOUBLE_EQ(BadPixelPercent(d.cview(), gt.cview(), {}, {})->bad_percent, 50.0);
 }
 
 TEST(BadPixelPercent, BadArguments) {
   Image<float> a = Make<float>(2, 2, {0, 0, 0, 0});
   Image<float> b = Make<float>(2, 1, {0, 0});
   Image<uint8_t> m = Make<uint8_t>(1, 2, {0, 0});
-  EXPECT_EQ(BadPixelPercent({}, a.cview(), {}, 255, 1.0).status().code(),
+  EXPECT_EQ(BadPixelPercent({}, a.cview(), {}, {}).status().code(),
             StatusCode::kInvalidArgument);
-  auto r = BadPixelPercent(a.cview(), b.cview(), {}, 255, 1.0);
+  auto r = BadPixelPercent(a.cview(), b.cview(), {}, {});
   EXPECT_NE(r.status().message().find("2x1"), std::string::npos);
-  r = BadPixelPercent(a.cview(), a.cview(), m.cview(), 255, 1.0);
+  r = BadPixelPercent(a.cview(), a.cview(), m.cview(), {});
   EXPECT_NE(r.status().message().find("mask size 1x2"), std::string::npos);
-  r = BadPixelPercent(a.cview(), a.cview(), {}, 255, -1.0);
+  r = BadPixelPercent(a.cview(), a.cview(), {}, {.threshold_px = -1.0});
   EXPECT_NE(r.status().message().find("threshold_px"), std::string::npos);
-  EXPECT_FALSE(BadPixelPercent(a.cview(), a.cview(), {}, 255, std::nan("")).ok());
+  EXPECT_FALSE(BadPixelPercent(a.cview(), a.cview(), {}, {.threshold_px = std::nan("")}).ok());
+  EXPECT_FALSE(CheckBadPixelOptions({.threshold_px = -1}).ok());
+  EXPECT_TRUE(CheckBadPixelOptions({}).ok());
 }
 
 // A 4x2 scene: GT values 8 = 2 px at gt_scale 4, 0 = unknown.
@@ -111,7 +116,7 @@ TEST_F(SceneTest, LoadsAndScoresWithMasks) {
            "mask_counted_value": 255, "bad_threshold_px": 1.0})");
   auto scene = LoadStereoScene(dir_.path().string());
   ASSERT_TRUE(scene.ok()) << scene.status().ToString();
-  EXPECT_EQ(scene->max_disp, 3);
+  EXPECT_EQ(scene->num_disparities, 3);
   EXPECT_FLOAT_EQ(scene->gt_px(0, 0), 2.0f);
   EXPECT_TRUE(std::isinf(scene->gt_px(3, 0)));
   ASSERT_EQ(scene->masks.size(), 2u);

@@ -57,7 +57,7 @@ int RunEvalStereo(const EvalStereoArgs& args) {
     if (!disparity.ok()) return Fail(disparity.status());
     const auto t0 = std::chrono::steady_clock::now();
     Status st = (*method)->compute(scene->left.cview(), scene->right.cview(),
-                                   {.num_disparities = scene->max_disp,
+                                   {.num_disparities = scene->num_disparities,
                                     .window = params.window,
                                     .fill = params.fill},
                                    **ex, disparity->view());

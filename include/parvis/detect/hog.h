@@ -162,11 +162,23 @@ PARVIS_API Status HogDetect(ImageView<const uint8_t> image, const HogModel& mode
                             std::vector<HogDetection>& detections, HogWorkspace& workspace,
                             HogStats* stats = nullptr);
 
+// The options of the grouping step (the same meaning and defaults as the fields of
+// HogDetectOptions that HogDetect passes on).
+struct HogGroupOptions {
+  int group_threshold = 2;  // >= 0; 0 = every hit, ungrouped
+  double group_eps = 0.2;   // [0, 1]
+};
+
+// The checks GroupHogHits makes on options (InvalidArgument naming the option).
+PARVIS_API Status CheckHogGroupOptions(const HogGroupOptions& options);
+
 // The grouping step alone (the contract of HogDetectOptions::group_threshold): hits are
-// window boxes with scores; person_box is not applied. Fails on group_threshold < 0 or
-// group_eps outside [0, 1].
-PARVIS_API Status GroupHogHits(const std::vector<HogDetection>& hits, int group_threshold,
-                               double group_eps, std::vector<HogDetection>& groups);
+// window boxes with scores; person_box is not applied. `groups` is replaced. Fails on what
+// CheckHogGroupOptions refuses or a hit with a non-finite or negative coordinate or size.
+//   std::vector<parvis::HogDetection> groups;
+//   PARVIS_RETURN_IF_ERROR(parvis::GroupHogHits(hits, {.group_threshold = 2}, groups));
+PARVIS_API Status GroupHogHits(const std::vector<HogDetection>& hits,
+                               const HogGroupOptions& options, std::vector<HogDetection>& groups);
 
 // Bilinear resize used for the pyramid (pixel centres aligned: source x = (x + 0.5) / f - 0.5,
 // clamped to the image; 11-bit fixed-point weights, rounded). dst may have any size >= 1.

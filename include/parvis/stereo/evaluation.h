@@ -12,7 +12,8 @@
 // Ground truth in pixels is value / gt_scale; a stored value equal to "invalid" (PNG) or a
 // non-finite value (PFM) marks unknown ground truth. Masks and their keys are optional
 // (defaults: no masks, mask_counted_value 255, bad_threshold_px 1.0, invalid 0, gt_scale 1);
-// max_disp (the number of disparity levels D, searched 0..D-1) is required.
+// max_disp (the number of disparity levels D, searched 0..D-1) is required; the library calls
+// it num_disparities (StereoScene::num_disparities, CvfOptions/SsdOptions::num_disparities).
 //
 // meta.json schema (strict, like the platform files; docs/stereo-evaluation.md):
 //   key                 type                 range                  default
@@ -39,24 +40,42 @@
 
 namespace parvis {
 
+struct BadPixelOptions {
+  uint8_t counted_value = 255;  // with a mask: the mask value of the pixels counted
+  double threshold_px = 1.0;    // |d - gt| above it is bad; finite, >= 0
+};
+
+struct BadPixelScore {
+  double bad_percent = 0;      // 100 * bad_pixels / counted_pixels (0 when nothing counted)
+  int64_t counted_pixels = 0;  // pixels with finite ground truth (and inside the mask)
+  int64_t bad_pixels = 0;      // of those, invalid estimates or |d - gt| > threshold_px
+};
+
+// The checks BadPixelPercent makes on options (InvalidArgument naming the option).
+PARVIS_API Status CheckBadPixelOptions(const BadPixelOptions& options);
+
 // Bad-pixel percentage: of the counted pixels, the share (in %) where the estimate is not
 // finite (an invalid output counts as bad) or |d - gt| > threshold_px. A pixel is counted when
-// its ground truth is finite and (mask empty or mask == counted_value). Returns the count in
-// *counted if given; 0 counted pixels gives 0%. Fails on size mismatch or threshold_px < 0/NaN.
-PARVIS_API Result<double> BadPixelPercent(ImageView<const float> disparity,
-                                          ImageView<const float> gt_px,
-                                          ImageView<const uint8_t> mask, uint8_t counted_value,
-                                          double threshold_px, int64_t* counted = nullptr);
+// its ground truth is finite and (mask empty or mask == counted_value). 0 counted pixels gives
+// 0%. Fails on size mismatch or what CheckBadPixelOptions refuses. Thread-safe.
+//   auto s = parvis::BadPixelPercent(disp, gt, nonocc, {.threshold_px = 1.0});
+//   if (s.ok()) std::printf("%.2f%% of %lld\n", s->bad_percent, (long long)s->counted_pixels);
+PARVIS_API Result<BadPixelScore> BadPixelPercent(ImageView<const float> disparity,
+                                                 ImageView<const float> gt_px,
+                                                 ImageView<const uint8_t> mask,
+                                                 const BadPixelOptions& options);
 
 struct StereoSceneMaskFile {
   std::string name;  // "nonocc", "all", "disc", ...
   std::string file;  // a file name inside the scene folder
 };
 
-// Every key of meta.json, parsed and range-checked (the schema above).
+// Every key of meta.json, parsed and range-checked (the schema above). The one library struct
+// that keeps the name max_disp: its fields mirror the file's keys one to one (StereoScene and the
+// kernels call the same number num_disparities).
 struct StereoSceneMeta {
   double gt_scale = 1;
-  int max_disp = 0;  // D: disparity levels 0..D-1; required
+  int max_disp = 0;  // key "max_disp": D, disparity levels 0..D-1; required
   double invalid = 0;
   std::vector<StereoSceneMaskFile> masks;  // sorted by name (JSON object order is not kept)
   uint8_t mask_counted_value = 255;
@@ -79,8 +98,8 @@ struct StereoScene {
   std::string name;  // folder name
   std::string dir;
   Image<Rgb8> left, right;
-  Image<float> gt_px;  // ground truth in pixels; +inf where unknown
-  int max_disp = 0;    // D: disparity levels 0..D-1
+  Image<float> gt_px;       // ground truth in pixels; +inf where unknown
+  int num_disparities = 0;  // D: disparity levels 0..D-1 (meta.json key "max_disp")
   double bad_threshold_px = 1.0;
   uint8_t mask_counted_value = 255;
   std::vector<StereoSceneMask> masks;  // nonocc, all, disc first (if present), then the rest by name
