@@ -2,7 +2,8 @@
 // bit for bit (tolerance: none; the contract's 1e-5-of-the-maximum bound is therefore met with
 // 0), over widths 3..49, padded strides and sub-views, seeded random content, hand-made cases
 // (constant, step edge, checkerboard, a square), both windows, NMS radii 1..3, sub-pixel on and
-// off, max_corners; 1, 2 and 4 workers; every bad argument; repeatability and the H reader.
+// off, max_corners; 1, 2 and 4 workers; every bad argument (repeatability and the H reader:
+// src/geometry/repeatability_test.cc).
 #include <gtest/gtest.h>
 #include <hwy/targets.h>
 

@@ -41,7 +41,8 @@ TEST(BadPixelPercent, ExactPercentagesOnHandMadeMaps) {
   Image<float> d_nan = Make<float>(2, 2, {1, 2, 3, std::nanf("")});
   EXPECT_DOUBLE_EQ(BadPixelPercent(d_nan.cview(), gt.cview(), {}, {})->bad_percent, 25.0);
   // Threshold 0.5 makes the 1.0 error bad as well.
-  EXPECT_DOUBLE_EQ(BadPixelPercent(d.cview(), gt.cview(), {}, {.threshold_px = 0.5})->bad_percent, 75.0);
+  EXPECT_DOUBLE_EQ(
+      BadPixelPercent(d.cview(), gt.cview(), {}, {.threshold_px = 0.5})->bad_percent, 75.0);
 }
 
 TEST(BadPixelPercent, MaskAndUnknownGroundTruthSelectCountedPixels) {

@@ -39,13 +39,15 @@ class HomographyPipeline final : public Pipeline {
                                   ", not the size given to Prepare");
     }
     PARVIS_RETURN_IF_ERROR(RgbToGrey(frame.left.cview(), grey_.view()));
-    PARVIS_RETURN_IF_ERROR(DetectFeatures(grey_.cview(), options_.features, executor, cur_, features_ws_));
+    PARVIS_RETURN_IF_ERROR(
+        DetectFeatures(grey_.cview(), options_.features, executor, cur_, features_ws_));
     estimate_ = HomographyEstimate{};
     matches_ = 0;
     model_inliers_ = 0;
     rejected_reason_.clear();
     if (have_prev_) {
-      PARVIS_RETURN_IF_ERROR(MatchFeatures(prev_, cur_, options_.matching, executor, m_, match_ws_));
+      PARVIS_RETURN_IF_ERROR(
+          MatchFeatures(prev_, cur_, options_.matching, executor, m_, match_ws_));
       matches_ = static_cast<int>(m_.size());
       PointCorrespondences& pc = pc_;
       for (auto* v : {&pc.x1, &pc.y1, &pc.x2, &pc.y2}) v->clear();

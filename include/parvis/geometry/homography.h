@@ -95,8 +95,10 @@ struct HomographyEstimate {
   double verification_ms = 0;     // scoring of the hypotheses
   double refinement_ms = 0;       // refit, refinement and the final scoring
   std::vector<uint8_t> inlier_mask;  // 1 per correspondence of the final H (empty if !found)
-  HomographyFailure failure = HomographyFailure::kNone;  // kNone iff found
-  std::string failure_reason;  // empty iff found; else the rule and the numbers
+  // kNone iff EstimateHomography found a homography (RegisterImages' verification may still
+  // refuse it: RegistrationResult::rejection).
+  HomographyFailure failure = HomographyFailure::kNone;
+  std::string failure_reason;  // empty when failure is kNone; else the rule and the numbers
 };
 
 // The padded structure-of-arrays copy of the points and the per-stage hypothesis buffers,
@@ -128,10 +130,11 @@ PARVIS_API Status CheckHomographyInput(const PointCorrespondences& matches,
                                        const RansacOptions& options);
 
 // Fast path: stages of M hypotheses, each stage one parallel loop over fixed chunks of 8
-// hypotheses (generate the chunk, then verify it) with the executor; scoring in SIMD (Highway) over a padded copy of the
-// points. `estimate` is replaced. Identical to ref::EstimateHomography for any worker count and
-// SIMD target and for a fresh or a reused workspace (the time fields aside). Not thread-safe
-// for concurrent calls on one Executor or one workspace.
+// hypotheses (generate the chunk, then verify it) with the executor; scoring in SIMD (Highway) over
+// a padded copy of the points (in the workspace). `estimate` is replaced. Identical to
+// ref::EstimateHomography for any worker count and SIMD target and for a fresh or a reused
+// workspace (the time fields aside). Not thread-safe for concurrent calls on one Executor or one
+// workspace.
 PARVIS_API Status EstimateHomography(const PointCorrespondences& matches,
                                      const RansacOptions& options, Executor& executor,
                                      HomographyEstimate& estimate, HomographyWorkspace& workspace);

@@ -2,7 +2,7 @@
 //
 //   auto m = parvis::ReadMatchesCsv("matches.csv");
 //   if (!m.ok()) return m.status();  // names the file, the line, the rule and the value
-//   PARVIS_RETURN_IF_ERROR(parvis::EstimateHomography(*m, {}, executor, estimate));
+//   PARVIS_RETURN_IF_ERROR(parvis::EstimateHomography(*m, {}, executor, estimate, workspace));
 //
 // Format (docs/homography.md):
 //  - Line 1 is the header `x1,y1,x2,y2` (spaces, tabs and a final '\r' ignored; a UTF-8 byte
@@ -18,7 +18,8 @@
 // value (quoted with QuoteForMessage, so a huge or binary field is cut short); ReadMatchesCsv
 // adds the errors of ReadFileBounded (NotFound; InvalidArgument for a directory, a FIFO or a
 // file over kMaxTextFileBytes; IoError). Whether there are enough correspondences for a
-// homography is CheckHomographyInput's business, not the reader's.
+// homography is not the reader's business: EstimateHomography answers found = false
+// (HomographyFailure::kTooFewCorrespondences, kIdenticalPoints) for too few or identical points.
 // Thread-safety: reentrant.
 #pragma once
 

@@ -204,7 +204,9 @@ enum class RegistrationRejection : uint8_t {
 PARVIS_API const char* RegistrationRejectionName(RegistrationRejection rejection);
 
 struct RegistrationResult {
-  HomographyEstimate estimate;  // estimate.found false: no homography (see rejection)
+  // estimate.found false: no homography (see rejection; estimate.failure is kNone when the
+  // verification refused P-RANSAC's model).
+  HomographyEstimate estimate;
   int features1 = 0, features2 = 0, matches = 0;
   // Inliers of P-RANSAC's model before verification (0 when it found none); estimate.inliers
   // is 0 when the model was rejected.
