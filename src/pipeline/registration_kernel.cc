@@ -30,39 +30,37 @@ Status RegistrationKernel::Run(const FrameView& frame, Executor& executor) {
   PARVIS_RETURN_IF_ERROR(CheckFrameFits(frame, name(), false, grey_.width(), grey_.height()));
   auto grey = GreyOf(frame.left, grey_);
   if (!grey.ok()) return grey.status();
-  PARVIS_RETURN_IF_ERROR(DetectFeatures(*grey, options_.features, executor, cur_));
+  PARVIS_RETURN_IF_ERROR(DetectFeatures(*grey, options_.features, executor, cur_, features_ws_));
   estimate_ = HomographyEstimate{};
   matches_ = 0;
   model_inliers_ = 0;
   rejected_reason_.clear();
   if (have_prev_) {
-    PARVIS_RETURN_IF_ERROR(MatchFeatures(prev_, cur_, options_.matching, executor, m_));
+    PARVIS_RETURN_IF_ERROR(
+        MatchFeatures(prev_, cur_, options_.matching, executor, m_, match_ws_));
     matches_ = static_cast<int>(m_.size());
     PointCorrespondences& pc = pc_;
-    pc = PointCorrespondences{};
+    for (auto* v : {&pc.x1, &pc.y1, &pc.x2, &pc.y2}) v->clear();
     for (const FeatureMatch& fm : m_) {
       const Keypoint& a = prev_.keypoints[fm.index1];
       const Keypoint& b = cur_.keypoints[fm.index2];
       pc.Add(a.x, a.y, b.x, b.y);
     }
-    if (pc.size() >= 4) {
-      Status st = EstimateHomography(pc, options_.ransac, executor, estimate_);
-      // Matches all at one point: no homography, not an error of the stream.
-      if (!st.ok() && st.code() != StatusCode::kInvalidArgument) return st;
-      if (!st.ok()) estimate_ = HomographyEstimate{};
-      if (estimate_.found) {
-        // The same acceptance as RegisterImages (docs/homography.md, "Verification"): a
-        // chance consensus between unrelated frames is no homography.
-        RegistrationRejection why = RegistrationRejection::kNone;
-        std::string reason;
-        PARVIS_RETURN_IF_ERROR(VerifyRegistration(
-            pc, estimate_, grey_.width(), grey_.height(), grey_.width(), grey_.height(),
-            options_.ransac.threshold_px, options_.verification, why, reason));
-        if (why != RegistrationRejection::kNone) {
-          model_inliers_ = estimate_.inliers;
-          estimate_ = HomographyEstimate{};
-          rejected_reason_ = reason;
-        }
+    // Fewer than 4 matches or all at one point: found = false, not an error of the stream.
+    PARVIS_RETURN_IF_ERROR(
+        EstimateHomography(pc, options_.ransac, executor, estimate_, homography_ws_));
+    if (estimate_.found) {
+      // The same acceptance as RegisterImages (docs/homography.md, "Verification"): a chance
+      // consensus between unrelated frames is no homography.
+      RegistrationRejection why = RegistrationRejection::kNone;
+      std::string reason;
+      PARVIS_RETURN_IF_ERROR(VerifyRegistration(
+          pc, estimate_, grey_.width(), grey_.height(), grey_.width(), grey_.height(),
+          options_.ransac.threshold_px, options_.verification, why, reason));
+      if (why != RegistrationRejection::kNone) {
+        model_inliers_ = estimate_.inliers;
+        estimate_ = HomographyEstimate{};
+        rejected_reason_ = reason;
       }
     }
   }

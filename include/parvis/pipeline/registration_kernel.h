@@ -41,6 +41,9 @@ class PARVIS_API RegistrationKernel final : public Kernel {
   Features prev_, cur_;
   std::vector<FeatureMatch> m_;
   PointCorrespondences pc_;
+  FeatureWorkspace features_ws_;
+  MatchWorkspace match_ws_;
+  HomographyWorkspace homography_ws_;
   HomographyEstimate estimate_;
   int matches_ = 0;
   int model_inliers_ = 0;        // inliers of a model the verification refused
