@@ -88,7 +88,7 @@ bin=build/aarch64
 # Longest first (measured under emulation), so the two slots finish together.
 executables=(stereo_tests detect_tests cli_run_tests geometry_tests core_tests runtime_tests
              cli_tests cli_harris_tests cli_homography_tests cli_detect_tests run_unit_tests
-             features_tests dispatch_tests)
+             features_tests pipeline_tests dispatch_tests)
 # Every test executable the build made must be in the list: none is left out silently.
 for f in "$bin"/*_tests; do
   name=$(basename "$f")
@@ -97,6 +97,18 @@ for f in "$bin"/*_tests; do
     exit 1
   fi
 done
+
+# AARCH64_EXECUTABLES (optional, space-separated): run only these of the list (CI runs the CLI
+# tests, thin layers over the kernels, at one setting only: they are the slowest under qemu).
+if [ -n "${AARCH64_EXECUTABLES:-}" ]; then
+  for name in $AARCH64_EXECUTABLES; do
+    if [[ ! " ${executables[*]} " == *" $name "* ]]; then
+      echo "test-aarch64: AARCH64_EXECUTABLES names $name, which is not a test executable" >&2
+      exit 1
+    fi
+  done
+  read -r -a executables <<< "$AARCH64_EXECUTABLES"
+fi
 
 # `-L /`: the arm64 loader and libc of the multiarch packages (see the toolchain file).
 export QEMU_LD_PREFIX=/
