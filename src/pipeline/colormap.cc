@@ -20,7 +20,7 @@ PARVIS_API Rgb8 ColorMap(float t) {
           Channel(1.5f - std::fabs(x - 1.0f))};
 }
 
-PARVIS_API Result<Image<Rgb8>> ColorizeDisparity(ImageView<const float> disparity, float max_disparity) {
+Result<Image<Rgb8>> ColorizeDisparity(ImageView<const float> disparity, float max_disparity) {
   if (!std::isfinite(max_disparity) || max_disparity <= 0.0f) {
     return InvalidArgumentError("ColorizeDisparity: max_disparity must be finite and > 0, got " +
                                 std::to_string(max_disparity));

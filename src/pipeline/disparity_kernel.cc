@@ -12,7 +12,8 @@ namespace parvis {
 
 // Disparity as a grey PNG with `parvis stereo -o`'s default scale (docs/stereo-cli.md):
 // S = max(1, floor(255 / (D-1))), 8 bits when S (D-1) <= 255, else 16 bits; non-finite -> 0.
-Status WriteScaledDisparityPng(const std::string& path, ImageView<const float> d, int num_disparities) {
+Status WriteScaledDisparityPng(const std::string& path, ImageView<const float> d,
+                               int num_disparities) {
   const int top = std::max(num_disparities - 1, 1);
   const double scale = std::max(1, 255 / top);
   const bool wide = scale * top > 255.0;
@@ -56,7 +57,9 @@ std::optional<double> DisparityKernel::NearDisparityPx(double percentile) const 
 }
 
 Result<std::vector<std::string>> DisparityKernel::WriteOutputs(const std::string& dir) const {
-  if (!have_frame_) return InvalidArgumentError(std::string(name()) + ": no frame processed yet, nothing to write");
+  if (!have_frame_) {
+    return InvalidArgumentError(std::string(name()) + ": no frame processed yet, nothing to write");
+  }
   const std::filesystem::path base(dir);
   const std::string grey = (base / "disparity.png").string();
   const std::string color = (base / "disparity-color.png").string();

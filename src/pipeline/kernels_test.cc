@@ -39,7 +39,8 @@ TEST(StereoKernels, GreyAndRgbPairsGiveTheKernelsOwnResult) {
   auto ex = Executor::Create({.num_workers = 2});
   ASSERT_TRUE(ex.ok());
   const Image<uint8_t> l = Texture(48, 24, 0), r = Texture(48, 24, 3);
-  Image<Rgb8> lr = std::move(*Image<Rgb8>::Create(48, 24)), rr = std::move(*Image<Rgb8>::Create(48, 24));
+  Image<Rgb8> lr = std::move(*Image<Rgb8>::Create(48, 24));
+  Image<Rgb8> rr = std::move(*Image<Rgb8>::Create(48, 24));
   ASSERT_TRUE(GreyToRgb(l.cview(), lr.view()).ok() && GreyToRgb(r.cview(), rr.view()).ok());
 
   SsdKernel ssd({.num_disparities = 8});

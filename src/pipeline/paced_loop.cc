@@ -167,7 +167,9 @@ PacedLoop::PacedLoop(Kernel& kernel, Machine& machine, rtm::Clock& clock, LoopOp
 PacedLoop::~PacedLoop() = default;
 
 Status PacedLoop::Start(const FrameView& frame) {
-  if (frame.left.empty()) return InvalidArgumentError(std::string(kernel_.name()) + ": frame has no image");
+  if (frame.left.empty()) {
+    return InvalidArgumentError(std::string(kernel_.name()) + ": frame has no image");
+  }
   PARVIS_RETURN_IF_ERROR(kernel_.Prepare(frame.left.width(), frame.left.height()));
   // Untimed warm-up on all workers: the first frame sizes the workspace and faults in its
   // pages, which would otherwise make the first training point look several times slower.

@@ -22,6 +22,7 @@ PARVIS_API Rgb8 ColorMap(float t);
 // blue, max_disparity = near = dark red, beyond it clamped); non-finite d (invalid) is black.
 // max_disparity must be finite and > 0 (InvalidArgument otherwise); disparity must be
 // non-empty.
-PARVIS_API Result<Image<Rgb8>> ColorizeDisparity(ImageView<const float> disparity, float max_disparity);
+PARVIS_API Result<Image<Rgb8>> ColorizeDisparity(ImageView<const float> disparity,
+                                             float max_disparity);
 
 }  // namespace parvis

@@ -41,7 +41,9 @@ struct FrameView {
   PlaneView left;          // or the only image of a mono frame
   PlaneView right;         // empty for mono frames
 
-  static FrameView Mono(ImageView<const uint8_t> grey) { return {0, 0, {}, PlaneView::Grey(grey), {}}; }
+  static FrameView Mono(ImageView<const uint8_t> grey) {
+    return {0, 0, {}, PlaneView::Grey(grey), {}};
+  }
   static FrameView Mono(ImageView<const Rgb8> rgb) { return {0, 0, {}, PlaneView::Rgb(rgb), {}}; }
   static FrameView Stereo(ImageView<const uint8_t> l, ImageView<const uint8_t> r) {
     return {0, 0, {}, PlaneView::Grey(l), PlaneView::Grey(r)};
@@ -55,7 +57,8 @@ struct FrameView {
 // The plane as grey: the view itself when it is grey, else converted (RgbToGrey) into
 // `scratch`, which is (re)allocated only when its size differs. InvalidArgument for an empty
 // plane.
-PARVIS_API Result<ImageView<const uint8_t>> GreyOf(const PlaneView& plane, Image<uint8_t>& scratch);
+PARVIS_API Result<ImageView<const uint8_t>> GreyOf(const PlaneView& plane,
+                                                  Image<uint8_t>& scratch);
 // The plane as RGB: the view itself, or grey replicated (GreyToRgb) into `scratch`.
 PARVIS_API Result<ImageView<const Rgb8>> RgbOf(const PlaneView& plane, Image<Rgb8>& scratch);
 

@@ -34,7 +34,7 @@ struct FrameRecord : rtm::SlotRecord {
   int64_t frame = 0;                   // FrameView::index
   std::string file;                    // FrameView::name
   std::optional<double> near_disp_px;  // content-driven targets: the percentile measured
-  int64_t dropped = 0;                 // frames dropped (Overflow::kDropOldest) since the last record
+  int64_t dropped = 0;                 // frames dropped (kDropOldest) since the last record
 };
 
 class PARVIS_API TraceSink {
