@@ -145,14 +145,14 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 # The frame-loop pieces of `parvis run` / `parvis demo` (pipelines, frame reader, pacing loop,
 # trace, plot): a tools-only library (not installed) so their unit tests can link them. It is
 # the one place that depends on both the runtime and the kernels.
-add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/kernel_targets.cc
-            tools/parvis/plot.cc tools/parvis/run/frame_source.cc)
+add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/stereo_methods.cc
+            tools/parvis/kernel_targets.cc tools/parvis/plot.cc tools/parvis/run/frame_source.cc)
 target_include_directories(parvis_cli_run PUBLIC ${PROJECT_SOURCE_DIR}/tools/parvis)
 target_link_libraries(parvis_cli_run PUBLIC parvis::parvis nlohmann_json::nlohmann_json
                       PRIVATE parvis_warnings)
 
 add_executable(parvis_cli tools/parvis/main.cc tools/parvis/cli_common.cc
-               tools/parvis/cmd_eval.cc tools/parvis/stereo_methods.cc
+               tools/parvis/cmd_eval.cc
                tools/parvis/cmd_stereo.cc tools/parvis/cmd_rtm.cc
                tools/parvis/cmd_rtm_platform.cc tools/parvis/cmd_run.cc tools/parvis/cmd_demo.cc
                tools/parvis/cmd_harris.cc tools/parvis/cmd_homography.cc

@@ -6,7 +6,7 @@
 #include "parvis/pipeline/harris_kernel.h"
 #include "parvis/pipeline/hog_kernel.h"
 #include "parvis/pipeline/registration_kernel.h"
-#include "parvis/pipeline/stereo_kernels.h"
+#include "stereo_methods.h"
 
 namespace parvis::cli {
 namespace {
@@ -57,6 +57,17 @@ class MaxDispChecked final : public ::parvis::Kernel {
   int max_disp_;
 };
 
+// A stereo pipeline is a method of the one stereo registry (stereo_methods.h) at its defaults,
+// with --max-disp disparities.
+Result<KernelPtr> StereoPipeline(const std::string& method, const PipelineConfig& c) {
+  PARVIS_RETURN_IF_ERROR(CheckMaxDisp(c));
+  auto m = FindStereoMethod(method);
+  if (!m.ok()) return m.status();
+  auto kernel = (*m)->make_kernel({.num_disparities = c.max_disp});
+  if (!kernel.ok()) return kernel.status();
+  return KernelPtr(std::make_unique<MaxDispChecked>(std::move(*kernel), c.max_disp));
+}
+
 }  // namespace
 
 FrameView Frame::view() const {
@@ -69,27 +80,17 @@ FrameView Frame::view() const {
 
 const std::vector<PipelineInfo>& Pipelines() {
   static const std::vector<PipelineInfo> pipelines = {
-      {"stereo-cvf",
+      {"stereo-cvf",  // --method cvf
        "stereo depth by cost-volume filtering (guided filter, left-right check, weighted "
        "median); writes disparity.png and disparity-color.png",
        PipelineInput::kStereo,
-       [](const PipelineConfig& c) -> Result<KernelPtr> {
-         PARVIS_RETURN_IF_ERROR(CheckMaxDisp(c));
-         return KernelPtr(std::make_unique<MaxDispChecked>(
-             std::make_unique<CvfKernel>(CvfOptions{.num_disparities = c.max_disp}),
-             c.max_disp));
-       },
+       [](const PipelineConfig& c) { return StereoPipeline("cvf", c); },
        {Kernel::kCvf}},
-      {"stereo-ssd",
+      {"stereo-ssd",  // --method ssd
        "stereo depth by SSD block matching (window 9, winner-takes-all; the fastest stereo); "
        "writes disparity.png and disparity-color.png",
        PipelineInput::kStereo,
-       [](const PipelineConfig& c) -> Result<KernelPtr> {
-         PARVIS_RETURN_IF_ERROR(CheckMaxDisp(c));
-         return KernelPtr(std::make_unique<MaxDispChecked>(
-             std::make_unique<SsdKernel>(SsdOptions{.num_disparities = c.max_disp}),
-             c.max_disp));
-       },
+       [](const PipelineConfig& c) { return StereoPipeline("ssd", c); },
        {Kernel::kSsd}},
       {"harris",
        "Harris corners (HCD_3x3, relative threshold 0.01, 3x3 NMS); writes corners.png and "

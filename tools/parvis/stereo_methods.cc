@@ -1,11 +1,13 @@
 #include "stereo_methods.h"
 
+#include <algorithm>
 #include <memory>
 
 #include "parvis/core/convert.h"
 #include "parvis/stereo/block_match_ref.h"
 #include "parvis/stereo/cvf.h"
 #include "parvis/stereo/ssd.h"
+#include "parvis/pipeline/stereo_kernels.h"
 
 namespace parvis::cli {
 namespace {
@@ -27,56 +29,77 @@ CvfOptions CvfParams(const StereoParams& p) {
   return {.num_disparities = p.num_disparities, .subpixel = p.subpixel};
 }
 
-// A cvf runner owning its workspace; shared_ptr because std::function must be copyable.
-StereoFn MakeCvfRunner() {
-  auto workspace = std::make_shared<CvfWorkspace>();
-  return [workspace](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p,
-                     Executor& ex, ImageView<float> out) {
-    return StereoCvf(l, r, CvfParams(p), ex, out, *workspace);
-  };
-}
-
 SsdOptions SsdParams(const StereoParams& p, bool multi_window, bool lr_check) {
   return {.num_disparities = p.num_disparities, .window = p.window, .multi_window = multi_window,
           .lr_check = lr_check, .fill = p.fill};
 }
 
-// Grey copies of the pair and the SSD workspace, kept between frames by a runner.
-struct SsdState {
-  Image<uint8_t> grey[2];
-  SsdWorkspace workspace;
+using KernelFactory = std::function<Result<std::unique_ptr<::parvis::Kernel>>(const StereoParams&)>;
 
-  Status Run(ImageView<const Rgb8> l, ImageView<const Rgb8> r, const SsdOptions& o, Executor& ex,
-             ImageView<float> out) {
-    const ImageView<const Rgb8> in[2] = {l, r};
-    for (int i = 0; i < 2; ++i) {
-      if (grey[i].width() != in[i].width() || grey[i].height() != in[i].height()) {
-        auto g = Image<uint8_t>::Create(in[i].width(), in[i].height());
-        if (!g.ok()) return g.status();
-        grey[i] = std::move(*g);
-      }
-      PARVIS_RETURN_IF_ERROR(RgbToGrey(in[i], grey[i].view()));
-    }
-    return StereoSsd(grey[0].cview(), grey[1].cview(), o, ex, out, workspace);
-  }
-};
-
-StereoFn SsdCompute(bool multi_window, bool lr_check) {
-  return [=](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p,
-             Executor& ex, ImageView<float> out) {
-    SsdState state;
-    return state.Run(l, r, SsdParams(p, multi_window, lr_check), ex, out);
+KernelFactory CvfFactory() {
+  return [](const StereoParams& p) -> Result<std::unique_ptr<::parvis::Kernel>> {
+    return std::unique_ptr<::parvis::Kernel>(std::make_unique<CvfKernel>(CvfParams(p)));
   };
 }
 
-std::function<StereoFn()> SsdRunnerFactory(bool multi_window, bool lr_check) {
-  return [=]() -> StereoFn {
-    auto state = std::make_shared<SsdState>();
-    return [state, multi_window, lr_check](ImageView<const Rgb8> l, ImageView<const Rgb8> r,
-                                           const StereoParams& p, Executor& ex,
-                                           ImageView<float> out) {
-      return state->Run(l, r, SsdParams(p, multi_window, lr_check), ex, out);
-    };
+KernelFactory SsdFactory(bool multi_window, bool lr_check) {
+  return [=](const StereoParams& p) -> Result<std::unique_ptr<::parvis::Kernel>> {
+    return std::unique_ptr<::parvis::Kernel>(
+        std::make_unique<SsdKernel>(SsdParams(p, multi_window, lr_check)));
+  };
+}
+
+// A runner over a kernel adapter: (re)made and prepared when the params or the size change,
+// so repeated frames of one size reuse every buffer; the disparity is copied out.
+struct KernelRunner {
+  KernelFactory factory;
+  std::unique_ptr<::parvis::Kernel> kernel;
+  StereoParams params;
+  int width = 0, height = 0;
+
+  Status Run(ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p,
+             Executor& ex, ImageView<float> out) {
+    const bool same = kernel && p.num_disparities == params.num_disparities &&
+                      p.subpixel == params.subpixel && p.window == params.window &&
+                      p.fill == params.fill;
+    if (!same) {
+      auto k = factory(p);
+      if (!k.ok()) return k.status();
+      kernel = std::move(*k);
+      params = p;
+      width = height = 0;
+    }
+    if (l.width() != width || l.height() != height) {
+      PARVIS_RETURN_IF_ERROR(kernel->Prepare(l.width(), l.height()));
+      width = l.width(), height = l.height();
+    }
+    if (out.width() != width || out.height() != height) {
+      return InvalidArgumentError("stereo: the disparity output is " + std::to_string(out.width()) +
+                                  "x" + std::to_string(out.height()) + ", the images " +
+                                  std::to_string(width) + "x" + std::to_string(height));
+    }
+    PARVIS_RETURN_IF_ERROR(kernel->Run(FrameView::Stereo(l, r), ex));
+    const ImageView<const float> d = static_cast<const DisparityKernel&>(*kernel).disparity();
+    for (int y = 0; y < height; ++y) std::copy(d.Row(y), d.Row(y) + width, out.Row(y));
+    return Status::Ok();
+  }
+};
+
+std::function<StereoFn()> RunnerFactory(KernelFactory factory) {
+  return [factory]() -> StereoFn {
+    auto runner = std::make_shared<KernelRunner>();
+    runner->factory = factory;
+    return [runner](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p,
+                    Executor& ex, ImageView<float> out) { return runner->Run(l, r, p, ex, out); };
+  };
+}
+
+// One-shot: a fresh runner per call (its scratch is freed on return).
+StereoFn OneShot(KernelFactory factory) {
+  return [factory](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p,
+                   Executor& ex, ImageView<float> out) {
+    KernelRunner runner{factory, nullptr, {}, 0, 0};
+    return runner.Run(l, r, p, ex, out);
   };
 }
 
@@ -85,38 +108,40 @@ std::function<StereoFn()> SsdRunnerFactory(bool multi_window, bool lr_check) {
 const std::vector<StereoMethod>& StereoMethods() {
   static const std::vector<StereoMethod> methods = {
       {"cvf", "cost-volume filtering (guided filter), left-right check, fill, weighted median",
-       [](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p, Executor& ex,
-          ImageView<float> out) { return StereoCvf(l, r, CvfParams(p), ex, out); },
-       MakeCvfRunner, /*supports_subpixel=*/true, /*supports_window=*/false,
-       /*supports_fill=*/false, {Kernel::kCvf}},
+       OneShot(CvfFactory()), CvfFactory(), RunnerFactory(CvfFactory()),
+       /*supports_subpixel=*/true, /*supports_window=*/false, /*supports_fill=*/false,
+       {Kernel::kCvf}},
       {"cvf-ref", "scalar double-precision reference of cvf (slow)",
        [](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p, Executor&,
           ImageView<float> out) { return ref::StereoCvf(l, r, CvfParams(p), out); },
-       nullptr, /*supports_subpixel=*/true},
+       nullptr, nullptr, /*supports_subpixel=*/true},
       {"ssd-lr",
        "SSD block matching with the left-right check; inconsistent pixels take the background "
        "disparity (--no-fill: NaN)",
-       SsdCompute(false, true), SsdRunnerFactory(false, true), /*supports_subpixel=*/false,
+       OneShot(SsdFactory(false, true)), SsdFactory(false, true),
+       RunnerFactory(SsdFactory(false, true)), /*supports_subpixel=*/false,
        /*supports_window=*/true, /*supports_fill=*/true, {Kernel::kSsd}},
       {"ssd-mw5",
        "SSD with 5 windows: the centre window plus the best two of four diagonal corner windows",
-       SsdCompute(true, false), SsdRunnerFactory(true, false), /*supports_subpixel=*/false,
+       OneShot(SsdFactory(true, false)), SsdFactory(true, false),
+       RunnerFactory(SsdFactory(true, false)), /*supports_subpixel=*/false,
        /*supports_window=*/true, /*supports_fill=*/false, {Kernel::kSsd}},
       {"ssd", "SSD block matching over w x w grey windows (--window), winner-takes-all; fastest",
-       SsdCompute(false, false), SsdRunnerFactory(false, false), /*supports_subpixel=*/false,
+       OneShot(SsdFactory(false, false)), SsdFactory(false, false),
+       RunnerFactory(SsdFactory(false, false)), /*supports_subpixel=*/false,
        /*supports_window=*/true, /*supports_fill=*/false, {Kernel::kSsd}},
       {"ref-ssd", "scalar reference block matching, SSD over w x w grey windows, winner-takes-all",
        [](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p, Executor&,
           ImageView<float> out) {
          return RefBlockMatch(ref::BlockCost::kSsd, l, r, p.num_disparities, p.window, out);
        },
-       nullptr, /*supports_subpixel=*/false, /*supports_window=*/true},
+       nullptr, nullptr, /*supports_subpixel=*/false, /*supports_window=*/true},
       {"ref-sad", "scalar reference block matching, SAD over w x w grey windows, winner-takes-all",
        [](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p, Executor&,
           ImageView<float> out) {
          return RefBlockMatch(ref::BlockCost::kSad, l, r, p.num_disparities, p.window, out);
        },
-       nullptr, /*supports_subpixel=*/false, /*supports_window=*/true},
+       nullptr, nullptr, /*supports_subpixel=*/false, /*supports_window=*/true},
   };
   return methods;
 }

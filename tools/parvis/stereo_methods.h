@@ -1,14 +1,18 @@
-// The stereo methods the CLI can run, by name (`--method`), for `parvis eval stereo` and
-// `parvis stereo`.
+// The stereo methods the CLI can run, by name: `--method` of `parvis eval stereo` and
+// `parvis stereo`, and the stereo pipelines of `parvis run` (stereo-cvf is "cvf", stereo-ssd is
+// "ssd"): the one registry of stereo kernels. The fast methods are the pipeline module's kernel
+// adapters (CvfKernel, SsdKernel); the references are one-shot calls.
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "parvis/core/executor.h"
 #include "parvis/core/image.h"
 #include "parvis/core/status.h"
+#include "parvis/pipeline/kernel.h"
 #include "kernel_targets.h"
 
 namespace parvis::cli {
@@ -31,6 +35,9 @@ struct StereoMethod {
   std::string description;
   // One-shot call: any scratch is allocated and freed inside.
   StereoFn compute;
+  // The method as a paced-loop kernel (parvis/pipeline/kernel.h) with the params applied; empty
+  // for the scalar references. InvalidArgument for params out of range.
+  std::function<Result<std::unique_ptr<::parvis::Kernel>>(const StereoParams&)> make_kernel;
   // For frame loops: returns a fresh callable that owns the method's reusable buffers (e.g. a
   // CvfWorkspace), so repeated calls on it do not allocate. Empty: the method has no such
   // state; use MakeRunner, which falls back to `compute`. One runner per concurrent caller.
