@@ -173,212 +173,268 @@ class StatusLine {
   bool shown_ = false;
 };
 
-int RunMain(const RunArgs& a, Json* summary_out) {
-  if (Status st = CheckArgs(a); !st.ok()) return Fail(st);
-  auto policy = rtm::ParsePolicyKind(a.policy);
-  if (!policy.ok()) return Fail(policy.status());
-  auto info = FindPipeline(a.pipeline);
-  if (!info.ok()) return Fail(info.status());
+// Everything a run needs, built from the arguments before any frame.
+struct RunSetup {
+  const PipelineInfo* info = nullptr;
+  InputLayout input;
+  std::unique_ptr<::parvis::Kernel> kernel;
+  Machine machine;
+  LoopOptions loop;  // without trace and callback
+};
 
+Result<TargetSpec> TargetOf(const RunArgs& a) {
   TargetSpec target;
   target.fps = a.target_fps;
-  if (!a.target_schedule_file.empty()) {
-    auto s = rtm::ReadTargetSchedule(a.target_schedule_file);
-    if (!s.ok()) return Fail(s.status());
-    target.schedule = std::move(*s);
-  } else {
+  if (a.target_schedule_file.empty()) {
     target.schedule = a.target_schedule;
+    return target;
   }
+  auto s = rtm::ReadTargetSchedule(a.target_schedule_file);
+  if (!s.ok()) return s.status();
+  target.schedule = std::move(*s);
+  return target;
+}
+
+// The input must suit the pipeline: stereo for stereo, a scene repeated only with --loop.
+Status CheckInput(const RunArgs& a, const PipelineInfo& info, const InputLayout& input) {
+  if (info.input == PipelineInput::kStereo && !input.stereo()) {
+    return InvalidArgumentError("--input " + a.input + ": " + a.pipeline +
+                                " needs stereo input (a scene folder with left/right images, or "
+                                "left/ and right/ subfolders), but it holds " +
+                                InputKindName(input.kind));
+  }
+  if (a.target_from_depth && info.input != PipelineInput::kStereo) {
+    return InvalidArgumentError("--target-from-depth needs a stereo pipeline; " + a.pipeline +
+                                " measures no depth");
+  }
+  if (input.kind == InputKind::kScene && !a.loop && a.frames.value_or(1) > 1) {
+    return InvalidArgumentError("--frames " + std::to_string(*a.frames) +
+                                ": a scene folder is one frame; add --loop to repeat it");
+  }
+  return Status::Ok();
+}
+
+Result<RunSetup> SetUp(const RunArgs& a) {
+  RunSetup s;
+  auto policy = rtm::ParsePolicyKind(a.policy);
+  if (!policy.ok()) return policy.status();
+  auto info = FindPipeline(a.pipeline);
+  if (!info.ok()) return info.status();
+  s.info = *info;
+  auto target = TargetOf(a);
+  if (!target.ok()) return target.status();
   auto input = DiscoverInput(a.input);
-  if (!input.ok()) return Fail(input.status());
-  if ((*info)->input == PipelineInput::kStereo && !input->stereo()) {
-    return Fail(InvalidArgumentError("--input " + a.input + ": " + a.pipeline +
-                                     " needs stereo input (a scene folder with left/right "
-                                     "images, or left/ and right/ subfolders), but it holds " +
-                                     InputKindName(input->kind)));
-  }
-  if (a.target_from_depth && (*info)->input != PipelineInput::kStereo) {
-    return Fail(InvalidArgumentError("--target-from-depth needs a stereo pipeline; " +
-                                     a.pipeline + " measures no depth"));
-  }
-  if (input->kind == InputKind::kScene && !a.loop && a.frames.value_or(1) > 1) {
-    return Fail(InvalidArgumentError("--frames " + std::to_string(*a.frames) + ": a scene folder "
-                                     "is one frame; add --loop to repeat it"));
-  }
+  if (!input.ok()) return input.status();
+  s.input = std::move(*input);
+  PARVIS_RETURN_IF_ERROR(CheckInput(a, *s.info, s.input));
   PipelineConfig config;
-  if ((*info)->input == PipelineInput::kStereo) {
-    if (a.max_disp) {
-      config.max_disp = *a.max_disp;
-    } else if (input->meta_max_disp) {
-      config.max_disp = *input->meta_max_disp;
-    } else {
-      return Fail(InvalidArgumentError("--max-disp is needed: " + a.input +
-                                       " has no meta.json with max_disp"));
+  if (s.info->input == PipelineInput::kStereo) {
+    if (!a.max_disp && !s.input.meta_max_disp) {
+      return InvalidArgumentError("--max-disp is needed: " + a.input +
+                                  " has no meta.json with max_disp");
     }
+    config.max_disp = a.max_disp ? *a.max_disp : *s.input.meta_max_disp;
   }
-  auto kernel = (*info)->make(config);
-  if (!kernel.ok()) return Fail(kernel.status());
+  auto kernel = s.info->make(config);
+  if (!kernel.ok()) return kernel.status();
+  s.kernel = std::move(*kernel);
   if (a.target_from_depth) {
     const double max_fps = a.target_fps.value_or(0);
-    target.depth = rtm::DepthTargetRule{
+    target->depth = rtm::DepthTargetRule{
         .max_fps = max_fps,
         .min_fps = a.depth_min_fps.value_or(max_fps / 4),
-        .ref_disp_px = a.depth_ref_disp.value_or((*kernel)->MaxDisparityPx()),
+        .ref_disp_px = a.depth_ref_disp.value_or(s.kernel->MaxDisparityPx()),
         .percentile = a.depth_percentile.value_or(95)};
   }
-
   // fixed without --freq-mhz never touches cpufreq.
   auto machine = Machine::Open(
       {.sysfs_root = a.sysfs_root,
        .threads = a.threads,
        .want_frequency_knob = *policy != rtm::PolicyKind::kFixed || a.freq_mhz.has_value(),
        .for_manager = *policy == rtm::PolicyKind::kManager});
-  if (!machine.ok()) return Fail(machine.status());
-  std::error_code ec;
+  if (!machine.ok()) return machine.status();
+  s.machine = std::move(*machine);
   if (!a.out_dir.empty()) {
+    std::error_code ec;
     fs::create_directories(a.out_dir, ec);
-    if (ec) return Fail(IoError("--out " + a.out_dir + ": cannot create: " + ec.message()));
+    if (ec) return IoError("--out " + a.out_dir + ": cannot create: " + ec.message());
   }
+  s.loop.policy = {
+      .kind = *policy,
+      .headroom_percent = a.headroom_percent,
+      .power_cap_w = a.power_cap_w,
+      .fixed = {0, a.freq_mhz ? static_cast<int>(std::lround(*a.freq_mhz * 1000)) : 0}};
+  s.loop.target = std::move(*target);
+  s.loop.stop = &g_stop;
+  return s;
+}
 
+struct StreamOutcome {
+  LoopSummary summary;
+  Status frame_error;                // a frame that could not be read or processed
+  bool interrupted = false;
+  bool any_frame = false;            // the input held at least one frame
+  std::vector<FrameRecord> plotted;  // only with --plot: the loop itself keeps no history
+};
+
+// The FrameReader's frames pushed into the library's PacedLoop until the input ends, a frame
+// fails or a signal stops the stream. Errors of the loop itself are returned.
+Result<StreamOutcome> Stream(const RunArgs& a, RunSetup& s) {
+  StreamOutcome out;
   std::optional<CsvTraceSink> trace;
   if (!a.trace_csv.empty()) trace.emplace(a.trace_csv, "--trace");
-  std::vector<FrameRecord> plotted;  // only with --plot: the loop itself keeps no history
   const bool show = !a.json && isatty(STDERR_FILENO) == 1;
   StatusLine status_line;
-  LoopOptions lo;
-  lo.policy = {.kind = *policy,
-               .headroom_percent = a.headroom_percent,
-               .power_cap_w = a.power_cap_w,
-               .fixed = {0, a.freq_mhz ? static_cast<int>(std::lround(*a.freq_mhz * 1000)) : 0}};
-  lo.target = target;
-  lo.trace = trace ? &*trace : nullptr;
-  lo.stop = &g_stop;
-  lo.on_frame = [&](const FrameRecord& r, const ::parvis::Kernel&) {
-    if (!a.plot_png.empty()) plotted.push_back(r);
+  LoopOptions options = s.loop;
+  options.trace = trace ? &*trace : nullptr;
+  options.on_frame = [&](const FrameRecord& r, const ::parvis::Kernel&) {
+    if (!a.plot_png.empty()) out.plotted.push_back(r);
     if (show) status_line.Show(r);
     return Status::Ok();
   };
   rtm::SteadyClock clock;
-  auto loop = PacedLoop::Create(**kernel, *machine, clock, lo);
-  if (!loop.ok()) return Fail(loop.status());
-
-  FrameReader reader(*input, {.loop = a.loop, .max_frames = a.frames.value_or(0)});
-  Status frame_error;
-  bool interrupted = false, any = false;
-  {
-    StopOnSignals stop;
-    for (;;) {
-      auto f = reader.Next();
-      if (!f.ok()) {
-        frame_error = f.status();
-        break;
-      }
-      if (!*f) break;
-      any = true;
-      auto r = (*loop)->Push((*f)->view());
-      if (!r.ok()) return Fail(r.status());
-      if (r->stopped) {
-        interrupted = true;
-        break;
-      }
-      if (!r->frame_error.ok()) {
-        frame_error = r->frame_error;
-        break;
-      }
+  auto loop = PacedLoop::Create(*s.kernel, s.machine, clock, options);
+  if (!loop.ok()) return loop.status();
+  FrameReader reader(s.input, {.loop = a.loop, .max_frames = a.frames.value_or(0)});
+  StopOnSignals stop;
+  for (;;) {
+    auto f = reader.Next();
+    if (!f.ok()) {
+      out.frame_error = f.status();
+      break;
     }
-    reader.Stop();
-    if (Status st = (*loop)->Finish(); !st.ok()) return Fail(st);
+    if (!*f) break;
+    out.any_frame = true;
+    auto r = (*loop)->Push((*f)->view());
+    if (!r.ok()) return r.status();
+    if (r->stopped) {
+      out.interrupted = true;
+      break;
+    }
+    if (!r->frame_error.ok()) {
+      out.frame_error = r->frame_error;
+      break;
+    }
   }
-  const LoopSummary& r = (*loop)->summary();
-  // Nothing ran (the first frame could not be read or processed): the error alone, no summary
-  // of zero frames.
-  if (r.frames == 0 && !frame_error.ok()) return Fail(frame_error);
-  if (!any) return Fail(InvalidArgumentError("the input holds no frames"));
-  const int exit_ok = g_stop == SIGTERM ? 128 + SIGTERM : kExitOk;
-  const Machine& m = *machine;
+  reader.Stop();
+  PARVIS_RETURN_IF_ERROR((*loop)->Finish());
+  out.summary = (*loop)->summary();
+  return out;
+}
 
-  // Outputs: the last frame's results, then the plot. A stream that ended at a bad frame still
-  // writes them for the frames it processed.
+// The last frame's results (--out), then the plot (--plot); the trace is already written.
+Result<std::vector<std::string>> WriteRunOutputs(const RunArgs& a, const RunSetup& s,
+                                                 const StreamOutcome& o) {
   std::vector<std::string> written;
   if (!a.trace_csv.empty()) written.push_back(a.trace_csv);
-  if (!a.out_dir.empty() && r.frames > 0) {
-    auto files = (*kernel)->WriteOutputs(a.out_dir);
-    if (!files.ok()) return Fail(files.status());
+  if (o.summary.frames == 0) return written;
+  if (!a.out_dir.empty()) {
+    auto files = s.kernel->WriteOutputs(a.out_dir);
+    if (!files.ok()) return files.status();
     written.insert(written.end(), files->begin(), files->end());
   }
-  const std::string title = a.title.empty() ? "parvis run " + a.pipeline : a.title;
-  if (!a.plot_png.empty() && r.frames > 0) {
-    const std::string plot_title =
-        title + " (" + a.input + ", policy " + a.policy + ", " +
-        std::to_string(m.executor->NumWorkers()) + " workers, " +
+  if (!a.plot_png.empty()) {
+    const Machine& m = s.machine;
+    const std::string title =
+        (a.title.empty() ? "parvis run " + a.pipeline : a.title) + " (" + a.input + ", policy " +
+        a.policy + ", " + std::to_string(m.executor->NumWorkers()) + " workers, " +
         (m.knob ? "cpufreq" : "no frequency knob") + ", " +
         (m.sensor ? m.sensor->Name() : std::string("no power sensor")) + ")";
-    if (Status st = WriteTimeSeriesPlot(a.plot_png, plot_title,
-                                        {SeriesFromTrace(a.policy, plotted, m.knob != nullptr)});
-        !st.ok()) {
-      return Fail(st);
-    }
+    PARVIS_RETURN_IF_ERROR(WriteTimeSeriesPlot(
+        a.plot_png, title, {SeriesFromTrace(a.policy, o.plotted, m.knob != nullptr)}));
     written.push_back(a.plot_png);
   }
+  return written;
+}
 
-  Json j = {{"frames", r.frames},
-            {"achieved_fps", r.achieved_fps},
-            {"deadline_miss_percent", r.deadline_miss_percent},
-            {"mean_threads", r.mean_threads},
-            {"mean_freq_mhz", OptJson(r.mean_freq_mhz)},
-            {"mean_power_w", OptJson(r.mean_power_w)},
-            {"energy_per_frame_j", OptJson(r.energy_per_frame_j)},
-            {"pipeline", a.pipeline},
-            {"input", a.input},
-            {"input_kind", InputKindName(input->kind)},
-            {"width", r.width},
-            {"height", r.height},
-            {"policy", a.policy},
-            {"target_fps", r.mean_target_fps},
-            {"headroom_percent", a.headroom_percent},
-            {"train_frames", r.train_frames},
-            {"stream_frames", r.stream_frames},
-            {"late_frames", r.late_frames},
-            {"dropped_frames", r.dropped_frames},
-            {"mean_latency_ms", r.mean_latency_ms},
-            {"duration_s", r.duration_s},
-            {"workers", m.executor->NumWorkers()},
-            {"simd_target", SimdTargetName()},
-            {"kernel_targets", KernelTargetsJson((*info)->kernels)},
-            {"frequency_knob", m.knob ? Json("cpufreq") : Json()},
-            {"frequency_knob_note", m.knob ? Json() : Json(m.knob_note)},
-            {"power_sensor", m.sensor ? Json(m.sensor->Name()) : Json()},
-            {"power_sensor_note", m.sensor ? Json() : Json(m.sensor_note)},
-            {"notes", m.notes},
-            {"outputs", written},
-            {"interrupted", interrupted},
-            {"error", frame_error.ok() ? Json() : Json(frame_error.message())}};
+Json RunJson(const RunArgs& a, const RunSetup& s, const StreamOutcome& o,
+             const std::vector<std::string>& written) {
+  const LoopSummary& r = o.summary;
+  const Machine& m = s.machine;
+  return {{"frames", r.frames},
+          {"achieved_fps", r.achieved_fps},
+          {"deadline_miss_percent", r.deadline_miss_percent},
+          {"mean_threads", r.mean_threads},
+          {"mean_freq_mhz", OptJson(r.mean_freq_mhz)},
+          {"mean_power_w", OptJson(r.mean_power_w)},
+          {"energy_per_frame_j", OptJson(r.energy_per_frame_j)},
+          {"pipeline", a.pipeline},
+          {"input", a.input},
+          {"input_kind", InputKindName(s.input.kind)},
+          {"width", r.width},
+          {"height", r.height},
+          {"policy", a.policy},
+          {"target_fps", r.mean_target_fps},
+          {"headroom_percent", a.headroom_percent},
+          {"train_frames", r.train_frames},
+          {"stream_frames", r.stream_frames},
+          {"late_frames", r.late_frames},
+          {"dropped_frames", r.dropped_frames},
+          {"mean_latency_ms", r.mean_latency_ms},
+          {"duration_s", r.duration_s},
+          {"workers", m.executor->NumWorkers()},
+          {"simd_target", SimdTargetName()},
+          {"kernel_targets", KernelTargetsJson(s.info->kernels)},
+          {"frequency_knob", m.knob ? Json("cpufreq") : Json()},
+          {"frequency_knob_note", m.knob ? Json() : Json(m.knob_note)},
+          {"power_sensor", m.sensor ? Json(m.sensor->Name()) : Json()},
+          {"power_sensor_note", m.sensor ? Json() : Json(m.sensor_note)},
+          {"notes", m.notes},
+          {"outputs", written},
+          {"interrupted", o.interrupted},
+          {"error", o.frame_error.ok() ? Json() : Json(o.frame_error.message())}};
+}
+
+void PrintRunLine(const RunArgs& a, const RunSetup& s, const StreamOutcome& o,
+                  const std::vector<std::string>& written) {
+  const LoopSummary& r = o.summary;
+  for (const std::string& n : s.machine.notes) {
+    std::fprintf(stderr, "parvis: note: %s\n", n.c_str());
+  }
+  std::string wrote;
+  for (const std::string& f : written) wrote += " " + f;
+  const std::string title = a.title.empty() ? "parvis run " + a.pipeline : a.title;
+  std::printf(
+      "%s: %lld frames of %dx%d (%d training), policy %s, %d workers: achieved %.2f fps for a "
+      "target of %.2f, %.1f %% deadlines missed, mean %.2f threads, %.1f ms per frame; "
+      "frequency %s; power %s%s%s%s\n",
+      title.c_str(), static_cast<long long>(r.frames), r.width, r.height, r.train_frames,
+      a.policy.c_str(), s.machine.executor->NumWorkers(), r.achieved_fps, r.mean_target_fps,
+      r.deadline_miss_percent, r.mean_threads, r.mean_latency_ms,
+      r.mean_freq_mhz ? (Num(*r.mean_freq_mhz) + " MHz mean").c_str() : "not controlled",
+      r.mean_power_w
+          ? (Num(*r.mean_power_w) + " W mean, " + Num(*r.energy_per_frame_j) + " J per frame")
+                .c_str()
+          : "not measured (no sensor)",
+      o.interrupted ? "; interrupted" : "", written.empty() ? "" : "; wrote", wrote.c_str());
+}
+
+// The CLI layer: arguments -> setup -> stream -> outputs and report.
+int RunMain(const RunArgs& a, Json* summary_out) {
+  if (Status st = CheckArgs(a); !st.ok()) return Fail(st);
+  auto setup = SetUp(a);
+  if (!setup.ok()) return Fail(setup.status());
+  auto outcome = Stream(a, *setup);
+  if (!outcome.ok()) return Fail(outcome.status());
+  const StreamOutcome& o = *outcome;
+  // Nothing ran (the first frame could not be read or processed): the error alone.
+  if (o.summary.frames == 0 && !o.frame_error.ok()) return Fail(o.frame_error);
+  if (!o.any_frame) return Fail(InvalidArgumentError("the input holds no frames"));
+  // A stream that ended at a bad frame still writes the outputs of the frames it processed.
+  auto written = WriteRunOutputs(a, *setup, o);
+  if (!written.ok()) return Fail(written.status());
+  const Json j = RunJson(a, *setup, o, *written);
   if (summary_out != nullptr) *summary_out = j;
   if (a.json) {
     PrintJson(j);
   } else {
-    for (const std::string& n : m.notes) std::fprintf(stderr, "parvis: note: %s\n", n.c_str());
-    std::string wrote;
-    for (const std::string& f : written) wrote += " " + f;
-    std::printf(
-        "%s: %lld frames of %dx%d (%d training), policy %s, %d workers: achieved %.2f fps for a "
-        "target of %.2f, %.1f %% deadlines missed, mean %.2f threads, %.1f ms per frame; "
-        "frequency %s; power %s%s%s%s\n",
-        title.c_str(), static_cast<long long>(r.frames), r.width, r.height, r.train_frames,
-        a.policy.c_str(), m.executor->NumWorkers(), r.achieved_fps, r.mean_target_fps,
-        r.deadline_miss_percent, r.mean_threads, r.mean_latency_ms,
-        r.mean_freq_mhz ? (Num(*r.mean_freq_mhz) + " MHz mean").c_str() : "not controlled",
-        r.mean_power_w ? (Num(*r.mean_power_w) + " W mean, " + Num(*r.energy_per_frame_j) +
-                          " J per frame")
-                             .c_str()
-                       : "not measured (no sensor)",
-        interrupted ? "; interrupted" : "", written.empty() ? "" : "; wrote", wrote.c_str());
+    PrintRunLine(a, *setup, o, *written);
   }
-  if (!frame_error.ok()) {
-    return Fail(frame_error.WithContext("after " + std::to_string(r.frames) +
-                                        " frames (kept in the trace)"));
+  if (!o.frame_error.ok()) {
+    return Fail(o.frame_error.WithContext("after " + std::to_string(o.summary.frames) +
+                                          " frames (kept in the trace)"));
   }
-  return exit_ok;
+  return g_stop == SIGTERM ? 128 + SIGTERM : kExitOk;
 }
 
 }  // namespace
