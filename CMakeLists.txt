@@ -257,6 +257,7 @@ if(PARVIS_BUILD_TESTS)
     DEPS parvis_cli_run)
   parvis_test(pipeline_tests
     SOURCES src/pipeline/paced_loop_test.cc src/pipeline/kernels_test.cc
+            src/pipeline/machine_test.cc
     DEPS parvis::pipeline)
   if(PARVIS_OPENCV_ORACLE)
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)

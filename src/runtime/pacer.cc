@@ -6,15 +6,12 @@
 #include <sstream>
 
 #include "parvis/runtime/target.h"
+#include "text_util.h"
 
 namespace parvis::rtm {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
+using internal::Num;
 
 std::optional<double> PowerOf(const FrameMeasurement& m) {
   if (m.power_w) return m.power_w;

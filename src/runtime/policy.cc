@@ -5,15 +5,12 @@
 #include <sstream>
 
 #include "parvis/runtime/model.h"
+#include "text_util.h"
 
 namespace parvis::rtm {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
+using internal::Num;
 
 constexpr PolicyKind kAllKinds[] = {PolicyKind::kManager,     PolicyKind::kDvfsOnly,
                                     PolicyKind::kPerformance, PolicyKind::kPowersave,

@@ -9,15 +9,12 @@
 
 #include "parvis/core/file_read.h"
 #include "parvis/core/message_text.h"
+#include "text_util.h"
 
 namespace parvis::rtm {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
+using internal::Num;
 
 }  // namespace
 

@@ -1,5 +1,5 @@
 // The pacing rules every frame loop of parvis follows (the pipeline module's PacedLoop for real
-// runs, RunSchedule for the simulator's scenarios): one frame per slot, a slot of 1 / target
+// runs, RunScenario for the simulator's scenarios): one frame per slot, a slot of 1 / target
 // seconds, the policy's knobs per frame, lateness and energy per frame. It runs no frame
 // itself: the caller runs it between Begin and End, on whatever it paces.
 //

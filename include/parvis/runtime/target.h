@@ -43,7 +43,7 @@ PARVIS_API bool InTargetFpsRange(double fps);
 PARVIS_API std::string TargetFpsRangeText();  // "[0.001, 1e+06] fps"
 // InvalidArgument unless the schedule is a valid parse result: non-empty, the first time 0,
 // times strictly increasing within [0, kMaxScheduleTimeS], every target in range (`what`
-// names it in the message: "--target-schedule", "RunSchedule").
+// names it in the message: "--target-schedule", "RunScenario").
 PARVIS_API Status CheckTargetSchedule(const TargetSchedule& schedule, const std::string& what);
 
 // One point per line: "TIME_S FPS" (whitespace or a comma between), '#' starts a comment,
