@@ -52,7 +52,8 @@ PARVIS_API Status CheckTargetSchedule(const TargetSchedule& schedule, const std:
 // overflowing numbers are "not a finite number"; at most kMaxSchedulePoints points. `source`
 // names the file in messages ("f.txt:3: ..."), values are echoed quoted and cut at 64 bytes.
 // InvalidArgument on any broken rule (naming the line), or when there is no point at all.
-PARVIS_API Result<TargetSchedule> ParseTargetSchedule(std::string_view text, const std::string& source);
+PARVIS_API Result<TargetSchedule> ParseTargetSchedule(std::string_view text,
+                                                     const std::string& source);
 // Reads (ReadFileBounded, kMaxTextFileBytes: NotFound for a missing file, InvalidArgument for a
 // folder, a FIFO or a file over 64 MiB) and parses a file; messages start with
 // "--target-schedule ".
