@@ -56,20 +56,28 @@ function(parvis_module name)
   set_property(GLOBAL APPEND PROPERTY PARVIS_MODULES parvis_${name})
 endfunction()
 
-# ---- modules: core <- kernels (stereo, features, geometry, detect) <- tools; runtime <- core ----
+# ---- modules: core <- io; core <- kernels (stereo, features, geometry, detect) <- tools;
+# runtime <- core. Only the modules that read or write image files depend on io. ----
 parvis_module(core
-  SOURCES src/core/status.cc src/core/image.cc src/core/convert.cc src/core/image_io.cc
+  SOURCES src/core/status.cc src/core/image.cc src/core/convert.cc src/core/file_write.cc
           src/core/executor.cc src/core/simd.cc src/core/file_read.cc src/core/message_text.cc
           src/core/json_limits.cc
   DEPS Threads::Threads
-  PRIVATE_DEPS PNG::PNG JPEG::JPEG hwy::hwy)
+  PRIVATE_DEPS hwy::hwy)
+
+# Image files: one codec per file (src/io/png.cc, jpeg.cc, pnm.cc, pfm.cc) behind the dispatch in
+# src/io/image_io.cc. The only module that links an image library.
+parvis_module(io
+  SOURCES src/io/image_io.cc src/io/png.cc src/io/jpeg.cc src/io/pnm.cc src/io/pfm.cc
+  DEPS parvis::core
+  PRIVATE_DEPS PNG::PNG JPEG::JPEG)
 
 parvis_module(stereo
   SOURCES src/stereo/block_match_ref.cc src/stereo/evaluation.cc src/stereo/cvf.cc
           src/stereo/cvf_ref.cc
           src/stereo/ssd.cc src/stereo/ssd_ref.cc
   DEPS parvis::core
-  PRIVATE_DEPS nlohmann_json::nlohmann_json hwy::hwy)
+  PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json hwy::hwy)
 
 parvis_module(features
   SOURCES src/features/harris.cc src/features/harris_ref.cc
@@ -134,7 +142,7 @@ parvis_module(pipeline
           src/pipeline/hog_kernel.cc src/pipeline/registration_kernel.cc
           src/pipeline/trace_sink.cc src/pipeline/machine.cc src/pipeline/paced_loop.cc
   DEPS parvis::runtime parvis::stereo parvis::features parvis::geometry parvis::detect
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json)
 
 get_property(parvis_modules GLOBAL PROPERTY PARVIS_MODULES)
 add_library(parvis INTERFACE)
@@ -215,40 +223,41 @@ if(PARVIS_BUILD_TESTS)
 
   parvis_test(core_tests
     SOURCES src/core/status_test.cc src/core/image_test.cc src/core/convert_test.cc
-            src/core/image_io_test.cc src/core/executor_test.cc src/core/file_read_test.cc
-    DEPS parvis::core PNG::PNG JPEG::JPEG)
+            src/core/executor_test.cc src/core/file_read_test.cc src/core/file_write_test.cc
+    DEPS parvis::core)
+  parvis_test(io_tests SOURCES src/io/image_io_test.cc DEPS parvis::io PNG::PNG JPEG::JPEG)
   parvis_test(stereo_tests
     SOURCES src/stereo/block_match_ref_test.cc src/stereo/evaluation_test.cc src/stereo/cvf_test.cc
             src/stereo/ssd_test.cc
-    DEPS parvis::stereo)
+    DEPS parvis::stereo parvis::io)
   parvis_test(features_tests SOURCES src/features/harris_test.cc
-    DEPS parvis::features hwy::hwy)
+    DEPS parvis::features parvis::io hwy::hwy)
   parvis_test(geometry_tests
     SOURCES src/geometry/homography_test.cc src/geometry/registration_test.cc
             src/geometry/matches_csv_test.cc src/geometry/repeatability_test.cc
     DEPS parvis::geometry hwy::hwy)
   parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/hog_model_test.cc
             src/detect/detection_eval_test.cc
-    DEPS parvis::detect hwy::hwy)
+    DEPS parvis::detect parvis::io hwy::hwy)
   parvis_test(dispatch_tests SOURCES tests/simd_dispatch_test.cc DEPS parvis::parvis hwy::hwy)
   parvis_test(runtime_tests
     SOURCES src/runtime/cpufreq_test.cc src/runtime/power_sensor_test.cc
             src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc
             src/runtime/target_test.cc src/runtime/policy_test.cc src/runtime/pacer_test.cc
     DEPS parvis::runtime)
-  parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_tests parvis_cli)
   target_compile_options(cli_tests PRIVATE ${PARVIS_CLI_OPT})
-  parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_harris_tests parvis_cli)
   target_compile_options(cli_harris_tests PRIVATE ${PARVIS_CLI_OPT})
-  parvis_test(cli_homography_tests SOURCES tests/cli_homography_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  parvis_test(cli_homography_tests SOURCES tests/cli_homography_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_homography_tests parvis_cli)
   target_compile_options(cli_homography_tests PRIVATE ${PARVIS_CLI_OPT})
-  parvis_test(cli_detect_tests SOURCES tests/cli_detect_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  parvis_test(cli_detect_tests SOURCES tests/cli_detect_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_detect_tests parvis_cli)
   target_compile_options(cli_detect_tests PRIVATE ${PARVIS_CLI_OPT})
-  parvis_test(cli_run_tests SOURCES tests/cli_run_test.cc tests/cli_hostile_test.cc DEPS parvis::core nlohmann_json::nlohmann_json)
+  parvis_test(cli_run_tests SOURCES tests/cli_run_test.cc tests/cli_hostile_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_run_tests parvis_cli)
   target_compile_options(cli_run_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(run_unit_tests
@@ -258,11 +267,11 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(pipeline_tests
     SOURCES src/pipeline/paced_loop_test.cc src/pipeline/kernels_test.cc
             src/pipeline/machine_test.cc
-    DEPS parvis::pipeline)
+    DEPS parvis::pipeline parvis::io)
   if(PARVIS_OPENCV_ORACLE)
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
     if(OpenCV_FOUND)
-      parvis_test(oracle_tests SOURCES tests/opencv_oracle_test.cc DEPS parvis::core ${OpenCV_LIBS})
+      parvis_test(oracle_tests SOURCES tests/opencv_oracle_test.cc DEPS parvis::io ${OpenCV_LIBS})
       target_include_directories(oracle_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
     else()
       message(WARNING "OpenCV not found: oracle tests skipped")
@@ -320,12 +329,12 @@ if(PARVIS_BUILD_FUZZERS)
   # Where a parser lives in its own file, the target compiles that file instead of linking its
   # module: the SIMD kernels beside it (CVF, SSD, homography scoring, Harris, the CLI pipelines)
   # are the slowest compiles of the sanitizer build and no parser calls them.
-  parvis_fuzzer(png DEPS parvis::core)
-  parvis_fuzzer(jpeg DEPS parvis::core)
-  parvis_fuzzer(pnm DEPS parvis::core)
+  parvis_fuzzer(png DEPS parvis::io)
+  parvis_fuzzer(jpeg DEPS parvis::io)
+  parvis_fuzzer(pnm DEPS parvis::io)
   parvis_fuzzer(platform_json DEPS parvis::runtime)
   parvis_fuzzer(meta_json SOURCES src/stereo/evaluation.cc
-                DEPS parvis::core nlohmann_json::nlohmann_json)
+                DEPS parvis::io nlohmann_json::nlohmann_json)
   parvis_fuzzer(target_schedule DEPS parvis::runtime)
   parvis_fuzzer(matches_csv SOURCES src/geometry/matches_csv.cc DEPS parvis::core)
   parvis_fuzzer(hog_model DEPS parvis::detect)

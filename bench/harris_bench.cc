@@ -31,7 +31,7 @@
 
 #include "bench_util.h"
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/features/harris.h"
 #include "parvis/geometry/repeatability.h"
 

@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "bench_util.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/detect/hog.h"
 
 namespace parvis {

@@ -27,7 +27,7 @@
 
 #include "bench_util.h"
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/geometry/homography.h"
 #include "parvis/geometry/registration.h"
 #include "parvis/geometry/repeatability.h"

@@ -21,7 +21,7 @@
 #include <string>
 
 #include "bench_util.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/stereo/cvf.h"
 
 namespace parvis {

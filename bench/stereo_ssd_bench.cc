@@ -27,7 +27,7 @@
 
 #include "bench_util.h"
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/stereo/ssd.h"
 
 namespace parvis {

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/pipeline/paced_loop.h"
 #include "parvis/pipeline/stereo_kernels.h"
 

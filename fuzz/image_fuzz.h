@@ -1,6 +1,6 @@
 // The image decoder targets (fuzz_png, fuzz_jpeg, fuzz_pnm): DecodeImage on bytes whose first
 // bytes are forced to one format's magic, so each target stays in its decoder, then the contract
-// of include/parvis/core/image_io.h.
+// of include/parvis/io/image_io.h.
 #pragma once
 
 #include <unistd.h>
@@ -13,7 +13,7 @@
 
 #include "fuzz_util.h"
 #include "parvis/core/image.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 
 namespace parvis::fuzz {
 

@@ -8,7 +8,7 @@
 #include <set>
 #include <sstream>
 
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "test_util.h"
 
 namespace parvis {

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 
 namespace parvis {
 namespace {

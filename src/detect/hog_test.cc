@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 
 namespace parvis {
 namespace {

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/features/harris.h"
 #include "test_util.h"
 

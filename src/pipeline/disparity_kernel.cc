@@ -4,7 +4,7 @@
 #include <limits>
 #include <type_traits>
 
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/pipeline/colormap.h"
 #include "parvis/pipeline/stereo_kernels.h"
 

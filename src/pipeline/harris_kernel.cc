@@ -5,7 +5,8 @@
 #include <sstream>
 
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/core/file_write.h"
+#include "parvis/io/image_io.h"
 
 namespace parvis {
 

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/pipeline/harris_kernel.h"
 #include "parvis/pipeline/hog_kernel.h"
 #include "parvis/pipeline/stereo_kernels.h"

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/core/file_write.h"
 #include "parvis/geometry/registration.h"
 
 namespace parvis {

@@ -26,7 +26,7 @@
 #include <vector>
 
 #include "memory_limit.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "test_util.h"
 
 namespace parvis {

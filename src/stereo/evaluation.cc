@@ -9,7 +9,7 @@
 
 #include "core/strict_json.h"
 #include "parvis/core/file_read.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/core/message_text.h"
 
 namespace parvis {

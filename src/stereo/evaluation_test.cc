@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "test_util.h"
 
 namespace parvis {

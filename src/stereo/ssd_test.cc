@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/stereo/block_match_ref.h"
 
 namespace parvis {

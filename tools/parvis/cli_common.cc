@@ -10,7 +10,7 @@
 #include <variant>
 
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 
 namespace parvis::cli {
 

@@ -11,7 +11,7 @@
 #include <filesystem>
 
 #include "commands.h"
-#include "parvis/core/image_io.h"
+#include "parvis/core/file_write.h"
 #include "pipeline.h"
 #include "run/frame_source.h"
 #include "run/run_command.h"

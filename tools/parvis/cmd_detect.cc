@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "commands.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/core/simd.h"
 #include "parvis/detect/detection_eval.h"
 #include "parvis/detect/hog.h"

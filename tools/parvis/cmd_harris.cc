@@ -11,7 +11,7 @@
 
 #include "commands.h"
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/core/simd.h"
 #include "parvis/features/harris.h"
 #include "parvis/geometry/repeatability.h"

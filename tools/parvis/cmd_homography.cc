@@ -13,7 +13,7 @@
 
 #include "commands.h"
 #include "parvis/core/convert.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/core/simd.h"
 #include "parvis/geometry/homography.h"
 #include "parvis/geometry/matches_csv.h"

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "commands.h"
-#include "parvis/core/image_io.h"
+#include "parvis/core/file_write.h"
 #include "parvis/runtime/scenario.h"
 #include "parvis/runtime/simulator.h"
 #include "plot.h"

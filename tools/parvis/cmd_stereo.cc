@@ -14,7 +14,7 @@
 
 #include "parvis/pipeline/colormap.h"
 #include "commands.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/core/simd.h"
 #include "stereo_methods.h"
 

@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "parvis/core/file_read.h"
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "parvis/stereo/evaluation.h"
 
 namespace parvis::cli {

@@ -5,7 +5,7 @@
 
 #include <filesystem>
 
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 #include "test_util.h"
 
 namespace parvis::cli {

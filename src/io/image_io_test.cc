@@ -1,4 +1,4 @@
-#include "parvis/core/image_io.h"
+#include "parvis/io/image_io.h"
 
 // <cstdio> must precede <jpeglib.h>.
 #include <cstdio>
@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "memory_limit.h"
+#include "parvis/core/file_write.h"
 
 namespace parvis {
 namespace {
@@ -491,14 +492,6 @@ TEST_F(ImageIoTest, WriteIntoMissingDirectoryFailsAndLeavesNothing) {
   EXPECT_TRUE(DirEntries().empty());
 }
 
-TEST_F(ImageIoTest, WriteOverDirectoryFailsAndRemovesTempFile) {
-  fs::create_directory(Path("a_dir"));
-  const std::string p = Path("a_dir");
-  EXPECT_TRUE(IsError(WriteFileAtomic(p, "abc"), StatusCode::kIoError, p, {"rename"}));
-  EXPECT_TRUE(fs::is_directory(p));
-  EXPECT_EQ(DirEntries(), std::vector<std::string>{"a_dir"});
-}
-
 TEST_F(ImageIoTest, SuccessfulWritesLeaveNoTempFiles) {
   ASSERT_TRUE(WritePng(Path("a.png"), Pattern<Rgb8>(9, 7).cview()).ok());
   ASSERT_TRUE(WritePnm(Path("b.pgm"), Pattern<uint16_t>(9, 7).cview()).ok());
@@ -521,15 +514,6 @@ TEST_F(ImageIoTest, WriteReplacesExistingFile) {
   ASSERT_TRUE(WritePnm(p, img2.cview()).ok());
   ExpectReadImageGives(p, img2.cview(), ImageFileFormat::kPnm);
   EXPECT_EQ(DirEntries().size(), 1u);
-}
-
-TEST_F(ImageIoTest, WriteFileAtomicIsBinarySafe) {
-  std::string bytes;
-  for (int i = 0; i < 3 * 256; ++i) bytes.push_back(char(i));
-  ASSERT_TRUE(WriteFileAtomic(Path("bin"), bytes).ok());
-  EXPECT_EQ(ReadBytes(Path("bin")), bytes);
-  ASSERT_TRUE(WriteFileAtomic(Path("bin"), "").ok());
-  EXPECT_EQ(fs::file_size(Path("bin")), 0u);
 }
 
 TEST_F(ImageIoTest, AnyImageDescribesEachLayout) {

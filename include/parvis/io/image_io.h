@@ -1,4 +1,5 @@
-// Reading and writing image files: PNG, JPEG (read only), PGM/PPM (P5/P6) and PFM.
+// Reading and writing image files: PNG, JPEG (read only), PGM/PPM (P5/P6) and PFM. The io
+// module (target parvis::io); the codecs (libpng, libjpeg) are private to it.
 //
 //   auto left = parvis::ReadRgb8("scene/left.png");           // Result<Image<Rgb8>>
 //   if (!left.ok()) { /* left.status().message() names the file and the reason */ }
@@ -30,8 +31,9 @@
 //     size needs.
 //   - PNM/PFM: width x height x channels x sample bytes <= the bytes after the header.
 //
-// Writing: to "<path>.tmp.<random>" in the same directory, then renamed over <path>, so a reader
-// never sees a half-written file and a failed write leaves nothing behind (IoError otherwise).
+// Writing: encoded in memory, then written with WriteFileAtomic (parvis/core/file_write.h): to
+// "<path>.tmp.<random>" in the same directory, then renamed over <path>, so a reader never sees
+// a half-written file and a failed write leaves nothing behind (IoError otherwise).
 //
 // Thread-safety: all functions are reentrant; concurrent calls on different paths are safe.
 #pragma once
@@ -91,9 +93,5 @@ PARVIS_API Status WritePnm(const std::string& path, ImageView<const Rgb16> img);
 // Little-endian PFM (scale -1), bottom-to-top as the format requires.
 PARVIS_API Status WritePfm(const std::string& path, ImageView<const float> img);
 PARVIS_API Status WritePfm(const std::string& path, ImageView<const RgbF> img);
-
-// Writes `bytes` to `path` atomically (temporary file + rename), as the image writers do.
-// Exposed for other outputs (CSV traces, JSON) that must not be left half-written.
-PARVIS_API Status WriteFileAtomic(const std::string& path, const std::string& bytes);
 
 }  // namespace parvis
