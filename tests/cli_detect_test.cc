@@ -34,7 +34,7 @@ TEST(CliDetect, FrameGivesPeopleWithTheJsonKeysAndOverlay) {
   for (const char* key : {"detections", "median_ms", "levels", "windows", "threads"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
-  EXPECT_GE(j["median_ms"].get<double>(), 0.0);
+  EXPECT_GT(j["median_ms"].get<double>(), 0.0);  // a 640x480 pyramid is never free
   ASSERT_GE(j["detections"].size(), 1u);
   double last = INFINITY;
   for (const auto& d : j["detections"]) {
@@ -76,11 +76,14 @@ TEST(CliDetect, EvalOnTwoImages) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["images"], 2);
   EXPECT_EQ(j["gt_boxes"], rows);
-  for (const char* key : {"precision", "recall", "average_precision", "median_ms"}) {
-    ASSERT_TRUE(j.contains(key)) << key;
-    EXPECT_GE(j[key].get<double>(), 0.0);
-  }
   EXPECT_GT(j["true_positives"].get<int>(), 0);
+  // With a true positive every rate is in (0, 1], and the timing is positive.
+  for (const char* key : {"precision", "recall", "average_precision"}) {
+    ASSERT_TRUE(j.contains(key)) << key;
+    EXPECT_GT(j[key].get<double>(), 0.0) << key;
+    EXPECT_LE(j[key].get<double>(), 1.0) << key;
+  }
+  EXPECT_GT(j["median_ms"].get<double>(), 0.0);
   EXPECT_LE(j["average_precision"].get<double>(), j["recall"].get<double>() + 1e-12);
   // An annotated file that is not there.
   WriteText(dir.File("annotations.csv"), text + "missing.jpg,1,2,3,4\n");

@@ -44,7 +44,7 @@ TEST(CliHarris, SquareGivesFourCornersSortedWithTheJsonKeys) {
   }
   EXPECT_EQ(j["width"], 60);
   EXPECT_EQ(j["height"], 40);
-  EXPECT_GE(j["median_ms"].get<double>(), 0.0);
+  EXPECT_GT(j["median_ms"].get<double>(), 0.0);
   ASSERT_EQ(j["corners"].size(), 4u) << r.out;
   double last = INFINITY;
   for (const auto& c : j["corners"]) {

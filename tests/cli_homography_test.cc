@@ -92,7 +92,7 @@ TEST(CliHomography, MatchesCsvGivesTheJsonKeysAndTheSameHForAnyThreadCount) {
     EXPECT_GE(j["inliers"].get<int>(), 190);
     EXPECT_LE(j["inliers"].get<int>(), 215);
     EXPECT_EQ(j["hypotheses"].get<int>(), 192 * j["stages"].get<int>());
-    EXPECT_GE(j["median_ms"].get<double>(), 0.0);
+    EXPECT_GT(j["median_ms"].get<double>(), 0.0);
     if (threads == 1) {
       first = j;
     } else {
@@ -265,7 +265,7 @@ TEST(CliHomography, EvalOnASequenceFolder) {
   ASSERT_EQ(j["pairs"].size(), 1u);
   EXPECT_EQ(j["pairs"][0]["pair"], "1-2");
   EXPECT_LT(j["pairs"][0]["mean_corner_error_px"].get<double>(), 1.0);
-  EXPECT_GE(j["pairs"][0]["ms"].get<double>(), 0.0);
+  EXPECT_GT(j["pairs"][0]["ms"].get<double>(), 0.0);
   EXPECT_EQ(j["mean_corner_error_px"], j["pairs"][0]["mean_corner_error_px"]);
   const auto bad = RunParvis("eval homography " + dir.File("nope") + " --json");
   EXPECT_EQ(bad.rc, 2);
