@@ -1,5 +1,6 @@
 #include "parvis/core/message_text.h"
 
+#include <algorithm>
 #include <cstdio>
 
 namespace parvis {
@@ -31,6 +32,16 @@ std::string QuoteForMessage(std::string_view text, size_t max_bytes) {
     out += '"';
   }
   return out;
+}
+
+std::string NumText(double v, int significant) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*g", std::clamp(significant, 1, 17), v);
+  return buf;
+}
+
+std::string SizeText(int64_t width, int64_t height) {
+  return std::to_string(width) + "x" + std::to_string(height);
 }
 
 }  // namespace parvis

@@ -54,13 +54,6 @@ constexpr int kWindowRowsPerTask = 4;
 constexpr int kResizeBits = 11;
 constexpr int kResizeOne = 1 << kResizeBits;
 
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
-std::string Size(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
-
 // sqrt(v) for the 8-bit samples: the gamma correction (OpenCV's lut with gammaCorrection).
 const std::array<float, 256>& SqrtLut() {
   static const std::array<float, 256> lut = [] {
@@ -506,7 +499,7 @@ template <class P>
 Status CheckImage(const std::string& fn, ImageView<const P> image, const std::string& what) {
   if (image.empty()) {
     return InvalidArgumentError(fn + what + " must be non-empty, got " +
-                                Size(image.width(), image.height()));
+                                SizeText(image.width(), image.height()));
   }
   return Status::Ok();
 }
@@ -530,7 +523,7 @@ Status DescriptorImpl(ImageView<const P> image, int x, int y, std::vector<float>
       int64_t{y} + kHogWindowHeight > image.height()) {
     return InvalidArgumentError(fn + "the 64x128 window at x=" + std::to_string(x) +
                                 " y=" + std::to_string(y) + " must lie inside the " +
-                                Size(image.width(), image.height()) + " image");
+                                SizeText(image.width(), image.height()) + " image");
   }
   HogWorkspace ws;
   HogWorkspace::Impl& W = WorkspaceImpl(ws);
@@ -551,14 +544,14 @@ Status WindowScoresImpl(ImageView<const P> image, const HogModel& model, Executo
   PARVIS_RETURN_IF_ERROR(CheckModel(fn, model));
   if (image.width() < kHogWindowWidth || image.height() < kHogWindowHeight) {
     return InvalidArgumentError(fn + "image must be at least the 64x128 window, got " +
-                                Size(image.width(), image.height()));
+                                SizeText(image.width(), image.height()));
   }
   Level L;
   SetGrid(L, 0, 0, image.width(), image.height());
   if (scores.width() != L.nwx || scores.height() != L.nwy) {
-    return InvalidArgumentError(fn + "scores must be " + Size(L.nwx, L.nwy) +
+    return InvalidArgumentError(fn + "scores must be " + SizeText(L.nwx, L.nwy) +
                                 " ((W - 64) / 8 + 1 x (H - 128) / 8 + 1), got " +
-                                Size(scores.width(), scores.height()));
+                                SizeText(scores.width(), scores.height()));
   }
   HogWorkspace ws;
   HogWorkspace::Impl& W = WorkspaceImpl(ws);
@@ -761,13 +754,14 @@ Status HogWindowScores(ImageView<const Rgb8> image, const HogModel& model, Execu
 Status CheckHogDetectOptions(const HogDetectOptions& o, int width, int height) {
   const std::string fn = "HogDetect: ";
   if (!(o.scale_step > 1.0 && o.scale_step <= 4.0)) {
-    return InvalidArgumentError(fn + "scale_step must be in (1, 4], got " + Num(o.scale_step));
+    return InvalidArgumentError(fn + "scale_step must be in (1, 4], got " + NumText(o.scale_step));
   }
   if (!(o.upscale >= 1.0 && o.upscale <= 8.0)) {
-    return InvalidArgumentError(fn + "upscale must be in [1, 8], got " + Num(o.upscale));
+    return InvalidArgumentError(fn + "upscale must be in [1, 8], got " + NumText(o.upscale));
   }
   if (!std::isfinite(o.hit_threshold)) {
-    return InvalidArgumentError(fn + "hit_threshold must be finite, got " + Num(o.hit_threshold));
+    return InvalidArgumentError(fn + "hit_threshold must be finite, got " +
+                                NumText(o.hit_threshold));
   }
   if (o.max_levels < 1 || o.max_levels > 256) {
     return InvalidArgumentError(fn + "max_levels must be in [1, 256], got " +
@@ -778,7 +772,7 @@ Status CheckHogDetectOptions(const HogDetectOptions& o, int width, int height) {
                                 std::to_string(o.group_threshold));
   }
   if (!(o.group_eps >= 0.0 && o.group_eps <= 1.0)) {
-    return InvalidArgumentError(fn + "group_eps must be in [0, 1], got " + Num(o.group_eps));
+    return InvalidArgumentError(fn + "group_eps must be in [0, 1], got " + NumText(o.group_eps));
   }
   if (o.schedule != HogSchedule::kScaleByScale && o.schedule != HogSchedule::kBfdh) {
     return InvalidArgumentError(fn + "schedule must be kScaleByScale or kBfdh, got " +
@@ -786,13 +780,15 @@ Status CheckHogDetectOptions(const HogDetectOptions& o, int width, int height) {
   }
   const int64_t lw = std::llround(width * o.upscale), lh = std::llround(height * o.upscale);
   if (lw < kHogWindowWidth || lh < kHogWindowHeight) {
-    return InvalidArgumentError(fn + "image " + Size(width, height) + " (x" + Num(o.upscale) +
-                                " upscale: " + std::to_string(lw) + "x" + std::to_string(lh) +
+    return InvalidArgumentError(fn + "image " + SizeText(width, height) + " (x" +
+                                NumText(o.upscale) + " upscale: " + std::to_string(lw) + "x" +
+                                std::to_string(lh) +
                                 ") must be at least the 64x128 detection window");
   }
   if (lw * lh > kMaxImagePixels) {
-    return InvalidArgumentError(fn + "image " + Size(width, height) + " x" + Num(o.upscale) +
-                                " upscale exceeds " + std::to_string(kMaxImagePixels) + " pixels");
+    return InvalidArgumentError(fn + "image " + SizeText(width, height) + " x" +
+                                NumText(o.upscale) + " upscale exceeds " +
+                                std::to_string(kMaxImagePixels) + " pixels");
   }
   return Status::Ok();
 }
@@ -815,7 +811,7 @@ Status CheckHogGroupOptions(const HogGroupOptions& o) {
   }
   if (!(o.group_eps >= 0.0 && o.group_eps <= 1.0)) {
     return InvalidArgumentError("GroupHogHits: group_eps must be in [0, 1], got " +
-                                Num(o.group_eps));
+                                NumText(o.group_eps));
   }
   return Status::Ok();
 }
@@ -907,8 +903,8 @@ Status GroupHogHits(const std::vector<HogDetection>& hits, const HogGroupOptions
 Status ResizeBilinear(ImageView<const Rgb8> src, ImageView<Rgb8> dst) {
   if (src.empty() || dst.empty()) {
     return InvalidArgumentError("ResizeBilinear: src and dst must be non-empty, got src " +
-                                Size(src.width(), src.height()) + ", dst " +
-                                Size(dst.width(), dst.height()));
+                                SizeText(src.width(), src.height()) + ", dst " +
+                                SizeText(dst.width(), dst.height()));
   }
   Level L;
   L.w = dst.width(), L.h = dst.height();

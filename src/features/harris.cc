@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "parvis/core/message_text.h"
 #include "features/harris_internal.h"
 
 #include <hwy/aligned_allocator.h>
@@ -40,12 +41,6 @@ constexpr int kStripeRows = 64;
 constexpr int kPadR = 32;
 
 int RoundUp(int n, int m) { return (n + m - 1) / m * m; }
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
 
 }  // namespace
 
@@ -121,15 +116,15 @@ Status CheckHarrisOptions(const HarrisOptions& o, int width, int height) {
                                 std::to_string(height));
   }
   if (!(o.k >= 0.0 && o.k < 0.25)) {
-    return InvalidArgumentError(fn + "k must be in [0, 0.25), got " + Num(o.k));
+    return InvalidArgumentError(fn + "k must be in [0, 0.25), got " + NumText(o.k));
   }
   if (!(o.threshold >= 0.0) || !std::isfinite(o.threshold)) {
     return InvalidArgumentError(fn + "threshold must be finite and >= 0, got " +
-                                Num(o.threshold));
+                                NumText(o.threshold));
   }
   if (!(o.relative_threshold >= 0.0 && o.relative_threshold <= 1.0)) {
     return InvalidArgumentError(fn + "relative_threshold must be in [0, 1], got " +
-                                Num(o.relative_threshold));
+                                NumText(o.relative_threshold));
   }
   if (o.nms_radius < 1 || o.nms_radius > harris_internal::kMaxNmsRadius) {
     return InvalidArgumentError(fn + "nms_radius must be in [1, " +

@@ -7,16 +7,11 @@
 #include <string>
 
 #include "geometry/homography_internal.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis {
 namespace homography_internal {
 namespace {
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.17g", v);
-  return buf;
-}
 
 // Twice the signed area of the triangle (a, b, c).
 double Cross(double ax, double ay, double bx, double by, double cx, double cy) {
@@ -343,7 +338,7 @@ bool DegenerateInput(const PointCorrespondences& m, HomographyEstimate& est) {
     if (all_same) {
       est.failure = HomographyFailure::kIdenticalPoints;
       est.failure_reason = "the points of image " + std::to_string(img + 1) +
-                           " are all identical (" + Num(X[0]) + ", " + Num(Y[0]) +
+                           " are all identical (" + NumText(X[0], 17) + ", " + NumText(Y[0], 17) +
                            "): no homography is defined";
       return true;
     }
@@ -378,14 +373,14 @@ const char* HomographyFailureName(HomographyFailure f) {
 }
 
 Status CheckRansacOptions(const RansacOptions& o) {
-  using homography_internal::Num;
   const std::string fn = "EstimateHomography: ";
   if (!(o.threshold_px > 0 && o.threshold_px <= 1e4)) {
     return InvalidArgumentError(fn + "threshold_px must be in (0, 10000], got " +
-                                Num(o.threshold_px));
+                                NumText(o.threshold_px, 17));
   }
   if (!(o.confidence > 0 && o.confidence < 1)) {
-    return InvalidArgumentError(fn + "confidence must be in (0, 1), got " + Num(o.confidence));
+    return InvalidArgumentError(fn + "confidence must be in (0, 1), got " +
+                                NumText(o.confidence, 17));
   }
   if (o.stage_hypotheses < 1 || o.stage_hypotheses > 65536) {
     return InvalidArgumentError(fn + "stage_hypotheses must be in [1, 65536], got " +
@@ -403,7 +398,6 @@ Status CheckRansacOptions(const RansacOptions& o) {
 }
 
 Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& o) {
-  using homography_internal::Num;
   const std::string fn = "EstimateHomography: ";
   PARVIS_RETURN_IF_ERROR(CheckRansacOptions(o));
   const size_t n = m.x1.size();
@@ -419,9 +413,9 @@ Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& 
     if (!std::isfinite(m.x1[i]) || !std::isfinite(m.y1[i]) || !std::isfinite(m.x2[i]) ||
         !std::isfinite(m.y2[i])) {
       return InvalidArgumentError(fn + "coordinates must be finite, correspondence " +
-                                  std::to_string(i) + " is (" + Num(m.x1[i]) + ", " +
-                                  Num(m.y1[i]) + ") -> (" + Num(m.x2[i]) + ", " + Num(m.y2[i]) +
-                                  ")");
+                                  std::to_string(i) + " is (" + NumText(m.x1[i], 17) + ", " +
+                                  NumText(m.y1[i], 17) + ") -> (" + NumText(m.x2[i], 17) + ", " +
+                                  NumText(m.y2[i], 17) + ")");
     }
   }
   return Status::Ok();

@@ -14,6 +14,7 @@
 #include <tuple>
 
 #include "parvis/features/harris.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis {
 namespace {
@@ -26,12 +27,6 @@ constexpr int kBorder = 16;
 constexpr int kDiscRadius = 15;
 constexpr int kPatternRadius = 13;
 constexpr int kMinLevelSize = 2 * kBorder + 1;
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
 
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
@@ -255,7 +250,8 @@ Status CheckFeatureOptions(const FeatureOptions& o) {
     return InvalidArgumentError(fn + "levels must be in [1, 16], got " + std::to_string(o.levels));
   }
   if (!(o.scale_factor > 1 && o.scale_factor <= 2)) {
-    return InvalidArgumentError(fn + "scale_factor must be in (1, 2], got " + Num(o.scale_factor));
+    return InvalidArgumentError(fn + "scale_factor must be in (1, 2], got " +
+                                NumText(o.scale_factor));
   }
   if (Status st = CheckHarrisOptions(o.harris, kMinLevelSize, kMinLevelSize); !st.ok()) {
     return InvalidArgumentError(fn + "harris: " + st.message());
@@ -361,7 +357,7 @@ Status DetectFeatures(ImageView<const uint8_t> image, const FeatureOptions& o, E
 
 Status CheckMatchOptions(const MatchOptions& o) {
   if (!(o.ratio > 0 && o.ratio <= 1)) {
-    return InvalidArgumentError("MatchFeatures: ratio must be in (0, 1], got " + Num(o.ratio));
+    return InvalidArgumentError("MatchFeatures: ratio must be in (0, 1], got " + NumText(o.ratio));
   }
   return Status::Ok();
 }
@@ -413,10 +409,10 @@ namespace {
 Status CheckVerificationOptions(const VerificationOptions& v, const std::string& fn) {
   if (!(v.alpha >= 0 && std::isfinite(v.alpha))) {
     return InvalidArgumentError(fn + "verification.alpha must be finite and >= 0, got " +
-                                Num(v.alpha));
+                                NumText(v.alpha));
   }
   if (!(v.beta >= 0 && v.beta <= 1)) {
-    return InvalidArgumentError(fn + "verification.beta must be in [0, 1], got " + Num(v.beta));
+    return InvalidArgumentError(fn + "verification.beta must be in [0, 1], got " + NumText(v.beta));
   }
   return Status::Ok();
 }
@@ -505,7 +501,7 @@ Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimat
   }
   if (!(threshold_px > 0 && threshold_px <= 1e4)) {
     return InvalidArgumentError(fn + "threshold_px must be in (0, 10000], got " +
-                                Num(threshold_px));
+                                NumText(threshold_px));
   }
   const size_t n = m.size();
   if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n) {
@@ -550,11 +546,11 @@ Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimat
     for (int i = 0; i < 4; ++i) {
       const Point2& c = corners[i];
       const double w = map(c.x, c.y, q[i]);
-      const std::string at = "image 1's corner (" + Num(c.x) + ", " + Num(c.y) + ")";
+      const std::string at = "image 1's corner (" + NumText(c.x) + ", " + NumText(c.y) + ")";
       if (!(w > 0)) {
         rejection = RegistrationRejection::kOutline;
-        reason = at + " maps through the line at infinity (w = " + Num(sign * w) +
-                 " there, " + Num(w00) + " at (0, 0)): image 1's outline is not mapped to a " +
+        reason = at + " maps through the line at infinity (w = " + NumText(sign * w) +
+                 " there, " + NumText(w00) + " at (0, 0)): image 1's outline is not mapped to a " +
                  "bounded quadrilateral";
         return Status::Ok();
       }
@@ -570,7 +566,7 @@ Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimat
         rejection = RegistrationRejection::kOutline;
         reason = "image 1's outline maps to a " +
                  std::string(turn < 0 ? "folded or mirrored" : "degenerate") +
-                 " quadrilateral (turn " + Num(turn) + " at mapped corner " +
+                 " quadrilateral (turn " + NumText(turn) + " at mapped corner " +
                  std::to_string((i + 1) % 4) + "; a view of a plane keeps the orientation)";
         return Status::Ok();
       }
@@ -583,7 +579,7 @@ Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimat
     reason = std::to_string(e.inliers) + " inliers of " + std::to_string(overlap) +
              " matches in the overlap (" + std::to_string(n) +
              " in all): an image match needs more than alpha + beta * overlap = " +
-             Num(o.alpha) + " + " + Num(o.beta) + " * " + std::to_string(overlap) + " = " +
+             NumText(o.alpha) + " + " + NumText(o.beta) + " * " + std::to_string(overlap) + " = " +
              Fixed(need, 1) + " (Brown & Lowe 2007)";
     return Status::Ok();
   }
@@ -604,7 +600,7 @@ Status VerifyRegistration(const PointCorrespondences& m, const HomographyEstimat
       rejection = RegistrationRejection::kInliersOnALine;
       reason = "the " + std::to_string(e.inliers) + " inliers in image " + std::to_string(image) +
                " lie within a strip " + Fixed(width, 2) +
-               " px wide, narrower than the inlier threshold " + Num(threshold_px) + " px";
+               " px wide, narrower than the inlier threshold " + NumText(threshold_px) + " px";
       return Status::Ok();
     }
   }
@@ -615,7 +611,7 @@ Status CheckRegistrationOptions(const RegistrationOptions& o) {
   PARVIS_RETURN_IF_ERROR(CheckFeatureOptions(o.features));
   if (!(o.matching.ratio > 0 && o.matching.ratio <= 1)) {
     return InvalidArgumentError("RegisterImages: matching.ratio must be in (0, 1], got " +
-                                Num(o.matching.ratio));
+                                NumText(o.matching.ratio));
   }
   PARVIS_RETURN_IF_ERROR(CheckVerificationOptions(o.verification, "RegisterImages: "));
   return CheckRansacOptions(o.ransac);

@@ -18,6 +18,7 @@
 #include "parvis/core/image.h"
 #include "parvis/core/status.h"
 #include "parvis/io/image_io.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis::internal {
 
@@ -27,10 +28,6 @@ Result<AnyImage> DecodePnm(const std::string& path, std::string_view bytes);
 Result<AnyImage> DecodePfm(const std::string& path, std::string_view bytes);
 
 inline constexpr bool kHostLittleEndian = std::endian::native == std::endian::little;
-
-inline std::string SizeText(int64_t w, int64_t h) {
-  return std::to_string(w) + "x" + std::to_string(h);
-}
 
 template <typename T>
 inline constexpr int kChannelsOf = PixelTraits<T>::kChannels;

@@ -4,6 +4,7 @@
 
 #include "parvis/core/convert.h"
 #include "parvis/pipeline/kernel.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis {
 namespace {
@@ -16,8 +17,6 @@ Status Fit(Image<T>& scratch, int width, int height) {
   scratch = std::move(*img);
   return Status::Ok();
 }
-
-std::string Size(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 }  // namespace
 
@@ -45,13 +44,14 @@ Status CheckFrameFits(const FrameView& f, const char* kernel, bool stereo, int w
     return InvalidArgumentError(who + " has no right image; the kernel needs stereo input");
   }
   if (f.left.width() != width || f.left.height() != height) {
-    return InvalidArgumentError(who + " is " + Size(f.left.width(), f.left.height()) +
-                                ", not the size given to Prepare (" + Size(width, height) + ")");
+    return InvalidArgumentError(who + " is " + SizeText(f.left.width(), f.left.height()) +
+                                ", not the size given to Prepare (" + SizeText(width, height) +
+                                ")");
   }
   if (stereo && (f.right.width() != width || f.right.height() != height)) {
     return InvalidArgumentError(who + ": the right image is " +
-                                Size(f.right.width(), f.right.height()) + ", the left " +
-                                Size(width, height));
+                                SizeText(f.right.width(), f.right.height()) + ", the left " +
+                                SizeText(width, height));
   }
   return Status::Ok();
 }

@@ -7,15 +7,10 @@
 #include <vector>
 
 #include "parvis/runtime/model.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis {
 namespace {
-
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
 
 double SlotEndS(const FrameRecord& r) {
   return r.time_s + std::max(r.slot_ms, r.wait_ms + r.latency_ms) / 1000.0;
@@ -87,7 +82,7 @@ Status CheckTargetSpec(const TargetSpec& t) {
   }
   if (t.fps && !rtm::InTargetFpsRange(*t.fps)) {
     return InvalidArgumentError("--target-fps must be in " + rtm::TargetFpsRangeText() +
-                                ", got " + Num(*t.fps));
+                                ", got " + NumText(*t.fps));
   }
   if (!t.schedule.empty()) {
     PARVIS_RETURN_IF_ERROR(rtm::CheckTargetSchedule(t.schedule, "--target-schedule"));
@@ -100,7 +95,7 @@ Status CheckTargetSpec(const TargetSpec& t) {
     PARVIS_RETURN_IF_ERROR(rtm::CheckDepthTargetRule(*t.depth));
     if (!rtm::InTargetFpsRange(t.depth->min_fps)) {
       return InvalidArgumentError("--depth-min-fps must be in " + rtm::TargetFpsRangeText() +
-                                  ", got " + Num(t.depth->min_fps));
+                                  ", got " + NumText(t.depth->min_fps));
     }
   }
   return Status::Ok();

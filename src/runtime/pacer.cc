@@ -6,12 +6,11 @@
 #include <sstream>
 
 #include "parvis/runtime/target.h"
+#include "parvis/core/message_text.h"
 #include "text_util.h"
 
 namespace parvis::rtm {
 namespace {
-
-using internal::Num;
 
 std::optional<double> PowerOf(const FrameMeasurement& m) {
   if (m.power_w) return m.power_w;
@@ -34,7 +33,7 @@ Result<Knobs> Pacer::Begin(double target_fps) {
   if (in_slot_) return InvalidArgumentError("Pacer::Begin: the previous slot has not ended");
   if (!InTargetFpsRange(target_fps)) {
     return InvalidArgumentError("Pacer::Begin: the target must be in " + TargetFpsRangeText() +
-                                ", got " + Num(target_fps));
+                                ", got " + NumText(target_fps));
   }
   if (!started_) {
     origin_s_ = clock_.NowS();
@@ -72,7 +71,7 @@ Result<SlotRecord> Pacer::End(const FrameMeasurement& m) {
   if (!in_slot_) return InvalidArgumentError("Pacer::End: no slot was begun");
   if (!(std::isfinite(m.latency_ms) && m.latency_ms > 0)) {
     return InvalidArgumentError("Pacer::End: latency_ms must be finite and > 0, got " +
-                                Num(m.latency_ms));
+                                NumText(m.latency_ms));
   }
   in_slot_ = false;
   const double end_s = RelNow();

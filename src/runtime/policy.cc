@@ -5,12 +5,11 @@
 #include <sstream>
 
 #include "parvis/runtime/model.h"
+#include "parvis/core/message_text.h"
 #include "text_util.h"
 
 namespace parvis::rtm {
 namespace {
-
-using internal::Num;
 
 constexpr PolicyKind kAllKinds[] = {PolicyKind::kManager,     PolicyKind::kDvfsOnly,
                                     PolicyKind::kPerformance, PolicyKind::kPowersave,
@@ -67,12 +66,12 @@ Result<std::unique_ptr<Policy>> Policy::Create(const KnobSpace& space, PolicyOpt
   if (o.kind == PolicyKind::kManager) PARVIS_RETURN_IF_ERROR(CheckManagerOptions(o.manager));
   if (!std::isfinite(o.headroom_percent) || o.headroom_percent < 0 || o.headroom_percent > 100) {
     return InvalidArgumentError("--headroom must be in [0, 100] percent, got " +
-                                Num(o.headroom_percent));
+                                NumText(o.headroom_percent));
   }
   if (o.power_cap_w) {
     if (!(std::isfinite(*o.power_cap_w) && *o.power_cap_w > 0)) {
       return InvalidArgumentError("--power-cap must be finite and > 0 W, got " +
-                                  Num(*o.power_cap_w));
+                                  NumText(*o.power_cap_w));
     }
     if (o.kind != PolicyKind::kManager) {
       return InvalidArgumentError(std::string("--power-cap is a constraint of the manager; "
@@ -99,7 +98,7 @@ Result<std::unique_ptr<Policy>> Policy::Create(const KnobSpace& space, PolicyOpt
           space.freq_khz.end()) {
         std::string offered;
         for (int f : space.freq_khz) offered += " " + std::to_string(f / 1000);
-        return InvalidArgumentError("--freq-mhz " + Num(o.fixed.freq_khz / 1000.0) +
+        return InvalidArgumentError("--freq-mhz " + NumText(o.fixed.freq_khz / 1000.0) +
                                     " is not offered by cpufreq; offered (MHz):" + offered);
       }
     }
@@ -126,7 +125,8 @@ Policy::Policy(const KnobSpace& space, PolicyOptions options)
 
 Status Policy::SetTarget(double fps) {
   if (!(std::isfinite(fps) && fps > 0)) {
-    return InvalidArgumentError("policy: the target must be finite and > 0 fps, got " + Num(fps));
+    return InvalidArgumentError("policy: the target must be finite and > 0 fps, got " +
+                                NumText(fps));
   }
   target_fps_ = fps;
   if (manager_) {

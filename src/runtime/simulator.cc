@@ -33,12 +33,6 @@ constexpr double kMaxWatts = 1e6;
 constexpr size_t kMaxNameBytes = 64;
 constexpr size_t kMaxDescriptionBytes = 1024;
 
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.10g", v);
-  return buf;
-}
-
 std::string LevelsText(const std::vector<int>& khz) {
   std::string s = "{";
   for (size_t i = 0; i < khz.size(); ++i) s += (i ? ", " : "") + std::to_string(khz[i]);
@@ -182,7 +176,8 @@ Status ReadModel(const Json& root, const Reader& r, PlatformModel* m) {
     const double mhz = v.get<double>();
     if (!(mhz > 0 && mhz <= kMaxFreqMhz)) {
       return InvalidArgumentError(r.source() + ": key '" + key + "' must be in (0, " +
-                                  Num(kMaxFreqMhz) + "] MHz, got " + internal::JsonForMessage(v));
+                                  NumText(kMaxFreqMhz, 10) + "] MHz, got " +
+                                  internal::JsonForMessage(v));
     }
     m->freq_khz.push_back(static_cast<int>(std::lround(mhz * 1000.0)));
   }
@@ -409,8 +404,10 @@ Status ValidatePlatformModel(const PlatformModel& m, const std::string& source) 
   auto in_range = [&](const std::string& key, double v, double lo, double hi, bool lo_open) {
     const bool ok = (lo_open ? v > lo : v >= lo) && v <= hi;
     if (ok) return Status::Ok();
-    return fail(key, "in " + std::string(lo_open ? "(" : "[") + Num(lo) + ", " + Num(hi) + "]",
-                Num(v));
+    return fail(
+        key,
+        "in " + std::string(lo_open ? "(" : "[") + NumText(lo, 10) + ", " + NumText(hi, 10) + "]",
+        NumText(v, 10));
   };
 
   if (m.name.empty() || m.name.size() > kMaxNameBytes || HasControlByte(m.name)) {
@@ -434,12 +431,13 @@ Status ValidatePlatformModel(const PlatformModel& m, const std::string& source) 
   for (size_t i = 0; i < m.freq_khz.size(); ++i) {
     const std::string key = "freq_mhz[" + std::to_string(i) + "]";
     if (m.freq_khz[i] <= 0 || m.freq_khz[i] > kMaxFreqMhz * 1000) {
-      return fail(key, "in (0, " + Num(kMaxFreqMhz) + "] MHz", Num(m.freq_khz[i] / 1000.0));
+      return fail(key, "in (0, " + NumText(kMaxFreqMhz, 10) + "] MHz",
+                  NumText(m.freq_khz[i] / 1000.0, 10));
     }
     if (i > 0 && m.freq_khz[i] <= m.freq_khz[i - 1]) {
       return fail("freq_mhz", "strictly ascending (to the kHz)",
-                  Num(m.freq_khz[i] / 1000.0) + " after " + Num(m.freq_khz[i - 1] / 1000.0) +
-                      " at index " + std::to_string(i));
+                  NumText(m.freq_khz[i] / 1000.0, 10) + " after " +
+                      NumText(m.freq_khz[i - 1] / 1000.0, 10) + " at index " + std::to_string(i));
     }
   }
 
@@ -452,21 +450,21 @@ Status ValidatePlatformModel(const PlatformModel& m, const std::string& source) 
   for (size_t i = 0; i < m.voltage_coefficients.size(); ++i) {
     if (!std::isfinite(m.voltage_coefficients[i])) {
       return fail("voltage_coefficients[" + std::to_string(i) + "]", "finite",
-                  Num(m.voltage_coefficients[i]));
+                  NumText(m.voltage_coefficients[i], 10));
     }
   }
   double prev_v = 0;
   for (size_t i = 0; i < m.freq_khz.size(); ++i) {
     const double v = Volt(m.voltage_coefficients, m.freq_khz[i] * 1e-6);
     const std::string at =
-        " at freq_mhz[" + std::to_string(i) + "] = " + Num(m.freq_khz[i] / 1000.0);
+        " at freq_mhz[" + std::to_string(i) + "] = " + NumText(m.freq_khz[i] / 1000.0, 10);
     if (!(v > 0 && v <= kMaxVolt)) {
-      return fail("voltage_coefficients", "a curve giving (0, " + Num(kMaxVolt) + "] V",
-                  Num(v) + " V" + at);
+      return fail("voltage_coefficients", "a curve giving (0, " + NumText(kMaxVolt, 10) + "] V",
+                  NumText(v, 10) + " V" + at);
     }
     if (i > 0 && v < prev_v) {
       return fail("voltage_coefficients", "a curve non-decreasing over the levels",
-                  Num(v) + " V" + at + " after " + Num(prev_v) + " V");
+                  NumText(v, 10) + " V" + at + " after " + NumText(prev_v, 10) + " V");
     }
     prev_v = v;
   }

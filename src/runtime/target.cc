@@ -14,8 +14,6 @@
 namespace parvis::rtm {
 namespace {
 
-using internal::Num;
-
 }  // namespace
 
 bool InTargetFpsRange(double fps) { return fps >= kMinTargetFps && fps <= kMaxTargetFps; }
@@ -37,18 +35,18 @@ Status CheckTargetSchedule(const TargetSchedule& schedule, const std::string& wh
     const std::string at = what + ": point " + std::to_string(i) + ": ";
     if (!InTargetFpsRange(p.target_fps)) {
       return InvalidArgumentError(at + "every target must be in " + TargetFpsRangeText() +
-                                  ", got " + Num(p.target_fps));
+                                  ", got " + NumText(p.target_fps));
     }
     if (i == 0 && p.time_s != 0) {
-      return InvalidArgumentError(at + "the first time must be 0, got " + Num(p.time_s));
+      return InvalidArgumentError(at + "the first time must be 0, got " + NumText(p.time_s));
     }
     if (!(p.time_s >= 0 && p.time_s <= kMaxScheduleTimeS)) {
-      return InvalidArgumentError(at + "the time must be in [0, " + Num(kMaxScheduleTimeS) +
-                                  "] s, got " + Num(p.time_s));
+      return InvalidArgumentError(at + "the time must be in [0, " + NumText(kMaxScheduleTimeS) +
+                                  "] s, got " + NumText(p.time_s));
     }
     if (i > 0 && !(p.time_s > schedule[i - 1].time_s)) {
-      return InvalidArgumentError(at + "times must increase strictly, got " + Num(p.time_s) +
-                                  " after " + Num(schedule[i - 1].time_s));
+      return InvalidArgumentError(at + "times must increase strictly, got " + NumText(p.time_s) +
+                                  " after " + NumText(schedule[i - 1].time_s));
     }
   }
   return Status::Ok();
@@ -92,20 +90,20 @@ Result<TargetSchedule> ParseTargetSchedule(std::string_view text, const std::str
     }
     const double t = v[0], fps = v[1];
     if (!(t >= 0 && t <= kMaxScheduleTimeS)) {
-      return InvalidArgumentError(where + "the time must be in [0, " + Num(kMaxScheduleTimeS) +
+      return InvalidArgumentError(where + "the time must be in [0, " + NumText(kMaxScheduleTimeS) +
                                   "] s, got " + QuoteForMessage(fields[0]));
     }
     if (!(fps >= kMinTargetFps && fps <= kMaxTargetFps)) {
-      return InvalidArgumentError(where + "the target must be in [" + Num(kMinTargetFps) + ", " +
-                                  Num(kMaxTargetFps) + "] fps, got " +
+      return InvalidArgumentError(where + "the target must be in [" + NumText(kMinTargetFps) +
+                                  ", " + NumText(kMaxTargetFps) + "] fps, got " +
                                   QuoteForMessage(fields[1]));
     }
     if (out.empty() && t != 0) {
-      return InvalidArgumentError(where + "the first time must be 0, got " + Num(t));
+      return InvalidArgumentError(where + "the first time must be 0, got " + NumText(t));
     }
     if (!out.empty() && t <= out.back().time_s) {
-      return InvalidArgumentError(where + "times must increase strictly, got " + Num(t) +
-                                  " after " + Num(out.back().time_s));
+      return InvalidArgumentError(where + "times must increase strictly, got " + NumText(t) +
+                                  " after " + NumText(out.back().time_s));
     }
     if (out.size() >= kMaxSchedulePoints) {
       return InvalidArgumentError(where + "more than " + std::to_string(kMaxSchedulePoints) +
@@ -136,19 +134,19 @@ double TargetAt(const TargetSchedule& schedule, double time_s) {
 
 Status CheckDepthTargetRule(const DepthTargetRule& r) {
   if (!std::isfinite(r.max_fps) || r.max_fps <= 0) {
-    return InvalidArgumentError("--target-fps must be finite and > 0, got " + Num(r.max_fps));
+    return InvalidArgumentError("--target-fps must be finite and > 0, got " + NumText(r.max_fps));
   }
   if (!std::isfinite(r.min_fps) || r.min_fps <= 0 || r.min_fps > r.max_fps) {
     return InvalidArgumentError("--depth-min-fps must be in (0, --target-fps = " +
-                                Num(r.max_fps) + "], got " + Num(r.min_fps));
+                                NumText(r.max_fps) + "], got " + NumText(r.min_fps));
   }
   if (!std::isfinite(r.ref_disp_px) || r.ref_disp_px <= 0) {
     return InvalidArgumentError("--depth-ref-disp must be finite and > 0, got " +
-                                Num(r.ref_disp_px));
+                                NumText(r.ref_disp_px));
   }
   if (!std::isfinite(r.percentile) || r.percentile < 0 || r.percentile > 100) {
     return InvalidArgumentError("--depth-percentile must be in [0, 100], got " +
-                                Num(r.percentile));
+                                NumText(r.percentile));
   }
   return Status::Ok();
 }

@@ -1,7 +1,6 @@
 // Small text helpers shared by the runtime module's readers and messages (private header).
 #pragma once
 
-#include <sstream>
 #include <string>
 
 namespace parvis::rtm::internal {
@@ -13,13 +12,6 @@ inline std::string Trim(const std::string& s) {
   if (b == std::string::npos) return "";
   const size_t e = s.find_last_not_of(ws);
   return s.substr(b, e - b + 1);
-}
-
-// A value as a message shows it: the shortest ostream form (1e+06, 0.001, nan).
-inline std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
 }
 
 }  // namespace parvis::rtm::internal

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "parvis/core/message_text.h"
 #include "core/checked_alloc.h"
 #include "stereo/cvf_internal.h"
 
@@ -36,8 +37,6 @@ using cvf_internal::PaddedWidth;
 using cvf_internal::ViewPlanes;
 using internal::AllocateAlignedChecked;
 using internal::CheckedMulSize;
-
-std::string Size(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 template <typename T>
 Status ZeroedArray(size_t n, const std::string& what, hwy::AlignedFreeUniquePtr<T[]>* out) {
@@ -341,7 +340,8 @@ CvfWorkspace& CvfWorkspace::operator=(CvfWorkspace&&) noexcept = default;
 Status CheckCvfOptions(const CvfOptions& o, int width, int height) {
   const std::string fn = "StereoCvf: ";
   if (width < 1 || height < 1) {
-    return InvalidArgumentError(fn + "image size must be at least 1x1, got " + Size(width, height));
+    return InvalidArgumentError(fn + "image size must be at least 1x1, got " +
+                                SizeText(width, height));
   }
   if (o.num_disparities < 1 || o.num_disparities > 1024 || o.num_disparities >= width) {
     return InvalidArgumentError(fn + "num_disparities must be in [1, min(1024, width - 1 = " +
@@ -387,13 +387,14 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
                  CvfStats* stats) try {
   if (left.empty()) return InvalidArgumentError("StereoCvf: left image is empty");
   if (right.width() != left.width() || right.height() != left.height()) {
-    return InvalidArgumentError("StereoCvf: right image size " + Size(right.width(), right.height()) +
-                                " must equal left image size " + Size(left.width(), left.height()));
+    return InvalidArgumentError(
+        "StereoCvf: right image size " + SizeText(right.width(), right.height()) +
+        " must equal left image size " + SizeText(left.width(), left.height()));
   }
   if (disparity.width() != left.width() || disparity.height() != left.height()) {
-    return InvalidArgumentError("StereoCvf: disparity size " +
-                                Size(disparity.width(), disparity.height()) +
-                                " must equal left image size " + Size(left.width(), left.height()));
+    return InvalidArgumentError(
+        "StereoCvf: disparity size " + SizeText(disparity.width(), disparity.height()) +
+        " must equal left image size " + SizeText(left.width(), left.height()));
   }
   PARVIS_RETURN_IF_ERROR(CheckCvfOptions(o, left.width(), left.height()));
   // Views are not bounded by Image's limit; with it every int index y * w + x below fits.
@@ -585,7 +586,7 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
 } catch (const std::bad_alloc&) {
   workspace.impl_->Reset();
   return InternalError("StereoCvf: out of memory for the workspace of a " +
-                       Size(left.width(), left.height()) + " pair with " +
+                       SizeText(left.width(), left.height()) + " pair with " +
                        std::to_string(o.num_disparities) + " disparities");
 }
 

@@ -29,12 +29,6 @@ constexpr int kMaxMasks = 16;
 constexpr size_t kMaxMaskNameBytes = 64;
 constexpr size_t kMaxMaskFileBytes = 255;
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 // [A-Za-z0-9_.-]: safe in a path, a message, a table and a JSON key without any quoting.
 bool PlainName(const std::string& s, size_t max_bytes) {
   if (s.empty() || s.size() > max_bytes) return false;
@@ -63,7 +57,7 @@ class MetaReader {
   Status Number(const char* key, double lo, double hi, double* out) const {
     const nlohmann::json* v = Find(key);
     if (v == nullptr) return Status::Ok();
-    const std::string rule = "a number in [" + Num(lo) + ", " + Num(hi) + "]";
+    const std::string rule = "a number in [" + NumText(lo) + ", " + NumText(hi) + "]";
     if (!v->is_number()) return Fail(key, rule, *v);
     const double x = v->get<double>();
     if (!(x >= lo && x <= hi)) return Fail(key, rule, *v);

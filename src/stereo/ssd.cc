@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "parvis/core/message_text.h"
 #include "stereo/ssd_internal.h"
 
 #include <hwy/aligned_allocator.h>
@@ -36,7 +37,6 @@ HWY_EXPORT(MatchStripe);
 HWY_EXPORT(CompiledTarget);
 
 namespace {
-std::string Size(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 }  // namespace
 
 Status CheckArguments(const std::string& fn, ImageView<const uint8_t> left,
@@ -44,15 +44,15 @@ Status CheckArguments(const std::string& fn, ImageView<const uint8_t> left,
                       ImageView<float> disparity, ImageView<float> right_disparity) {
   if (left.empty()) return InvalidArgumentError(fn + "left image is empty");
   if (right.width() != left.width() || right.height() != left.height()) {
-    return InvalidArgumentError(fn + "right image size " + Size(right.width(), right.height()) +
+    return InvalidArgumentError(fn + "right image size " + SizeText(right.width(), right.height()) +
                                 " must equal left image size " +
-                                Size(left.width(), left.height()));
+                                SizeText(left.width(), left.height()));
   }
   if (disparity.width() != left.width() || disparity.height() != left.height()) {
     return InvalidArgumentError(fn + "disparity size " +
-                                Size(disparity.width(), disparity.height()) +
+                                SizeText(disparity.width(), disparity.height()) +
                                 " must equal left image size " +
-                                Size(left.width(), left.height()));
+                                SizeText(left.width(), left.height()));
   }
   if (!right_disparity.empty()) {
     if (!o.lr_check) {
@@ -61,9 +61,9 @@ Status CheckArguments(const std::string& fn, ImageView<const uint8_t> left,
     }
     if (right_disparity.width() != left.width() || right_disparity.height() != left.height()) {
       return InvalidArgumentError(fn + "right_disparity size " +
-                                  Size(right_disparity.width(), right_disparity.height()) +
+                                  SizeText(right_disparity.width(), right_disparity.height()) +
                                   " must equal left image size " +
-                                  Size(left.width(), left.height()));
+                                  SizeText(left.width(), left.height()));
     }
   }
   const Status st = CheckSsdOptions(o, left.width(), left.height());

@@ -21,6 +21,7 @@
 #include "parvis/pipeline/trace_sink.h"
 #include "parvis/runtime/clock.h"
 #include "parvis/runtime/policy.h"
+#include "parvis/core/message_text.h"
 #include "pipeline.h"
 #include "plot.h"
 #include "run/frame_source.h"
@@ -30,12 +31,6 @@ namespace parvis::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string Num(double v, int digits = 4) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
-  return buf;
-}
 
 Json OptJson(const std::optional<double>& v) { return v ? Json(*v) : Json(); }
 
@@ -96,14 +91,15 @@ Status CheckArgs(const RunArgs& a) {
   }
   if (a.target_fps && !rtm::InTargetFpsRange(*a.target_fps)) {
     return InvalidArgumentError("--target-fps must be in " + rtm::TargetFpsRangeText() + ", got " +
-                                Num(*a.target_fps, 6));
+                                NumText(*a.target_fps, 6));
   }
   if (!a.target_from_depth && (a.depth_min_fps || a.depth_ref_disp || a.depth_percentile)) {
     return InvalidArgumentError("--depth-min-fps, --depth-ref-disp and --depth-percentile "
                                 "belong to --target-from-depth");
   }
   if (a.freq_mhz && !(std::isfinite(*a.freq_mhz) && *a.freq_mhz > 0)) {
-    return InvalidArgumentError("--freq-mhz must be finite and > 0, got " + Num(*a.freq_mhz, 6));
+    return InvalidArgumentError("--freq-mhz must be finite and > 0, got " +
+                                NumText(*a.freq_mhz, 6));
   }
   if (a.max_disp && *a.max_disp < 1) {
     return InvalidArgumentError("--max-disp must be >= 1, got " + std::to_string(*a.max_disp));
@@ -401,11 +397,11 @@ void PrintRunLine(const RunArgs& a, const RunSetup& s, const StreamOutcome& o,
       title.c_str(), static_cast<long long>(r.frames), r.width, r.height, r.train_frames,
       a.policy.c_str(), s.machine.executor->NumWorkers(), r.achieved_fps, r.mean_target_fps,
       r.deadline_miss_percent, r.mean_threads, r.mean_latency_ms,
-      r.mean_freq_mhz ? (Num(*r.mean_freq_mhz) + " MHz mean").c_str() : "not controlled",
-      r.mean_power_w
-          ? (Num(*r.mean_power_w) + " W mean, " + Num(*r.energy_per_frame_j) + " J per frame")
-                .c_str()
-          : "not measured (no sensor)",
+      r.mean_freq_mhz ? (NumText(*r.mean_freq_mhz, 4) + " MHz mean").c_str() : "not controlled",
+      r.mean_power_w ? (NumText(*r.mean_power_w, 4) + " W mean, " +
+                        NumText(*r.energy_per_frame_j, 4) + " J per frame")
+                           .c_str()
+                     : "not measured (no sensor)",
       o.interrupted ? "; interrupted" : "", written.empty() ? "" : "; wrote", wrote.c_str());
 }
 

@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "parvis/io/image_io.h"
 #include "parvis/core/simd.h"
+#include "parvis/core/message_text.h"
 #include "stereo_methods.h"
 
 namespace parvis::cli {
@@ -63,14 +64,6 @@ std::string MethodsWith(bool StereoMethod::*capability) {
   }
   return names;
 }
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
-
-std::string SizeText(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 // How -o stores disparity d in a PNG: value = round(d * scale) clamped to [0, 2^bits - 1],
 // non-finite d -> 0. Default scale: floor(255 / (N - 1)), at least 1 (N = 1: 255), so the full
@@ -152,7 +145,8 @@ Status CheckStereoArgs(const StereoArgs& a, const StereoOptions& o) {
   }
   PARVIS_RETURN_IF_ERROR(CheckRepeat(a.repeat));
   if (a.disp_scale && !(std::isfinite(*a.disp_scale) && *a.disp_scale > 0.0)) {
-    return InvalidArgumentError("--disp-scale must be finite and > 0, got " + Num(*a.disp_scale));
+    return InvalidArgumentError("--disp-scale must be finite and > 0, got " +
+                                NumText(*a.disp_scale));
   }
   if (a.disp_scale && o.out_png->count() == 0) {
     return InvalidArgumentError("--disp-scale needs -o (it only scales the PNG output)");
@@ -172,10 +166,11 @@ Status CheckStereoArgs(const StereoArgs& a, const StereoOptions& o) {
           missing);
     }
     if (!(std::isfinite(*a.focal_px) && *a.focal_px > 0.0)) {
-      return InvalidArgumentError("--focal-px must be finite and > 0, got " + Num(*a.focal_px));
+      return InvalidArgumentError("--focal-px must be finite and > 0, got " + NumText(*a.focal_px));
     }
     if (!(std::isfinite(*a.baseline_m) && *a.baseline_m > 0.0)) {
-      return InvalidArgumentError("--baseline-m must be finite and > 0, got " + Num(*a.baseline_m));
+      return InvalidArgumentError("--baseline-m must be finite and > 0, got " +
+                                  NumText(*a.baseline_m));
     }
   }
   std::set<std::string> seen;

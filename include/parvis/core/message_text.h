@@ -1,4 +1,8 @@
-// Quoting untrusted text (a value from a file, a folder name) into an error message.
+// Text for error messages: quoting untrusted text (a value from a file, a folder name), and
+// the numbers and sizes every message shows, written one way everywhere.
+//
+//   NumText(0.5) -> "0.5"; NumText(1e-300) -> "1e-300"; NumText(0.1, 17) -> "0.10000000000000001"
+//   SizeText(640, 480) -> "640x480"
 //
 //   return DataLossError(path + ": line 3: expected a number, got " + QuoteForMessage(field));
 //   // -> a.csv: line 3: expected a number, got "1e\n..." (wrapped into one line, cut short)
@@ -11,6 +15,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -19,5 +24,12 @@
 namespace parvis {
 
 PARVIS_API std::string QuoteForMessage(std::string_view text, size_t max_bytes = 64);
+
+// v with `significant` significant digits, printf %.*g (the default 6 is what std::ostream
+// prints); significant is clamped to [1, 17].
+PARVIS_API std::string NumText(double v, int significant = 6);
+
+// "WxH".
+PARVIS_API std::string SizeText(int64_t width, int64_t height);
 
 }  // namespace parvis

@@ -7,6 +7,7 @@
 #include "parvis/core/file_read.h"
 #include "parvis/io/image_io.h"
 #include "parvis/stereo/evaluation.h"
+#include "parvis/core/message_text.h"
 
 namespace parvis::cli {
 namespace {
@@ -57,8 +58,6 @@ Result<std::optional<int>> ReadMetaMaxDisp(const fs::path& dir) {
   if (!parsed.ok()) return parsed.status();
   return std::optional<int>(parsed->max_disp);
 }
-
-std::string SizeText(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 
 }  // namespace
 
