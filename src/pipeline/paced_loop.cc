@@ -263,6 +263,7 @@ Result<PushResult> PacedLoop::Process(const FrameView& frame) {
     return out;
   }
   rtm::FrameMeasurement m;
+  std::optional<double> e1;
   // A kernel faster than the clock's resolution still has a positive latency for the models.
   m.latency_ms = std::max(1000.0 * (t1 - t0), 1e-6);
   if (sensor != nullptr) {
@@ -271,10 +272,11 @@ Result<PushResult> PacedLoop::Process(const FrameView& frame) {
       pacer_->Cancel();
       return e.status();
     }
-    m.energy_j = std::max(*e - *e0, 0.0);
+    e1 = *e;
+    m.energy_j = std::max(*e1 - *e0, 0.0);
     m.power_w = *m.energy_j / (m.latency_ms / 1000.0);
   }
-  auto slot = pacer_->End(m);
+  auto slot = pacer_->End(m, e1);  // the same reading: one sensor read less per frame
   if (!slot.ok()) return slot.status();
   FrameRecord rec;
   static_cast<rtm::SlotRecord&>(rec) = *slot;

@@ -67,7 +67,7 @@ void Pacer::KernelStarted() {
   if (in_slot_) kernel_start_s_ = RelNow();
 }
 
-Result<SlotRecord> Pacer::End(const FrameMeasurement& m) {
+Result<SlotRecord> Pacer::End(const FrameMeasurement& m, std::optional<double> sensor_j) {
   if (!in_slot_) return InvalidArgumentError("Pacer::End: no slot was begun");
   if (!(std::isfinite(m.latency_ms) && m.latency_ms > 0)) {
     return InvalidArgumentError("Pacer::End: latency_ms must be finite and > 0, got " +
@@ -93,12 +93,15 @@ Result<SlotRecord> Pacer::End(const FrameMeasurement& m) {
   r.power_w = PowerOf(m);
   r.training = training_;
   if (sensor_ != nullptr) {
-    auto e = sensor_->EnergyJ();
-    if (!e.ok()) return e.status();
-    r.energy_j = std::max(*e - *sensor_mark_j_, 0.0);
-    sensor_mark_j_ = *e;
+    if (!sensor_j) {
+      auto e = sensor_->EnergyJ();
+      if (!e.ok()) return e.status();
+      sensor_j = *e;
+    }
+    r.energy_j = std::max(*sensor_j - *sensor_mark_j_, 0.0);
+    sensor_mark_j_ = *sensor_j;
   } else if (const auto frame_j = EnergyOf(m)) {
-    r.energy_j = *frame_j + idle_energy_j_.value_or(0.0);
+    r.energy_j = *frame_j + idle_energy_j_;
   }
   idle_energy_j_ = 0.0;
   if (unpaced_) {
@@ -127,7 +130,7 @@ Status Pacer::WaitForNextSlot(const volatile std::sig_atomic_t* stop) {
   if (!started_) return Status::Ok();
   auto e = clock_.SleepUntilS(origin_s_ + next_slot_s_, stop);
   if (!e.ok()) return e.status();
-  if (*e) idle_energy_j_ = idle_energy_j_.value_or(0.0) + **e;
+  if (*e) idle_energy_j_ += **e;
   // Stopped early: the next slot starts when the wait ended.
   if (stop != nullptr && *stop != 0) next_slot_s_ = std::min(next_slot_s_, RelNow());
   return Status::Ok();

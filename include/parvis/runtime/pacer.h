@@ -81,8 +81,9 @@ class PARVIS_API Pacer {
   void KernelStarted();
   // The kernel ended now with `m` (latency_ms finite and > 0). The policy observes it; returns
   // the slot's record. InvalidArgument without a Begin or for a bad latency; the sensor's and
-  // the policy's errors.
-  Result<SlotRecord> End(const FrameMeasurement& m);
+  // the policy's errors. `sensor_j`: the sensor's reading at the kernel's end where the caller
+  // has just taken it (one sysfs read per frame less); read here otherwise.
+  Result<SlotRecord> End(const FrameMeasurement& m, std::optional<double> sensor_j = std::nullopt);
   // Ends the current slot without a measurement (the frame failed): the policy observes
   // nothing, no record is made, and the next slot starts now. No-op outside a slot.
   void Cancel();
@@ -113,7 +114,7 @@ class PARVIS_API Pacer {
   Knobs knobs_;
   bool training_ = false;
   std::optional<double> sensor_mark_j_;   // the sensor at the previous kernel's end
-  std::optional<double> idle_energy_j_ = 0.0;  // clock-reported wait energy since that end
+  double idle_energy_j_ = 0;               // clock-reported wait energy since that end
   int64_t slots_ = 0;
 };
 
