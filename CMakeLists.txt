@@ -61,7 +61,7 @@ endfunction()
 parvis_module(core
   SOURCES src/core/status.cc src/core/image.cc src/core/convert.cc src/core/file_write.cc
           src/core/executor.cc src/core/simd.cc src/core/file_read.cc src/core/message_text.cc
-          src/core/json_limits.cc
+          src/core/json_limits.cc src/core/resize.cc
   DEPS Threads::Threads
   PRIVATE_DEPS hwy::hwy)
 
@@ -90,6 +90,8 @@ set_source_files_properties(src/features/harris.cc src/features/harris_ref.cc
 parvis_module(geometry
   SOURCES src/geometry/homography.cc src/geometry/homography_ref.cc
           src/geometry/homography_solver.cc src/geometry/registration.cc
+          src/geometry/registration_verify.cc src/geometry/feature_detect.cc
+          src/geometry/feature_match.cc
           src/geometry/matches_csv.cc src/geometry/repeatability.cc
   DEPS parvis::core parvis::features
   PRIVATE_DEPS hwy::hwy Eigen3::Eigen)
@@ -109,13 +111,15 @@ add_custom_command(OUTPUT ${PARVIS_HOG_MODEL_HEADER}
   COMMENT "Embedding data/models/hog_people_default_64x128.txt")
 
 parvis_module(detect
-  SOURCES src/detect/hog.cc src/detect/hog_ref.cc src/detect/detection_eval.cc
+  SOURCES src/detect/hog_model.cc src/detect/hog_blocks.cc src/detect/hog_schedule.cc
+          src/detect/hog_detect.cc src/detect/hog_group.cc src/detect/hog_ref.cc
+          src/detect/detection_eval.cc
           ${PARVIS_HOG_MODEL_HEADER}
   DEPS parvis::core
   PRIVATE_DEPS hwy::hwy)
 target_include_directories(parvis_detect PRIVATE ${PROJECT_BINARY_DIR}/generated)
 # -O3 vectorises the per-block vertical sums and the resize rows (bench_hog: see docs/hog.md).
-set_source_files_properties(src/detect/hog.cc PROPERTIES COMPILE_OPTIONS $<$<CONFIG:Release>:-O3>)
+set_source_files_properties(src/detect/hog_blocks.cc PROPERTIES COMPILE_OPTIONS $<$<CONFIG:Release>:-O3>)
 
 # Built-in simulated platforms, embedded into the runtime library.
 set(PARVIS_PLATFORM_HEADER ${PROJECT_BINARY_DIR}/generated/parvis_platform_xeon_phi.h)
@@ -224,6 +228,7 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(core_tests
     SOURCES src/core/status_test.cc src/core/image_test.cc src/core/convert_test.cc
             src/core/executor_test.cc src/core/file_read_test.cc src/core/file_write_test.cc
+            src/core/resize_test.cc
     DEPS parvis::core)
   parvis_test(io_tests SOURCES src/io/image_io_test.cc DEPS parvis::io PNG::PNG JPEG::JPEG)
   parvis_test(stereo_tests
@@ -271,7 +276,8 @@ if(PARVIS_BUILD_TESTS)
   if(PARVIS_OPENCV_ORACLE)
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
     if(OpenCV_FOUND)
-      parvis_test(oracle_tests SOURCES tests/opencv_oracle_test.cc DEPS parvis::io ${OpenCV_LIBS})
+      parvis_test(oracle_tests SOURCES tests/opencv_oracle_test.cc tests/resize_oracle_test.cc
+        DEPS parvis::io ${OpenCV_LIBS})
       target_include_directories(oracle_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
     else()
       message(WARNING "OpenCV not found: oracle tests skipped")

@@ -297,22 +297,6 @@ TEST(HogGroup, ClustersNeedMoreThanThresholdHits) {
   EXPECT_FALSE(GroupHogHits(hits, {.group_threshold = 2, .group_eps = 0.2}, g).ok());
 }
 
-TEST(HogResize, IdentityAndConstant) {
-  const Image<Rgb8> img = RandomRgb(37, 23, 3);
-  auto same = std::move(Image<Rgb8>::Create(37, 23).value());
-  ASSERT_TRUE(ResizeBilinear(img.cview(), same.view()).ok());
-  for (int y = 0; y < 23; ++y)
-    for (int x = 0; x < 37; ++x) ASSERT_EQ(same(x, y), img(x, y));
-  auto flat = std::move(Image<Rgb8>::Create(20, 20).value());
-  for (int y = 0; y < 20; ++y)
-    for (int x = 0; x < 20; ++x) flat(x, y) = {10, 200, 255};
-  auto down = std::move(Image<Rgb8>::Create(7, 13).value());
-  ASSERT_TRUE(ResizeBilinear(flat.cview(), down.view()).ok());
-  for (int y = 0; y < 13; ++y)
-    for (int x = 0; x < 7; ++x) ASSERT_EQ(down(x, y), (Rgb8{10, 200, 255}));
-  EXPECT_FALSE(ResizeBilinear(img.cview(), ImageView<Rgb8>()).ok());
-}
-
 TEST(HogDetect, BadArguments) {
   const HogModel& model = DefaultPeopleHogModel();
   auto ex = MakeEx(1);

@@ -95,7 +95,8 @@ enum class HogSchedule {
 inline constexpr HogSchedule kDefaultHogSchedule = HogSchedule::kBfdh;
 
 struct HogDetectOptions {
-  // Pyramid: level k is the image resized by upscale / scale_step^k (bilinear), for every k
+  // Pyramid: level k is the image resized by upscale / scale_step^k (ResizeBilinear of
+  // parvis/core/resize.h, made row by row and never stored), for every k
   // whose resized size is at least 64x128, at most max_levels levels. scale_step in (1, 4].
   double scale_step = 1.05;
   // Resize factor of level 0, in [1, 8]: > 1 finds people smaller than the 64x128 window.
@@ -179,10 +180,6 @@ PARVIS_API Status CheckHogGroupOptions(const HogGroupOptions& options);
 //   PARVIS_RETURN_IF_ERROR(parvis::GroupHogHits(hits, {.group_threshold = 2}, groups));
 PARVIS_API Status GroupHogHits(const std::vector<HogDetection>& hits,
                                const HogGroupOptions& options, std::vector<HogDetection>& groups);
-
-// Bilinear resize used for the pyramid (pixel centres aligned: source x = (x + 0.5) / f - 0.5,
-// clamped to the image; 11-bit fixed-point weights, rounded). dst may have any size >= 1.
-PARVIS_API Status ResizeBilinear(ImageView<const Rgb8> src, ImageView<Rgb8> dst);
 
 namespace ref {
 // Plain double-precision reference of the descriptor, written from the contract above.

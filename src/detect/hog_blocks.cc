@@ -1,0 +1,382 @@
+// HOG's per-level stages: the level's rows (read directly, or resized on demand through the
+// core resize), gamma correction, gradients and the cell/block histograms with L2-Hys
+// (phase A), and the linear SVM over every window (phase B); the single-window descriptor and
+// the fixed-split window scores built on them. The SIMD bodies (gradients, window dot
+// products) are in hog-inl.h, the reference in hog_ref.cc, the contract in
+// include/parvis/detect/hog.h and docs/hog.md.
+#include <hwy/aligned_allocator.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "detect/hog_internal.h"
+#include "detect/hog_level.h"
+#include "parvis/core/message_text.h"
+#include "parvis/detect/hog.h"
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "detect/hog-inl.h"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#include "detect/hog-inl.h"
+
+#if HWY_ONCE
+namespace parvis {
+namespace hog_internal {
+HWY_EXPORT(LanesF32);
+HWY_EXPORT(GradientRow);
+HWY_EXPORT(ScoreWindowRow);
+HWY_EXPORT(CompiledTarget);
+
+int DispatchedLanesF32() { return HWY_DYNAMIC_DISPATCH(LanesF32)(); }
+
+namespace {
+
+const std::array<float, 256>& SqrtLut() {
+  static const std::array<float, 256> lut = [] {
+    std::array<float, 256> t{};
+    for (int i = 0; i < 256; ++i) t[i] = std::sqrt(static_cast<float>(i));
+    return t;
+  }();
+  return lut;
+}
+
+// Per axis: weights AxisWeight(c, t) for c in {0, 1}, t in [0, 16), as float.
+struct AxisTable {
+  float w[2][16];
+};
+const AxisTable& Axis() {
+  static const AxisTable t = [] {
+    AxisTable a{};
+    for (int c = 0; c < 2; ++c)
+      for (int i = 0; i < 16; ++i) a.w[c][i] = static_cast<float>(hog_internal::AxisWeight(c, i));
+    return a;
+  }();
+  return t;
+}
+
+template <class P>
+constexpr int Channels() {
+  return PixelTraits<P>::kChannels;
+}
+
+// Gamma-corrected planar row y (reflected index) in its ring slot (reflection at the image
+// border in columns -1 and w).
+template <class P>
+int PlanarRow(ImageView<const P> src, const Level& L, int y, Scratch& s) {
+  constexpr int C = Channels<P>();
+  const int slot = y % 3;
+  if (s.tag[slot] == y) return slot;
+  const auto& lut = SqrtLut();
+  float* p[3];
+  for (int c = 0; c < 3; ++c) p[c] = s.Plane(slot, c < C ? c : 0);
+  if (L.identity) {
+    const uint8_t* row = reinterpret_cast<const uint8_t*>(src.Row(y));
+    for (int x = 0; x < L.w; ++x)
+      for (int c = 0; c < C; ++c) p[c][x] = lut[row[x * C + c]];
+  } else {
+    const ResizeRowInputs in = ResizeRow(src, L.resize, y, s.resize);
+    for (int x = 0; x < L.w; ++x)
+      for (int c = 0; c < C; ++c) p[c][x] = lut[ResizeCombine(in, C * x + c)];
+  }
+  for (int c = 0; c < C; ++c) {
+    p[c][-1] = p[c][1];
+    p[c][L.w] = p[c][L.w - 2];
+  }
+  s.tag[slot] = y;
+  return slot;
+}
+
+// in a fixed order.
+template <class P>
+void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch& s, float* out,
+                 int out_nby) {
+  constexpr int C = Channels<P>();
+  const int wu = kHogCellPixels * (L.nbx + 1);  // pixel columns the blocks cover
+  const int slots = (L.nbx + 2) * 18;           // slot 0 and nbx + 1 catch the edge votes
+  const int cell_stride = 2 * slots;
+  const int y_begin = L.oy + kHogCellPixels * b0, y_end = L.oy + kHogCellPixels * b1 + 8;
+  const AxisTable& ax = Axis();
+  s.tag[0] = s.tag[1] = s.tag[2] = -1;  // the rings are per level and stripe
+  s.resize.Reset();
+  for (int y = y_begin; y < y_end; ++y) {
+    const int sl[3] = {PlanarRow(src, L, Reflect101(y - 1, L.h), s), PlanarRow(src, L, y, s),
+                       PlanarRow(src, L, Reflect101(y + 1, L.h), s)};
+    const float* rows[9];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rows[3 * c + r] = s.Plane(sl[r], c < C ? c : 0) + L.ox;
+    HWY_DYNAMIC_DISPATCH(hog_internal::GradientRow)
+    (rows, C, wu, s.bin.get(), s.w0.get(), s.w1.get());
+    float* cells = s.cells.get() + static_cast<size_t>(y - y_begin) * cell_stride;
+    std::fill(cells, cells + cell_stride, 0.0f);
+    const int32_t* bin = s.bin.get();
+    const float* w0 = s.w0.get();
+    const float* w1 = s.w1.get();
+    // Quadrant by quadrant (8 pixels): pixel j votes into the left half of block q (slot
+    // q + 1) and the right half of block q - 1 (slot q).
+    for (int q = 0; q * 8 < wu; ++q) {
+#pragma GCC unroll 8
+      for (int j = 0; j < 8; ++j) {
+        const int x = 8 * q + j;
+        const int k0 = bin[x], k1 = k0 == kHogBins - 1 ? 0 : k0 + 1;
+        const float v0 = w0[x], v1 = w1[x];
+        float* acc = cells + (j & 1) * slots;
+        float* a = acc + (q + 1) * 18;
+        float* b = acc + q * 18;
+        const float a0 = ax.w[0][j], a1 = ax.w[1][j], c0 = ax.w[0][j + 8], c1 = ax.w[1][j + 8];
+        // Pixels 0-3 of a quadrant lie left of the centre of the block's cell 1 (weight 0 for
+        // it), pixels 4-7 right of the centre of block q - 1's cell 0: 3 of the 4 weights are
+        // non-zero, 6 votes instead of 8 (the votes are >= 0, so skipping + 0 changes nothing).
+        a[k0] += v0 * a0, a[k1] += v1 * a0;
+        if (j >= 4) a[9 + k0] += v0 * a1, a[9 + k1] += v1 * a1;
+        if (j < 4) b[k0] += v0 * c0, b[k1] += v1 * c0;
+        b[9 + k0] += v0 * c1, b[9 + k1] += v1 * c1;
+      }
+    }
+    for (int i = 0; i < slots; ++i) cells[i] += cells[slots + i];
+  }
+  for (int by = b0; by < b1; ++by) {
+    const float* base =
+        s.cells.get() + static_cast<size_t>(kHogCellPixels * (by - b0)) * cell_stride;
+    for (int bx = 0; bx < L.nbx; ++bx) {
+      // t[cy][cx * 9 + k]: vertical sums with the weights of cell row cy.
+      float t[2][18] = {};
+      for (int i = 0; i < 16; ++i) {
+        const float* h = base + static_cast<size_t>(i) * cell_stride + (bx + 1) * 18;
+        const float v0 = ax.w[0][i], v1 = ax.w[1][i];
+        for (int k = 0; k < 18; ++k) t[0][k] += v0 * h[k];
+        for (int k = 0; k < 18; ++k) t[1][k] += v1 * h[k];
+      }
+      float hist[kHogBlockValues];
+      for (int cx = 0; cx < 2; ++cx)
+        for (int cy = 0; cy < 2; ++cy)
+          for (int k = 0; k < kHogBins; ++k) hist[(cx * 2 + cy) * 9 + k] = t[cy][cx * 9 + k];
+      // L2-Hys (OpenCV normalizeBlockHistogram).
+      float sum = 0;
+      for (float v : hist) sum += v * v;
+      float scale = 1.0f / (std::sqrt(sum) + static_cast<float>(hog_internal::kL2HysEps1));
+      const float clip = static_cast<float>(hog_internal::kL2HysClip);
+      sum = 0;
+      for (float& v : hist) {
+        v = std::min(v * scale, clip);
+        sum += v * v;
+      }
+      scale = 1.0f / (std::sqrt(sum) + static_cast<float>(hog_internal::kL2HysEps2));
+      float* o = out + (static_cast<size_t>(bx) * out_nby + (by - b0)) * kHogBlockValues;
+      for (int i = 0; i < kHogBlockValues; ++i) o[i] = hist[i] * scale;
+    }
+  }
+}
+
+// Scores of window rows [r0, r1) of the level from block histograms stored as BlockStripe
+// writes them (first block row b0, out_nby rows per block column).
+void ScoreWindows(const Level& L, const float* blocks, int b0, int out_nby, const HogModel& m,
+                  int r0, int r1, float* scores) {
+  for (int wy = r0; wy < r1; ++wy) {
+    HWY_DYNAMIC_DISPATCH(hog_internal::ScoreWindowRow)
+    (blocks, out_nby, m.weights.data(), m.bias, wy - b0, L.nwx, scores + size_t(wy) * L.nwx);
+  }
+}
+
+// Phase A and B of scale-by-scale parallelism: the level's shared block array.
+
+}  // namespace
+
+Status Level::Prepare(int src_w, int src_h, int lw, int lh) {
+  w = lw, h = lh;
+  identity = lw == src_w && lh == src_h;
+  factor = static_cast<double>(lw) / src_w;
+  if (!identity) PARVIS_RETURN_IF_ERROR(MakeResizeTables(src_w, src_h, lw, lh, resize));
+  const size_t need = static_cast<size_t>(nbx) * nby * kHogBlockValues;
+  if (need > blocks_capacity) {
+    blocks = hwy::AllocateAligned<float>(need);
+    if (!blocks)
+      return InternalError("HOG: out of memory for " + std::to_string(need * 4) +
+                           " bytes of block histograms");
+    blocks_capacity = need;
+  }
+  return Status::Ok();
+}
+
+void SetGrid(Level& L, int ox, int oy, int gw, int gh) {
+  L.ox = ox, L.oy = oy;
+  L.nbx = gw / kHogCellPixels - 1;
+  L.nby = gh / kHogCellPixels - 1;
+  L.nwx = (gw - kHogWindowWidth) / kHogCellPixels + 1;
+  L.nwy = (gh - kHogWindowHeight) / kHogCellPixels + 1;
+}
+
+Status Scratch::PrepareBlocks(size_t n) {
+  if (n > blocks_capacity) {
+    blocks = hwy::AllocateAligned<float>(n);
+    if (!blocks) return InternalError("HOG: out of memory for chunk block histograms");
+    blocks_capacity = n;
+  }
+  return Status::Ok();
+}
+
+Status Scratch::Prepare(int max_w, size_t cells_needed, int lanes) {
+  if (static_cast<size_t>(max_w) > width_capacity) {
+    const size_t n = static_cast<size_t>(max_w) + 2 * lanes + 4;
+    plane_stride = n;
+    planar = hwy::AllocateAligned<float>(9 * n);
+    bin = hwy::AllocateAligned<int32_t>(n);
+    w0 = hwy::AllocateAligned<float>(n);
+    w1 = hwy::AllocateAligned<float>(n);
+    if (!planar || !bin || !w0 || !w1) return InternalError("HOG: out of memory for row buffers");
+    std::memset(planar.get(), 0, 9 * n * sizeof(float));
+    resize.Prepare(3 * n);
+    width_capacity = max_w;
+  }
+  if (cells_needed > cells_capacity) {
+    cells = hwy::AllocateAligned<float>(cells_needed);
+    if (!cells) return InternalError("HOG: out of memory for cell rows");
+    cells_capacity = cells_needed;
+  }
+  return Status::Ok();
+}
+
+template <class P>
+void LevelBlockStripe(ImageView<const P> src, Level& L, int b0, int b1, Scratch& s) {
+  BlockStripe(src, L, b0, b1, s, L.blocks.get() + static_cast<size_t>(b0) * kHogBlockValues, L.nby);
+}
+template void LevelBlockStripe(ImageView<const uint8_t>, Level&, int, int, Scratch&);
+template void LevelBlockStripe(ImageView<const Rgb8>, Level&, int, int, Scratch&);
+
+void WindowStripe(Level& L, const HogModel& m, int r0, int r1) {
+  ScoreWindows(L, L.blocks.get(), 0, L.nby, m, r0, r1, L.scores.data());
+}
+
+template <class P>
+void LevelChunk(ImageView<const P> src, Level& L, const HogModel& m, int r0, int r1, Scratch& s) {
+  const int b1 = r1 + kHogBlocksY - 1;
+  BlockStripe(src, L, r0, b1, s, s.blocks.get(), b1 - r0);
+  ScoreWindows(L, s.blocks.get(), r0, b1 - r0, m, r0, r1, L.scores.data());
+}
+template void LevelChunk(ImageView<const uint8_t>, Level&, const HogModel&, int, int, Scratch&);
+template void LevelChunk(ImageView<const Rgb8>, Level&, const HogModel&, int, int, Scratch&);
+
+size_t CellsNeeded(const Level& L, int block_rows) {
+  return static_cast<size_t>(kHogCellPixels * block_rows + 8) * 2 * (L.nbx + 2) * 18;
+}
+
+Status CheckModel(const std::string& fn, const HogModel& m) {
+  if (m.weights.size() != static_cast<size_t>(kHogDescriptorSize)) {
+    return InvalidArgumentError(fn + "model must have " + std::to_string(kHogDescriptorSize) +
+                                " weights (64x128 window), got " +
+                                std::to_string(m.weights.size()));
+  }
+  if (!std::isfinite(m.bias)) return InvalidArgumentError(fn + "model bias must be finite");
+  return Status::Ok();
+}
+
+}  // namespace hog_internal
+
+HogWorkspace::HogWorkspace() : impl_(std::make_unique<Impl>()) {}
+HogWorkspace::~HogWorkspace() = default;
+HogWorkspace::HogWorkspace(HogWorkspace&&) noexcept = default;
+HogWorkspace& HogWorkspace::operator=(HogWorkspace&&) noexcept = default;
+HogWorkspace::Impl& WorkspaceImpl(HogWorkspace& w) { return *w.impl_; }
+
+namespace {
+
+using hog_internal::CellsNeeded;
+using hog_internal::CheckImage;
+using hog_internal::CheckModel;
+using hog_internal::kBlockRowsPerTask;
+using hog_internal::kWindowRowsPerTask;
+using hog_internal::Level;
+using hog_internal::LevelBlockStripe;
+using hog_internal::SetGrid;
+using hog_internal::WindowStripe;
+
+// Block histograms of one level into L.blocks, split in fixed stripes over the executor.
+template <class P>
+Status LevelBlocks(ImageView<const P> image, Level& L, Executor& ex, HogWorkspace::Impl& W) {
+  PARVIS_RETURN_IF_ERROR(
+      W.PrepareScratch(ex.ActiveWorkers(), L.w, CellsNeeded(L, kBlockRowsPerTask)));
+  ex.ParallelForStripes(L.nby, kBlockRowsPerTask, [&](int b0, int b1, int worker) {
+    LevelBlockStripe(image, L, b0, b1, W.scratch[worker]);
+  });
+  return Status::Ok();
+}
+
+template <class P>
+Status DescriptorImpl(ImageView<const P> image, int x, int y, std::vector<float>& descriptor) {
+  const std::string fn = "HogDescriptor: ";
+  PARVIS_RETURN_IF_ERROR(CheckImage(fn, image, "image"));
+  if (x < 0 || y < 0 || int64_t{x} + kHogWindowWidth > image.width() ||
+      int64_t{y} + kHogWindowHeight > image.height()) {
+    return InvalidArgumentError(fn + "the 64x128 window at x=" + std::to_string(x) +
+                                " y=" + std::to_string(y) + " must lie inside the " +
+                                SizeText(image.width(), image.height()) + " image");
+  }
+  HogWorkspace ws;
+  HogWorkspace::Impl& W = WorkspaceImpl(ws);
+  Level L;
+  SetGrid(L, x, y, kHogWindowWidth, kHogWindowHeight);
+  PARVIS_RETURN_IF_ERROR(L.Prepare(image.width(), image.height(), image.width(), image.height()));
+  PARVIS_RETURN_IF_ERROR(W.PrepareScratch(1, L.w, CellsNeeded(L, L.nby)));
+  LevelBlockStripe(image, L, 0, L.nby, W.scratch[0]);
+  descriptor.assign(L.blocks.get(), L.blocks.get() + kHogDescriptorSize);
+  return Status::Ok();
+}
+
+template <class P>
+Status WindowScoresImpl(ImageView<const P> image, const HogModel& model, Executor& ex,
+                        ImageView<float> scores) {
+  const std::string fn = "HogWindowScores: ";
+  PARVIS_RETURN_IF_ERROR(CheckImage(fn, image, "image"));
+  PARVIS_RETURN_IF_ERROR(CheckModel(fn, model));
+  if (image.width() < kHogWindowWidth || image.height() < kHogWindowHeight) {
+    return InvalidArgumentError(fn + "image must be at least the 64x128 window, got " +
+                                SizeText(image.width(), image.height()));
+  }
+  Level L;
+  SetGrid(L, 0, 0, image.width(), image.height());
+  if (scores.width() != L.nwx || scores.height() != L.nwy) {
+    return InvalidArgumentError(fn + "scores must be " + SizeText(L.nwx, L.nwy) +
+                                " ((W - 64) / 8 + 1 x (H - 128) / 8 + 1), got " +
+                                SizeText(scores.width(), scores.height()));
+  }
+  HogWorkspace ws;
+  HogWorkspace::Impl& W = WorkspaceImpl(ws);
+  PARVIS_RETURN_IF_ERROR(L.Prepare(image.width(), image.height(), image.width(), image.height()));
+  L.scores.resize(static_cast<size_t>(L.nwx) * L.nwy);
+  PARVIS_RETURN_IF_ERROR(LevelBlocks(image, L, ex, W));
+  ex.ParallelForStripes(L.nwy, kWindowRowsPerTask,
+                        [&](int r0, int r1, int) { WindowStripe(L, model, r0, r1); });
+  for (int j = 0; j < L.nwy; ++j) {
+    std::copy_n(L.scores.data() + size_t(j) * L.nwx, L.nwx, scores.Row(j));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status HogDescriptor(ImageView<const uint8_t> image, int x, int y, std::vector<float>& d) {
+  return DescriptorImpl(image, x, y, d);
+}
+Status HogDescriptor(ImageView<const Rgb8> image, int x, int y, std::vector<float>& d) {
+  return DescriptorImpl(image, x, y, d);
+}
+Status HogWindowScores(ImageView<const uint8_t> image, const HogModel& model, Executor& ex,
+                       ImageView<float> scores) {
+  return WindowScoresImpl(image, model, ex, scores);
+}
+Status HogWindowScores(ImageView<const Rgb8> image, const HogModel& model, Executor& ex,
+                       ImageView<float> scores) {
+  return WindowScoresImpl(image, model, ex, scores);
+}
+
+const char* HogSimdTarget() {
+  return hwy::TargetName(HWY_DYNAMIC_DISPATCH(hog_internal::CompiledTarget)());
+}
+
+}  // namespace parvis
+#endif  // HWY_ONCE
