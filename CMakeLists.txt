@@ -75,7 +75,7 @@ parvis_module(io
 parvis_module(stereo
   SOURCES src/stereo/block_match_ref.cc src/stereo/evaluation.cc src/stereo/cvf.cc
           src/stereo/cvf_ref.cc
-          src/stereo/ssd.cc src/stereo/ssd_ref.cc
+          src/stereo/ssd.cc src/stereo/ssd_ref.cc src/stereo/lr_check.cc
   DEPS parvis::core
   PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json hwy::hwy)
 

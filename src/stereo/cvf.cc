@@ -13,6 +13,7 @@
 #include "parvis/core/message_text.h"
 #include "core/checked_alloc.h"
 #include "stereo/cvf_internal.h"
+#include "stereo/lr_check.h"
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "stereo/cvf-inl.h"
@@ -290,7 +291,7 @@ struct CvfWorkspace::Impl {
   hwy::AlignedFreeUniquePtr<float[]> volume;
   size_t volume_floats = 0;
   std::vector<int> disp[2];
-  std::vector<char> ok;
+  std::vector<uint8_t> ok;
   std::vector<int> filled;
   std::vector<int64_t> bad_per_stripe;
   std::vector<float> spatial;
@@ -506,36 +507,15 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   // 4. Left-right check and fill, per row.
   const std::vector<int>& dl = disp[0];
   const std::vector<int>& dr = disp[1];
-  std::vector<char>& ok = W.ok;
+  std::vector<uint8_t>& ok = W.ok;
   std::vector<int>& filled = W.filled;
-  std::copy(dl.begin(), dl.end(), filled.begin());
   std::vector<int64_t>& bad_per_stripe = W.bad_per_stripe;
   ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
     int64_t bad = 0;
     for (int y = y0; y < y1; ++y) {
-      const int* l = dl.data() + static_cast<size_t>(y) * w;
-      const int* rr = dr.data() + static_cast<size_t>(y) * w;
-      char* k = ok.data() + static_cast<size_t>(y) * w;
-      for (int x = 0; x < w; ++x) {
-        k[x] = x - l[x] >= 0 && rr[x - l[x]] == l[x];
-        bad += !k[x];
-      }
-      // Nearest consistent disparity to the left of each pixel, then to the right.
-      int* f = filled.data() + static_cast<size_t>(y) * w;
-      int last = -1;
-      for (int x = 0; x < w; ++x) {
-        if (k[x]) last = l[x];
-        else f[x] = last;
-      }
-      last = -1;
-      for (int x = w - 1; x >= 0; --x) {
-        if (k[x]) {
-          last = l[x];
-        } else {
-          const int left_d = f[x];
-          f[x] = left_d < 0 ? (last < 0 ? 0 : last) : (last < 0 ? left_d : std::min(left_d, last));
-        }
-      }
+      const size_t row = static_cast<size_t>(y) * w;
+      bad += stereo_internal::LeftRightCheckRow(dl.data() + row, dr.data() + row, w,
+                                                ok.data() + row, filled.data() + row);
     }
     bad_per_stripe[y0 / 16] = bad;
   });

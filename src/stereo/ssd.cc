@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "parvis/core/message_text.h"
+#include "stereo/lr_check.h"
 #include "stereo/ssd_internal.h"
 
 #include <hwy/aligned_allocator.h>
@@ -74,36 +75,6 @@ Status CheckArguments(const std::string& fn, ImageView<const uint8_t> left,
   return Status::Ok();
 }
 
-int64_t CheckAndFillRow(const int32_t* dl, const int32_t* dr, int w, bool fill, float* out,
-                        int32_t* nearest_left) {
-  int64_t bad = 0;
-  int last = -1;  // nearest consistent disparity to the left, -1 = none yet
-  for (int x = 0; x < w; ++x) {
-    const int d = dl[x];
-    if (dr[x - d] == d) {
-      last = d;
-      nearest_left[x] = -2;  // consistent
-    } else {
-      nearest_left[x] = last;
-      ++bad;
-    }
-  }
-  last = -1;
-  for (int x = w - 1; x >= 0; --x) {
-    const int left_d = nearest_left[x];
-    if (left_d == -2) {
-      last = dl[x];
-      out[x] = static_cast<float>(last);
-    } else if (!fill) {
-      out[x] = std::numeric_limits<float>::quiet_NaN();
-    } else {
-      const int f = left_d < 0 ? (last < 0 ? 0 : last) : (last < 0 ? left_d : std::min(left_d, last));
-      out[x] = static_cast<float>(f);
-    }
-  }
-  return bad;
-}
-
 }  // namespace ssd_internal
 
 namespace {
@@ -130,7 +101,8 @@ struct SsdWorkspace::Impl {
   std::vector<hwy::AlignedFreeUniquePtr<uint32_t[]>> scratch;
   size_t scratch_words = 0;
   std::vector<int32_t> disp[2];
-  std::vector<int32_t> nearest;  // per stripe row: CheckAndFillRow scratch
+  std::vector<int32_t> filled;  // per stripe: one row of LeftRightCheckRow's output
+  std::vector<uint8_t> ok;       // and its consistency flags
   std::vector<int64_t> bad_per_stripe;
 
   // Sizes every buffer; fails with InternalError naming the size when an
@@ -165,7 +137,8 @@ struct SsdWorkspace::Impl {
     for (int p = 0; p < passes; ++p)
       if (disp[p].size() < n) disp[p].resize(n);
     const size_t stripes = (h + kStripeRows - 1) / kStripeRows;
-    if (nearest.size() < stripes * w) nearest.resize(stripes * w);
+    if (filled.size() < stripes * w) filled.resize(stripes * w);
+    if (ok.size() < stripes * w) ok.resize(stripes * w);
     bad_per_stripe.assign(stripes, 0);
     return Status::Ok();
   }
@@ -278,12 +251,16 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
 
   ex.ParallelForStripes(h, kStripeRows, [&](int y0, int y1, int) {
     const int s = y0 / kStripeRows;
-    int32_t* nearest = W.nearest.data() + static_cast<size_t>(s) * w;
+    int32_t* filled = W.filled.data() + static_cast<size_t>(s) * w;
+    uint8_t* ok = W.ok.data() + static_cast<size_t>(s) * w;
+    constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
     int64_t bad = 0;
     for (int y = y0; y < y1; ++y) {
       const int32_t* dl = W.disp[0].data() + static_cast<size_t>(y) * w;
       const int32_t* dr = W.disp[1].data() + static_cast<size_t>(y) * w;
-      bad += ssd_internal::CheckAndFillRow(dl, dr, w, o.fill, disparity.Row(y), nearest);
+      bad += stereo_internal::LeftRightCheckRow(dl, dr, w, ok, filled);
+      float* out = disparity.Row(y);
+      for (int x = 0; x < w; ++x) out[x] = ok[x] || o.fill ? static_cast<float>(filled[x]) : kNaN;
       if (!right_disparity.empty()) {
         float* rd = right_disparity.Row(y);
         for (int x = 0; x < w; ++x) rd[x] = static_cast<float>(dr[x]);

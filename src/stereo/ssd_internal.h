@@ -1,4 +1,4 @@
-// Data shared by ssd.cc (checks, threading, left-right check), ssd-inl.h (the SIMD stripe
+// Data shared by ssd.cc (checks, threading), ssd-inl.h (the SIMD stripe
 // kernel) and ssd_ref.cc (the scalar reference).
 #pragma once
 
@@ -16,11 +16,6 @@ namespace parvis::ssd_internal {
 Status CheckArguments(const std::string& fn, ImageView<const uint8_t> left,
                      ImageView<const uint8_t> right, const SsdOptions& options,
                      ImageView<float> disparity, ImageView<float> right_disparity);
-
-// Left-right check of one row and the background fill (docs/stereo-ssd.md): writes the left
-// row's output and returns the number of inconsistent pixels. dl, dr: w integer disparities.
-int64_t CheckAndFillRow(const int32_t* dl, const int32_t* dr, int w, bool fill, float* out,
-                        int32_t* scratch);
 
 // One pass of the matcher over rows [y0, y1) of one view: `left_rows` and `right_rev_rows`
 // are prepared rows (ssd.cc, PrepareRows); the winners go to out_disp (y1 - y0 rows of w
