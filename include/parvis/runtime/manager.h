@@ -40,12 +40,8 @@ struct ManagerOptions {
   int relearn_frames = 8;
   // Hysteresis: after a target change, keep the current point if it still meets the target and
   // its predicted power is within this fraction of the new optimum's, so close targets do not
-  // make it flap between equivalent points.
-  // 1 %, not 3 %: with the local corrections the predictions at measured points are their
-  // measured means, so a wide band only kept dearer points for whole segments. Power saving
-  // (paper-fig9, seeds 1 / 2 / 3) at 3 % -> 1 %: xeon-phi 27.7 / 28.3 / 30.1 -> 28.6 / 29.1 /
-  // 30.1 %, desktop-16 9.4 / 7.7 / 8.0 -> 9.4 / 7.6 / 9.3 %, biglittle-8 unchanged; 0 % gained
-  // nothing more.
+  // make it flap between equivalent points. The band is narrow because, with the local
+  // corrections, the predictions at measured points are their measured means.
   double hysteresis = 0.01;
   // Online refinement: every steady frame at a chosen point joins the regression (one sample
   // per point: the running mean of its frames) and the models are refitted, so they sharpen

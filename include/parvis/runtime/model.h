@@ -80,11 +80,7 @@ class PARVIS_API PowerModel {
 // prediction elsewhere is multiplied by the inverse-distance-weighted mean of those ratios
 // (Shepard interpolation, weight frames / d^4) in normalised coordinates (log cores / log max_cores,
 // frequency scaled to [0, 1]): exact at measured points, the nearest ones dominating between
-// them. Exponent 4 rather than the textbook 2 keeps a correction local: across the three
-// platform files the mean true power of the exact optimiser's choice over the oracle's, after
-// the 12 training frames, was 1.055 / 1.080 / 1.056 uncorrected, 1.044 / 1.041 / 1.034 with
-// d^-2 and 1.039 / 1.028 / 1.035 with d^-4 (xeon-phi / desktop-16 / biglittle-8, seeds 1-3;
-// measured with ordinary least squares fits, before the fits became relative).
+// them. Exponent 4 rather than the textbook 2 keeps a correction local to the point measured.
 class PARVIS_API ResidualCorrection {
  public:
   ResidualCorrection() = default;

@@ -17,7 +17,7 @@
 //     alpha Tg; kReplicate = the nearest right-image column.
 //     alpha = 0.9 weights the gradient term, as in Hosni et al. (eq. 3 of their TPAMI paper),
 //     where the constants come from; the Xeon Phi paper's eq. 3 writes alpha on the colour
-//     term, which measured 9.64 % average bad pixels instead of 5.76 % (docs/stereo-cvf.md).
+//     term, which gives 9.64 % average bad pixels instead of 5.76 % (docs/stereo-cvf.md).
 //  3. every disparity slice is filtered with the guided filter (He et al.), guide = the colour
 //     image of the view, radius r (window (2r+1)^2, clipped at the image border with the mean
 //     taken over the pixels inside), regularisation eps; guide means and the inverse of the
