@@ -14,6 +14,7 @@ packages=(
   libbenchmark-dev      # Google Benchmark (bench/ only)
   libopencv-dev libopencv-contrib-dev   # bench/ and test oracles only, never the library
   gnuplot-nox           # plots written by `parvis run --plot`
+  graphviz              # dot: docs/architecture.svg (scripts/architecture-graph.sh)
   clang libfuzzer-14-dev  # the libFuzzer targets of fuzz/ (the `fuzz` preset, scripts/fuzz.sh)
 )
 
