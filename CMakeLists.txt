@@ -198,6 +198,10 @@ if(PARVIS_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
+  # The evaluation data outside the repository. The tests that need it skip with one message
+  # when the folder is absent (tests/data/README.md); the rest run on the committed fixtures.
+  set(PARVIS_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+      "Folder of the shared evaluation data (tests that need it skip when it is absent)")
   # parvis_test(NAME SOURCES... DEPS ...)
   function(parvis_test name)
     cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
@@ -210,7 +214,7 @@ if(PARVIS_BUILD_TESTS)
     target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)
     target_compile_definitions(${name} PRIVATE
       PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-      PARVIS_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+      PARVIS_SHARED_DATA_DIR="${PARVIS_SHARED_DATA_DIR}"
       PARVIS_CLI_PATH="$<TARGET_FILE:parvis_cli>")
     # Cross builds: the tests start the CLI through the emulator CTest runs them with (its
     # words joined by spaces; test_util.h splits them again).
@@ -235,7 +239,7 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(geometry_tests
     SOURCES src/geometry/homography_test.cc src/geometry/registration_test.cc
             src/geometry/matches_csv_test.cc src/geometry/repeatability_test.cc
-    DEPS parvis::geometry hwy::hwy)
+    DEPS parvis::geometry parvis::io hwy::hwy)
   parvis_test(detect_tests SOURCES src/detect/hog_test.cc src/detect/hog_model_test.cc
             src/detect/detection_eval_test.cc
     DEPS parvis::detect parvis::io hwy::hwy)

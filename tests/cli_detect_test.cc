@@ -1,7 +1,7 @@
-// End-to-end tests of `parvis detect` and `parvis eval detect`: JSON keys, the people of one
-// frame of ../shared/data/people, the overlay, --box window, eval on a two-image folder, and
-// exit 2 with a clear message (and no output file) for an image smaller than the window, a
-// malformed model, a model of the wrong length and bad flags.
+// End-to-end tests of `parvis detect` and `parvis eval detect`: JSON keys, the people of a
+// committed crop of a TUD-Campus frame (tests/data/people), the overlay, --box window, eval on a
+// two-image folder, and exit 2 with a clear message (and no output file) for an image smaller than
+// the window, a malformed model, a model of the wrong length and bad flags.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -19,13 +19,13 @@ using parvis::testing::RunParvis;
 using parvis::testing::TempDir;
 using parvis::testing::WriteText;
 
-const std::string kPeople = std::string(PARVIS_SHARED_DATA_DIR) + "/people";
+// Crops of TUD-Campus frames 8 and 36 with their annotation rows (tests/data/README.md).
+const std::string kPeople = parvis::testing::FixtureDir() + "/people";
 
 using parvis::testing::Contains;
 
 TEST(CliDetect, FrameGivesPeopleWithTheJsonKeysAndOverlay) {
-  const std::string frame = kPeople + "/tud_campus_000008.jpg";
-  if (!std::filesystem::exists(frame)) GTEST_SKIP() << frame << " missing";
+  const std::string frame = kPeople + "/tud_campus_000008_crop.jpg";
   TempDir dir;
   const auto r =
       RunParvis("detect " + frame + " --json --threads 2 -o " + dir.File("boxes.png"));
@@ -34,7 +34,7 @@ TEST(CliDetect, FrameGivesPeopleWithTheJsonKeysAndOverlay) {
   for (const char* key : {"detections", "median_ms", "levels", "windows", "threads"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
-  EXPECT_GT(j["median_ms"].get<double>(), 0.0);  // a 640x480 pyramid is never free
+  EXPECT_GT(j["median_ms"].get<double>(), 0.0);  // a 240x352 pyramid is never free
   ASSERT_GE(j["detections"].size(), 1u);
   double last = INFINITY;
   for (const auto& d : j["detections"]) {
@@ -46,7 +46,8 @@ TEST(CliDetect, FrameGivesPeopleWithTheJsonKeysAndOverlay) {
   }
   auto overlay = ReadRgb8(dir.File("boxes.png"));
   ASSERT_TRUE(overlay.ok());
-  EXPECT_EQ(overlay->width(), 640);
+  EXPECT_EQ(overlay->width(), 240);
+  EXPECT_EQ(overlay->height(), 352);
   // --box window: the same detections, boxes 1 / 0.8 larger.
   const auto w = RunParvis("detect " + frame + " --json --box window --threads 1");
   ASSERT_EQ(w.rc, 0) << w.err;
@@ -58,18 +59,18 @@ TEST(CliDetect, FrameGivesPeopleWithTheJsonKeysAndOverlay) {
 }
 
 TEST(CliDetect, EvalOnTwoImages) {
-  if (!std::filesystem::exists(kPeople + "/tud_campus_000008.jpg")) GTEST_SKIP();
   TempDir dir;
-  for (const char* f : {"tud_campus_000008.jpg", "tud_campus_000036.jpg"}) {
+  for (const char* f : {"tud_campus_000008_crop.jpg", "tud_campus_000036_crop.jpg"}) {
     std::filesystem::copy_file(kPeople + "/" + f, dir.File(f));
   }
-  // The annotation rows of those two frames.
+  // The annotation rows of those two crops.
   std::ifstream in(kPeople + "/annotations.csv");
   std::string text = "file,x,y,w,h\n", line;
   int rows = 0;
   while (std::getline(in, line)) {
-    if (Contains(line, "000008.jpg") || Contains(line, "000036.jpg")) text += line + "\n", ++rows;
+    if (Contains(line, "_crop.jpg,")) text += line + "\n", ++rows;
   }
+  ASSERT_EQ(rows, 4) << "tests/data/people/annotations.csv";
   WriteText(dir.File("annotations.csv"), text);
   const auto r = RunParvis("eval detect " + dir.path().string() + " --json --threads 2");
   ASSERT_EQ(r.rc, 0) << r.err;

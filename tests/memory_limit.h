@@ -13,8 +13,10 @@
 // so `body` may raise it again (RaiseMemoryLimit).
 //
 // Under AddressSanitizer/ThreadSanitizer the shadow memory reserves terabytes of address space,
-// and qemu-user does not apply RLIMIT_AS: there MemoryLimitUsable() is false and the tests skip
-// themselves, naming MemoryLimitUnusableReason().
+// and qemu-user does not apply RLIMIT_AS: there PARVIS_MEMORY_LIMIT_TESTS is 0 and the tests are
+// not compiled in (wrap each in `#if PARVIS_MEMORY_LIMIT_TESTS`). Anywhere else where the cap
+// does not hold, MemoryLimitUsable() is false and the tests skip themselves, naming
+// MemoryLimitUnusableReason(); CI fails on that skip.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -30,18 +32,25 @@
 namespace parvis::testing {
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-inline constexpr bool kAddressSpaceSanitizer = true;
+#define PARVIS_ADDRESS_SPACE_SANITIZER 1
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || \
     __has_feature(memory_sanitizer)
-inline constexpr bool kAddressSpaceSanitizer = true;
-#else
-inline constexpr bool kAddressSpaceSanitizer = false;
+#define PARVIS_ADDRESS_SPACE_SANITIZER 1
 #endif
-#else
-inline constexpr bool kAddressSpaceSanitizer = false;
 #endif
+#ifndef PARVIS_ADDRESS_SPACE_SANITIZER
+#define PARVIS_ADDRESS_SPACE_SANITIZER 0
+#endif
+inline constexpr bool kAddressSpaceSanitizer = PARVIS_ADDRESS_SPACE_SANITIZER;
 
+// 0 where RLIMIT_AS is known not to cap allocations: a sanitizer build, or a cross build whose
+// tests run under qemu-user (CMake defines PARVIS_CLI_EMULATOR there).
+#if PARVIS_ADDRESS_SPACE_SANITIZER || defined(PARVIS_CLI_EMULATOR)
+#define PARVIS_MEMORY_LIMIT_TESTS 0
+#else
+#define PARVIS_MEMORY_LIMIT_TESTS 1
+#endif
 
 // VmSize of this process in bytes (0 if /proc is unreadable).
 inline uint64_t AddressSpaceBytes() {

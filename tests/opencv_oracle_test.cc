@@ -17,14 +17,16 @@
 
 #include "parvis/core/convert.h"
 #include "parvis/io/image_io.h"
+#include "test_util.h"
 
 namespace parvis {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kMiddlebury = std::string(PARVIS_SHARED_DATA_DIR) + "/middlebury2001_2003";
-const std::string kPeople = std::string(PARVIS_SHARED_DATA_DIR) + "/people";
+const std::string kMiddlebury = parvis::testing::SharedDataDir() + "/middlebury2001_2003";
+const std::string kPeople = parvis::testing::SharedDataDir() + "/people";
+const std::string kBundledTsukuba = parvis::testing::BundledDataDir() + "/middlebury/tsukuba";
 const char* const kScenes[] = {"tsukuba", "venus", "teddy", "cones"};
 
 // Pixel-exact comparison of a parvis view with an OpenCV matrix; OpenCV keeps colour as BGR.
@@ -86,11 +88,12 @@ class PngOracleTest : public OracleTempDirTest {};
 class PnmOracleTest : public OracleTempDirTest {};
 class PfmOracleTest : public OracleTempDirTest {};
 
-TEST(PngOracle, MiddleburyImagesMatchImread) {
-  if (!fs::is_directory(kMiddlebury)) GTEST_SKIP() << kMiddlebury << " is absent";
-  for (const char* scene : kScenes) {
+// Each file of the Middlebury scene folders `dirs` (left/right colour, the disparity and masks,
+// palette or 1/2/4-bit grey as the dataset ships them) read as parvis and OpenCV read it.
+void ExpectMiddleburyImagesMatchImread(const std::vector<std::string>& dirs) {
+  for (const std::string& dir : dirs) {
     for (const char* name : {"left.png", "right.png"}) {
-      const std::string p = kMiddlebury + "/" + scene + "/" + name;
+      const std::string p = dir + "/" + name;
       SCOPED_TRACE(p);
       auto ours = ReadRgb8(p);
       ASSERT_TRUE(ours.ok()) << ours.status().ToString();
@@ -99,11 +102,10 @@ TEST(PngOracle, MiddleburyImagesMatchImread) {
   }
 }
 
-TEST(PngOracle, MiddleburyMasksAndDisparitiesMatchImread) {
-  if (!fs::is_directory(kMiddlebury)) GTEST_SKIP() << kMiddlebury << " is absent";
-  for (const char* scene : kScenes) {
+void ExpectMiddleburyMasksMatchImread(const std::vector<std::string>& dirs) {
+  for (const std::string& dir : dirs) {
     for (const char* name : {"disp_left.png", "nonocc.png", "all.png", "disc.png"}) {
-      const std::string p = kMiddlebury + "/" + scene + "/" + name;
+      const std::string p = dir + "/" + name;
       SCOPED_TRACE(p);
       // Palette files go through OpenCV's RGB -> grey here, which is exact for R = G = B.
       auto grey = ReadGrey8(p);
@@ -117,12 +119,34 @@ TEST(PngOracle, MiddleburyMasksAndDisparitiesMatchImread) {
   }
 }
 
+std::vector<std::string> SharedScenes() {
+  std::vector<std::string> dirs;
+  for (const char* scene : kScenes) dirs.push_back(kMiddlebury + "/" + scene);
+  return dirs;
+}
+
+// The bundled Tsukuba (data/middlebury/tsukuba: the shared files, bytes unchanged) holds both
+// kinds of mask file: palette (all, disp_left, nonocc) and plain grey (disc).
+TEST(PngOracle, BundledTsukubaMatchesImread) {
+  ExpectMiddleburyImagesMatchImread({kBundledTsukuba});
+  ExpectMiddleburyMasksMatchImread({kBundledTsukuba});
+}
+
+TEST(PngOracle, MiddleburyImagesMatchImread) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  ExpectMiddleburyImagesMatchImread(SharedScenes());
+}
+
+TEST(PngOracle, MiddleburyMasksAndDisparitiesMatchImread) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  ExpectMiddleburyMasksMatchImread(SharedScenes());
+}
+
 // Both sides use the system libjpeg-turbo (libjpeg.so.62) with its defaults (islow IDCT, fancy
 // upsampling), so the decodes are expected to be identical, not merely close.
-TEST(JpegOracle, PeoplePhotosMatchImreadExactly) {
-  if (!fs::is_directory(kPeople)) GTEST_SKIP() << kPeople << " is absent";
+void ExpectJpegsMatchImread(const std::string& dir, int want_files) {
   int files = 0;
-  for (const auto& e : fs::directory_iterator(kPeople)) {
+  for (const auto& e : fs::directory_iterator(dir)) {
     if (e.path().extension() != ".jpg") continue;
     const std::string p = e.path().string();
     SCOPED_TRACE(p);
@@ -131,12 +155,21 @@ TEST(JpegOracle, PeoplePhotosMatchImreadExactly) {
     EXPECT_TRUE(SameAsMat(ours->cview(), cv::imread(p, cv::IMREAD_COLOR)));
     ++files;
   }
-  EXPECT_GT(files, 0);
+  EXPECT_EQ(files, want_files) << dir;
 }
 
-TEST(ConvertOracle, RgbToGreyMatchesCvtColorOnTeddy) {
-  const std::string p = kMiddlebury + "/teddy/left.png";
-  if (!fs::exists(p)) GTEST_SKIP() << p << " is absent";
+// The two committed crops of TUD-Campus frames (tests/data/people, JPEG quality 90).
+TEST(JpegOracle, FixturePhotosMatchImreadExactly) {
+  ExpectJpegsMatchImread(parvis::testing::FixtureDir() + "/people", 2);
+}
+
+TEST(JpegOracle, PeoplePhotosMatchImreadExactly) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  ExpectJpegsMatchImread(kPeople, 10);  // MANIFEST.md: 10 frames
+}
+
+void ExpectRgbToGreyMatchesCvtColor(const std::string& p) {
+  SCOPED_TRACE(p);
   auto rgb = ReadRgb8(p);
   ASSERT_TRUE(rgb.ok()) << rgb.status().ToString();
   auto grey = Image<uint8_t>::Create(rgb->width(), rgb->height());
@@ -150,6 +183,15 @@ TEST(ConvertOracle, RgbToGreyMatchesCvtColorOnTeddy) {
   EXPECT_TRUE(SameAsMat(grey->cview(), cv_grey))
       << "convert.h promises OpenCV's integers; OpenCV 4.6 uses the 15-bit ones pinned down by "
          "ConvertOracle.CvtColorRgb2GrayFormula";
+}
+
+TEST(ConvertOracle, RgbToGreyMatchesCvtColorOnBundledTsukuba) {
+  ExpectRgbToGreyMatchesCvtColor(kBundledTsukuba + "/left.png");
+}
+
+TEST(ConvertOracle, RgbToGreyMatchesCvtColorOnTeddy) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  ExpectRgbToGreyMatchesCvtColor(kMiddlebury + "/teddy/left.png");
 }
 
 // What COLOR_RGB2GRAY computes on 8-bit input, checked on every one of the 2^24 colours, so a

@@ -1,12 +1,15 @@
-// Helpers shared by the tests: a temporary directory that cleans up after itself.
+// Helpers shared by the tests: a temporary directory that cleans up after itself, the CLI
+// runners, and where the test data is (the committed fixtures, the shared data and its skip).
 #pragma once
 
 #include <fcntl.h>
+#include <grp.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -79,6 +82,28 @@ inline std::filesystem::path MakeFakeCpufreqPolicy(const std::filesystem::path& 
   put("scaling_setspeed", "<unsupported>");
   put("scaling_cur_freq", "1600000");
   return policy;
+}
+
+// Runs `body` (returning an exit code) in a forked child and returns that code (128 + signal when
+// it was killed). Where this process is root, the child first becomes uid/gid 65534 ("nobody",
+// no supplementary groups), so file permissions bind it as they bind any user: a test of a
+// mode-000 file then runs as root too (CI runs as root). 125: root could not be given up.
+template <typename F>
+int RunAsUnprivilegedChild(F body) {
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::geteuid() == 0 &&
+        (::setgroups(0, nullptr) != 0 || ::setgid(65534) != 0 || ::setuid(65534) != 0)) {
+      ::_exit(125);
+    }
+    const int code = body();
+    std::fflush(nullptr);
+    ::_exit(code);
+  }
+  int status = 0;
+  if (pid < 0 || ::waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
 struct CliResult {
@@ -193,6 +218,8 @@ class ParvisProcess {
 };
 #endif
 
+// The evaluation data outside the repository (CMake cache variable PARVIS_SHARED_DATA_DIR,
+// by default ../shared/data beside the checkout). CI has it; a clean clone may not.
 inline std::string SharedDataDir() {
 #ifdef PARVIS_SHARED_DATA_DIR
   return PARVIS_SHARED_DATA_DIR;
@@ -200,5 +227,25 @@ inline std::string SharedDataDir() {
   return "../shared/data";
 #endif
 }
+
+inline bool SharedDataPresent() { return std::filesystem::is_directory(SharedDataDir()); }
+
+#ifdef PARVIS_SOURCE_DIR
+// The committed test fixtures (tests/data/README.md: crops of the shared data with their ground
+// truth and OpenCV's outputs) and the data bundled with parvis (data/README.md); always present.
+inline std::string FixtureDir() { return std::string(PARVIS_SOURCE_DIR) + "/tests/data"; }
+inline std::string BundledDataDir() { return std::string(PARVIS_SOURCE_DIR) + "/data"; }
+#endif
+
+// The words every shared-data skip starts with; tests/skip_summary.sh counts the skips that
+// carry them as explained and any other skip as unexplained.
+inline constexpr const char* kSharedDataSkip = "parvis: needs the shared data: ";
+
+// The one way a test skips for want of ../shared/data. Where the folder is there, a file
+// missing from it is a failure of the test that reads it, never a skip.
+#define PARVIS_REQUIRE_SHARED_DATA()                                                       \
+  if (!::parvis::testing::SharedDataPresent())                                             \
+  GTEST_SKIP() << ::parvis::testing::kSharedDataSkip << ::parvis::testing::SharedDataDir() \
+               << " is absent (set the CMake variable PARVIS_SHARED_DATA_DIR)"
 
 }  // namespace parvis::testing

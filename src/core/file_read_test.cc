@@ -99,13 +99,19 @@ TEST(ReadFileBoundedTest, EmptyPathIsInvalidArgument) {
                       StatusCode::kInvalidArgument, {"platform file path is empty"}));
 }
 
+// Read by an unprivileged child (root reads any file; CI runs as root).
 TEST(ReadFileBoundedTest, UnreadableFileIsIoError) {
-  if (::geteuid() == 0) GTEST_SKIP() << "root reads any file";
   TempDir dir;
   const std::string p = dir.File("secret");
   WriteText(p, "x");
   ASSERT_EQ(::chmod(p.c_str(), 0), 0);
-  EXPECT_TRUE(IsError(ReadFileBounded(p, 100, "test file").status(), StatusCode::kIoError, {p}));
+  const int code = parvis::testing::RunAsUnprivilegedChild([&] {
+    const auto r =
+        IsError(ReadFileBounded(p, 100, "test file").status(), StatusCode::kIoError, {p});
+    if (!r) std::fprintf(stderr, "%s\n", r.message());
+    return r ? 0 : 1;
+  });
+  EXPECT_EQ(code, 0) << "0: IoError naming the file; 1: another result (above); 125: setuid";
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,5 +1,6 @@
 // HOG: the fast path against the double-precision reference and against OpenCV's descriptors
-// of the two crops in ../shared/data/models/hog_reference, worker-count determinism, the
+// of the two crops in tests/data/hog (those of ../shared/data/models/hog_reference), worker-count
+// determinism (on a committed TUD-Campus crop, and on the full frame of ../shared/data), the
 // grouping, the model file and argument checks.
 //
 // Tolerances (also in docs/hog.md): fast vs ref descriptor 1e-4 per value, window score 1e-3;
@@ -10,8 +11,11 @@
 #include <gtest/gtest.h>
 #include <hwy/targets.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -34,15 +38,16 @@ std::unique_ptr<Executor> MakeEx(int n) {
   return std::move(Executor::Create({.num_workers = n}).value());
 }
 
-std::vector<double> ReadNumbers(const std::string& path) {
-  std::ifstream f(path);
+// A file of little-endian float32 values (tests/data/hog/*.f32), as doubles.
+std::vector<double> ReadFloat32File(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
   std::vector<double> v;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ss(line);
-    double x;
-    while (ss >> x) v.push_back(x);
+  unsigned char b[4];
+  while (f.read(reinterpret_cast<char*>(b), 4)) {
+    const uint32_t bits = b[0] | uint32_t{b[1]} << 8 | uint32_t{b[2]} << 16 | uint32_t{b[3]} << 24;
+    float x;
+    std::memcpy(&x, &bits, 4);
+    v.push_back(x);
   }
   return v;
 }
@@ -97,7 +102,8 @@ TEST(HogModel, ParseErrors) {
   EXPECT_EQ(ok->bias, 0.25f);
 }
 
-// The two crops and OpenCV 4.6's descriptors of them (HOGDescriptor().compute, padding 0).
+// The two crops and OpenCV 4.6's descriptors of them (HOGDescriptor().compute, padding 0;
+// tests/data/make_fixtures.cc checks they equal the shared text files).
 TEST(HogDescriptor, MatchesOpenCvOnReferenceCrops) {
   const HogModel& model = DefaultPeopleHogModel();
   struct Case {
@@ -105,10 +111,10 @@ TEST(HogDescriptor, MatchesOpenCvOnReferenceCrops) {
     double score;
   } cases[] = {{"pos", 2.554457}, {"neg", -4.899996}};
   for (const Case& c : cases) {
-    const std::string dir = kShared + "/models/hog_reference/";
+    const std::string dir = parvis::testing::FixtureDir() + "/hog/";
     auto img = ReadGrey8(dir + c.name + "_crop_64x128.png");
-    if (!img.ok()) GTEST_SKIP() << img.status().message();
-    const std::vector<double> cv = ReadNumbers(dir + c.name + "_descriptor_opencv.txt");
+    ASSERT_TRUE(img.ok()) << img.status().message();
+    const std::vector<double> cv = ReadFloat32File(dir + c.name + "_descriptor_opencv.f32");
     ASSERT_EQ(cv.size(), size_t(kHogDescriptorSize));
     std::vector<float> fast;
     std::vector<double> ref;
@@ -349,24 +355,16 @@ TEST(HogDetect, BadArguments) {
   EXPECT_FALSE(HogDetect(ImageView<const Rgb8>(), model, {}, *ex, det, ws).ok());
 }
 
-// A real frame: the same detections (bit for bit) for 1, 2 and 4 workers and both schedules,
-// and the people in it found.
-TEST(HogDetect, WorkerCountAndScheduleIndependent) {
-  auto file = ReadRgb8(kShared + "/people/tud_campus_000008.jpg");
-  if (!file.ok()) GTEST_SKIP() << file.status().message();
-  // Under qemu (scripts/test-aarch64.sh) one detection on the 640x480 image takes about 20 s
-  // with the emulated SVE target: there the 384x480 sub-view x in [200, 584) that holds both
-  // people (same 28 levels: the height bounds them) and 1 and 3 workers.
-  auto view = parvis::testing::kUnderEmulation ? file->cview().SubView(200, 0, 384, 480)
-                                               : Result<ImageView<const Rgb8>>(file->cview());
-  ASSERT_TRUE(view.ok()) << view.status().ToString();
-  const ImageView<const Rgb8> image = *view;
+// The same detections (bit for bit) for each worker count and both schedules, and the people in
+// the image found: levels = the k >= 0 with scale_step^k <= min(w / 64, h / 128).
+void ExpectWorkerCountAndScheduleIndependent(ImageView<const Rgb8> image,
+                                             const std::vector<int>& worker_counts) {
+  const double bound = std::min(image.width() / 64.0, image.height() / 128.0);
+  int want_levels = 0;
+  while (std::pow(1.05, want_levels) <= bound) ++want_levels;
   const HogModel& model = DefaultPeopleHogModel();
   std::vector<HogDetection> first;
   HogStats first_stats;
-  // 3 workers do not divide the work evenly.
-  const std::vector<int> worker_counts =
-      parvis::testing::kUnderEmulation ? std::vector<int>{1, 3} : std::vector<int>{1, 2, 4};
   for (HogSchedule sched : {HogSchedule::kScaleByScale, HogSchedule::kBfdh}) {
     for (int workers : worker_counts) {
       auto ex = MakeEx(workers);
@@ -377,7 +375,7 @@ TEST(HogDetect, WorkerCountAndScheduleIndependent) {
       if (first.empty()) {
         first = det, first_stats = stats;
         ASSERT_GE(det.size(), 1u);
-        EXPECT_EQ(stats.levels, 28);  // 1.05^27 = 3.73 <= 480 / 128 = 3.75 < 1.05^28
+        EXPECT_EQ(stats.levels, want_levels);
         continue;
       }
       ASSERT_EQ(det.size(), first.size()) << workers;
@@ -403,6 +401,31 @@ TEST(HogDetect, WorkerCountAndScheduleIndependent) {
     EXPECT_NEAR(first[i].x, a[i].x + 0.1 * a[i].w, 1e-9);
     EXPECT_NEAR(first[i].h, 0.8 * a[i].h, 1e-9);
   }
+}
+
+// A committed crop of TUD-Campus frame 8 (tests/data/people, 240x352, one person whole).
+// 3 workers do not divide the work evenly; under qemu (about 6 s a detection) 1 and 3 only.
+TEST(HogDetect, WorkerCountAndScheduleIndependentOnFixture) {
+  auto file = ReadRgb8(parvis::testing::FixtureDir() + "/people/tud_campus_000008_crop.jpg");
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  ExpectWorkerCountAndScheduleIndependent(file->cview(), parvis::testing::kUnderEmulation
+                                                             ? std::vector<int>{1, 3}
+                                                             : std::vector<int>{1, 2, 3, 4});
+}
+
+// The full 640x480 frame (28 levels: 1.05^27 = 3.73 <= 480 / 128 = 3.75 < 1.05^28).
+TEST(HogDetect, WorkerCountAndScheduleIndependent) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  auto file = ReadRgb8(kShared + "/people/tud_campus_000008.jpg");
+  ASSERT_TRUE(file.ok()) << file.status().message();
+  // Under qemu (scripts/test-aarch64.sh) one detection on the 640x480 image takes about 20 s
+  // with the emulated SVE target: there the 384x480 sub-view x in [200, 584) that holds both
+  // people (same 28 levels: the height bounds them) and 1 and 3 workers.
+  auto view = parvis::testing::kUnderEmulation ? file->cview().SubView(200, 0, 384, 480)
+                                               : Result<ImageView<const Rgb8>>(file->cview());
+  ASSERT_TRUE(view.ok()) << view.status().ToString();
+  ExpectWorkerCountAndScheduleIndependent(
+      *view, parvis::testing::kUnderEmulation ? std::vector<int>{1, 3} : std::vector<int>{1, 2, 4});
 }
 
 }  // namespace

@@ -153,9 +153,24 @@ TEST(Harris, PaddedStridesAndSubViews) {
   }
 }
 
+// The 160x120 crop at (300, 250) of Oxford boat img1 (tests/data/oxford/boat_img1_crop.png).
 TEST(Harris, BoatCropMatchesTheReference) {
+  auto crop = ReadGrey8(parvis::testing::FixtureDir() + "/oxford/boat_img1_crop.png");
+  ASSERT_TRUE(crop.ok()) << crop.status().message();
+  ASSERT_EQ(crop->width(), 160);
+  ASSERT_EQ(crop->height(), 120);
+  auto ex = MakeEx(2);
+  for (int window : {3, 5}) {
+    CheckAgainstRef(crop->cview(), {.window = window, .max_corners = 100, .subpixel = true}, *ex,
+                    "boat");
+  }
+}
+
+// The same crop as a sub-view of the full image (the view's stride is the image's).
+TEST(Harris, BoatSubViewMatchesTheReference) {
+  PARVIS_REQUIRE_SHARED_DATA();
   auto img = ReadGrey8(parvis::testing::SharedDataDir() + "/oxford/boat/img1.png");
-  if (!img.ok()) GTEST_SKIP() << img.status().message();
+  ASSERT_TRUE(img.ok()) << img.status().message();
   auto crop = img->cview().SubView(300, 250, 160, 120);
   ASSERT_TRUE(crop.ok());
   auto ex = MakeEx(2);

@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "parvis/core/executor.h"
 #include "parvis/geometry/repeatability.h"
+#include "parvis/io/image_io.h"
 #include "test_util.h"
 
 namespace parvis {
@@ -87,10 +90,48 @@ TEST(Repeatability, ReadsOxfordFilesAndRejectsBadOnes) {
             std::string::npos);
   parvis::testing::WriteText(dir.File("long"), "1 0 0 0 1 0 0 0 1 5");
   EXPECT_EQ(ReadHomography(dir.File("long")).status().code(), StatusCode::kDataLoss);
+}
+
+// An Oxford file as the dataset ships it (3 rows of %e numbers; boat img1 -> img2).
+TEST(Repeatability, ReadsTheSharedOxfordFile) {
+  PARVIS_REQUIRE_SHARED_DATA();
   auto boat = ReadHomography(parvis::testing::SharedDataDir() + "/oxford/boat/H1to2p");
-  if (boat.ok()) {
-    EXPECT_NEAR((*boat)[0], 0.85828552, 1e-9);
-  }
+  ASSERT_TRUE(boat.ok()) << boat.status().ToString();
+  EXPECT_NEAR((*boat)[0], 0.85828552, 1e-9);
+  EXPECT_NEAR((*boat)[5], 130.47838, 1e-5);
+}
+
+// The committed boat crops (tests/data/oxford: img1 and img2, zoom and rotation, and the crops'
+// homography T2 * H * T1^-1): under that H the Harris corners of img1 repeat in img2 far more
+// often than under the same H moved 3 px, which a wrong crop H or crop would not give.
+TEST(Repeatability, BoatCropPairRepeatsUnderItsHomography) {
+  const std::string dir = parvis::testing::FixtureDir() + "/oxford/";
+  auto h = ReadHomography(dir + "boat_H1to2p_crop");
+  ASSERT_TRUE(h.ok()) << h.status().ToString();
+  auto img1 = ReadGrey8(dir + "boat_img1_crop.png");
+  auto img2 = ReadGrey8(dir + "boat_img2_crop.png");
+  ASSERT_TRUE(img1.ok()) << img1.status().ToString();
+  ASSERT_TRUE(img2.ok()) << img2.status().ToString();
+  auto ex = Executor::Create({.num_workers = 1});
+  ASSERT_TRUE(ex.ok());
+  const HarrisOptions o{.max_corners = 200, .subpixel = true};
+  std::vector<HarrisCorner> c1, c2;
+  ASSERT_TRUE(HarrisCorners(img1->cview(), o, **ex, c1).ok());
+  ASSERT_TRUE(HarrisCorners(img2->cview(), o, **ex, c2).ok());
+  const CornerImage a{c1, img1->width(), img1->height()};
+  const CornerImage b{c2, img2->width(), img2->height()};
+  auto right = CornerRepeatability(a, b, *h);
+  ASSERT_TRUE(right.ok()) << right.status().ToString();
+  Homography moved = *h;  // T(3, 0) * H: every projection 3 px to the right
+  for (int i = 0; i < 3; ++i) moved[i] += 3 * moved[6 + i];
+  auto wrong = CornerRepeatability(a, b, moved);
+  ASSERT_TRUE(wrong.ok()) << wrong.status().ToString();
+  std::printf(
+      "[ Repeatability ] boat crops: %d of %d visible corners repeat under H, %d of %d "
+      "under H moved 3 px\n",
+      right->repeated, right->visible, wrong->repeated, wrong->visible);
+  EXPECT_GT(right->repeated, 0);
+  EXPECT_GT(right->repeatability, 2 * wrong->repeatability);
 }
 
 }  // namespace

@@ -27,6 +27,7 @@
 
 #include "memory_limit.h"
 #include "parvis/core/file_write.h"
+#include "test_util.h"
 
 namespace parvis {
 namespace {
@@ -393,7 +394,7 @@ std::vector<unsigned char> ColourBlocks(int w, int h) {
 }
 
 std::string SharedData(const std::string& rel) {
-  return std::string(PARVIS_SHARED_DATA_DIR) + "/" + rel;
+  return parvis::testing::SharedDataDir() + "/" + rel;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -419,11 +420,16 @@ TEST_F(ImageIoTest, DirectoryIsInvalidArgument) {
                       dir_.string(), {"directory", "regular file"}));
 }
 
+// Read by an unprivileged child (root can read a mode-000 file; CI runs as root).
 TEST_F(ImageIoTest, UnreadableFileIsIoError) {
-  if (::geteuid() == 0) GTEST_SKIP() << "root can read a mode-000 file";
   const std::string p = WriteBytes("locked.pgm", "P5\n1 1\n255\n\x07");
   ASSERT_EQ(::chmod(p.c_str(), 0), 0);
-  EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kIoError, p));
+  const int code = parvis::testing::RunAsUnprivilegedChild([&] {
+    const auto r = IsError(ReadImage(p).status(), StatusCode::kIoError, p);
+    if (!r) std::fprintf(stderr, "%s\n", r.message());
+    return r ? 0 : 1;
+  });
+  EXPECT_EQ(code, 0) << "0: IoError naming the file; 1: another result (above); 125: setuid";
 }
 
 // Works as root too: reading /proc/self/mem at offset 0 fails with EIO.
@@ -869,13 +875,13 @@ TEST_F(PngTest, WideImageRoundTrips) {
   ExpectReadImageGives(Path("wide.png"), img.cview(), ImageFileFormat::kPng);
 }
 
-TEST_F(PngTest, MiddleburyMasksAreZero128Or255) {
-  const std::string root = SharedData("middlebury2001_2003");
-  if (!fs::is_directory(root)) GTEST_SKIP() << root << " is absent";
+// The masks of Middlebury scene folders hold only 0, 128 and 255, 255 in each, and 128 in some
+// disc.png (palette and 1/2/4-bit grey files as the dataset ships them).
+void ExpectMiddleburyMasksAreZero128Or255(const std::vector<std::string>& dirs) {
   bool saw_128_in_disc = false;
-  for (const char* scene : {"tsukuba", "venus", "teddy", "cones"}) {
+  for (const std::string& dir : dirs) {
     for (const char* mask : {"nonocc", "all", "disc"}) {
-      const std::string p = root + "/" + scene + "/" + mask + ".png";
+      const std::string p = dir + "/" + mask + ".png";
       SCOPED_TRACE(p);
       auto any = ReadImage(p);
       ASSERT_TRUE(any.ok()) << any.status().ToString();
@@ -898,12 +904,9 @@ TEST_F(PngTest, MiddleburyMasksAreZero128Or255) {
   EXPECT_TRUE(saw_128_in_disc);
 }
 
-TEST_F(PngTest, MiddleburyImagesDecode) {
-  const std::string root = SharedData("middlebury2001_2003");
-  if (!fs::is_directory(root)) GTEST_SKIP() << root << " is absent";
-  for (const char* scene : {"tsukuba", "venus", "teddy", "cones"}) {
-    SCOPED_TRACE(scene);
-    const std::string dir = root + "/" + scene;
+void ExpectMiddleburyImagesDecode(const std::vector<std::string>& dirs) {
+  for (const std::string& dir : dirs) {
+    SCOPED_TRACE(dir);
     auto left = ReadRgb8(dir + "/left.png");
     auto right = ReadRgb8(dir + "/right.png");
     auto disp = ReadGrey8(dir + "/disp_left.png");
@@ -914,6 +917,39 @@ TEST_F(PngTest, MiddleburyImagesDecode) {
     EXPECT_EQ(left->width(), disp->width());
     EXPECT_EQ(left->height(), disp->height());
   }
+}
+
+std::vector<std::string> SharedMiddleburyScenes() {
+  std::vector<std::string> dirs;
+  for (const char* scene : {"tsukuba", "venus", "teddy", "cones"}) {
+    dirs.push_back(SharedData("middlebury2001_2003/") + scene);
+  }
+  return dirs;
+}
+
+// data/middlebury/tsukuba: the shared scene's files, bytes unchanged, always present.
+const std::string kBundledTsukuba = parvis::testing::BundledDataDir() + "/middlebury/tsukuba";
+
+TEST_F(PngTest, BundledTsukubaMasksAreZero128Or255) {
+  ExpectMiddleburyMasksAreZero128Or255({kBundledTsukuba});
+}
+
+TEST_F(PngTest, BundledTsukubaDecodes) {
+  ExpectMiddleburyImagesDecode({kBundledTsukuba});
+  auto left = ReadRgb8(kBundledTsukuba + "/left.png");
+  ASSERT_TRUE(left.ok()) << left.status().ToString();
+  EXPECT_EQ(left->width(), 384);  // data/README.md
+  EXPECT_EQ(left->height(), 288);
+}
+
+TEST_F(PngTest, MiddleburyMasksAreZero128Or255) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  ExpectMiddleburyMasksAreZero128Or255(SharedMiddleburyScenes());
+}
+
+TEST_F(PngTest, MiddleburyImagesDecode) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  ExpectMiddleburyImagesDecode(SharedMiddleburyScenes());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1296,10 +1332,17 @@ TEST_F(JpegTest, CmykIsRefused) {
   EXPECT_TRUE(IsError(ReadImage(p).status(), StatusCode::kDataLoss, p, {"CMYK"}));
 }
 
+// The committed crop of TUD-Campus frame 36 (tests/data/people, 240x380, JPEG quality 90).
+TEST_F(JpegTest, FixturePhotoDecodes) {
+  auto c = ReadRgb8(parvis::testing::FixtureDir() + "/people/tud_campus_000036_crop.jpg");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->width(), 240);
+  EXPECT_EQ(c->height(), 380);
+}
+
 TEST_F(JpegTest, RealPhotoDecodes) {
-  const std::string p = SharedData("people/tud_campus_000001.jpg");
-  if (!fs::exists(p)) GTEST_SKIP() << p << " is absent";
-  auto c = ReadRgb8(p);
+  PARVIS_REQUIRE_SHARED_DATA();
+  auto c = ReadRgb8(SharedData("people/tud_campus_000001.jpg"));
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_EQ(c->width(), 640);
   EXPECT_EQ(c->height(), 480);
@@ -1342,6 +1385,7 @@ TEST_F(DecodeBoundTest, TinyPngDeclaringHugeImageIsRefusedFromItsHeader) {
                        "1032:1", "the file has 12"}));
 }
 
+#if PARVIS_MEMORY_LIMIT_TESTS  // see memory_limit.h
 TEST_F(DecodeBoundTest, TinyPngDeclaringHugeImageUnderMemoryLimit) {
   if (!parvis::testing::MemoryLimitUsable()) {
     GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
@@ -1351,6 +1395,7 @@ TEST_F(DecodeBoundTest, TinyPngDeclaringHugeImageUnderMemoryLimit) {
                   kDecodeHeadroomBytes, [&] { return ReadImage(p).status(); }),
               ::testing::ExitedWithCode(0), "status: DataLoss: .*1032:1");
 }
+#endif  // PARVIS_MEMORY_LIMIT_TESTS
 
 // libpng buffered what an ancillary chunk declared before reading it (fuzz_png found 46..161-byte
 // files taking 64 MB - 1.6 GB; fuzz/regressions/png/ fails fuzz_png's allocation bound without
@@ -1471,6 +1516,7 @@ TEST_F(DecodeBoundTest, TruncatedProgressiveJpegDeclaringHugeImageIsRefused) {
                        "the file has 20000"}));
 }
 
+#if PARVIS_MEMORY_LIMIT_TESTS  // see memory_limit.h
 TEST_F(DecodeBoundTest, TruncatedProgressiveJpegUnderMemoryLimit) {
   if (!parvis::testing::MemoryLimitUsable()) {
     GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
@@ -1480,6 +1526,7 @@ TEST_F(DecodeBoundTest, TruncatedProgressiveJpegUnderMemoryLimit) {
                   kDecodeHeadroomBytes, [&] { return ReadImage(p).status(); }),
               ::testing::ExitedWithCode(0), "status: DataLoss: .*6000000 8x8 blocks");
 }
+#endif  // PARVIS_MEMORY_LIMIT_TESTS
 
 TEST_F(DecodeBoundTest, ProgressiveAndBaselineJpegsDecode) {
   // 4:4:4 progressive at 2400x1800: 3 x 67500 blocks of coefficients = 25.9 MB; and a
@@ -1577,12 +1624,15 @@ TEST_F(DecodeBoundTest, PnmAndPfmCheckTheDataLengthBeforeAllocating) {
       WriteBytes("big.pfm", std::string("PF\n16384 16384\n-1\n") + std::string(8, 'x'));
   EXPECT_TRUE(IsError(ReadImage(r).status(), StatusCode::kDataLoss, r,
                       {"expected 3221225472 bytes", "found 8"}));
+  // And under the cap (see memory_limit.h for where it cannot be applied).
+#if PARVIS_MEMORY_LIMIT_TESTS
   if (!parvis::testing::MemoryLimitUsable()) {
     GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
   }
   EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
                   kDecodeHeadroomBytes, [&] { return ReadImage(r).status(); }),
               ::testing::ExitedWithCode(0), "status: DataLoss: .*3221225472");
+#endif
 }
 
 }  // namespace

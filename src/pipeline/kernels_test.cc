@@ -102,10 +102,11 @@ TEST(HogKernel, ChecksSizesAndWritesPeople) {
   Status st = k.Prepare(60, 100);
   ASSERT_FALSE(st.ok());
   EXPECT_NE(st.message().find("64x128"), std::string::npos) << st.message();
+  // A committed crop of TUD-Campus frame 8 holding one person (tests/data/README.md).
   const std::string frame_path =
-      std::string(PARVIS_SHARED_DATA_DIR) + "/people/tud_campus_000008.jpg";
+      parvis::testing::FixtureDir() + "/people/tud_campus_000008_crop.jpg";
   auto img = ReadRgb8(frame_path);
-  if (!img.ok()) GTEST_SKIP() << img.status().message();
+  ASSERT_TRUE(img.ok()) << img.status().message();
   ASSERT_TRUE(k.Prepare(img->width(), img->height()).ok());
   EXPECT_FALSE(k.WriteOutputs("/tmp").ok());  // nothing processed yet
   auto ex = Executor::Create({.num_workers = 2});

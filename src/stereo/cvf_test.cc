@@ -32,16 +32,27 @@
 namespace parvis {
 namespace {
 
+// PARVIS_TEST_SANITIZED: built with ASan or TSan. The tests on full Middlebury scenes take
+// minutes each there and are not compiled in (a crop of Tsukuba runs instead), so no test has to
+// skip itself under the sanitizers.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitized = true;
+#define PARVIS_TEST_SANITIZED 1
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
+#define PARVIS_TEST_SANITIZED 1
 #endif
+#endif
+#ifndef PARVIS_TEST_SANITIZED
+#define PARVIS_TEST_SANITIZED 0
+#endif
+constexpr bool kSanitized = PARVIS_TEST_SANITIZED;
+// The larger scenes (Venus, Teddy, Cones of ../shared/data) take minutes each under qemu too
+// (the emulated SVE kernel and the double reference; a cross build defines
+// PARVIS_CLI_EMULATOR): their tests are compiled in only where neither holds.
+#if !PARVIS_TEST_SANITIZED && !defined(PARVIS_CLI_EMULATOR)
+#define PARVIS_TEST_LARGE_SCENES 1
 #else
-constexpr bool kSanitized = false;
+#define PARVIS_TEST_LARGE_SCENES 0
 #endif
 
 constexpr double kMinIdenticalShare = 0.999;
@@ -176,84 +187,79 @@ struct Scene {
   int max_disp = 0;
 };
 
-// Loads a Middlebury scene; returns false (and says why) when the data is missing.
-bool LoadScene(const std::string& name, Scene* scene, std::string* why) {
-  const std::string dir = MiddleburyDir(name);
-  if (!std::filesystem::exists(dir + "/left.png")) {
-    *why = dir + " not found";
-    return false;
-  }
+// Loads a Middlebury scene folder (left.png, right.png, meta.json); a missing or unreadable
+// file fails the calling test.
+Scene LoadScene(const std::string& dir) {
+  Scene scene;
   auto left = ReadRgb8(dir + "/left.png");
   auto right = ReadRgb8(dir + "/right.png");
   EXPECT_TRUE(left.ok()) << left.status().ToString();
   EXPECT_TRUE(right.ok()) << right.status().ToString();
-  if (!left.ok() || !right.ok()) {
-    *why = "unreadable";
-    return false;
+  if (left.ok() && right.ok()) {
+    scene.left = std::move(*left);
+    scene.right = std::move(*right);
   }
-  scene->left = std::move(*left);
-  scene->right = std::move(*right);
-  scene->max_disp = ReadMaxDisp(dir);
-  return true;
+  scene.max_disp = ReadMaxDisp(dir);
+  return scene;
+}
+
+// The bundled Tsukuba (data/middlebury/tsukuba: the shared scene's files, bytes unchanged).
+Scene BundledTsukuba() {
+  return LoadScene(parvis::testing::BundledDataDir() + "/middlebury/tsukuba");
 }
 
 // ---------------------------------------------------------------------------------------------
 // 1. Fast path vs the scalar reference.
 
-TEST(CvfVsReference, MiddleburyScenes) {
-  if (kSanitized) GTEST_SKIP() << "full scenes skipped under sanitizers (see TsukubaCropSubView)";
-  struct Expected {
-    const char* name;
-    int max_disp;
-  };
-  const Expected scenes[] = {{"tsukuba", 16}, {"venus", 20}, {"teddy", 60}, {"cones", 60}};
-  auto ex = MakeExecutor(0);
-  int tested = 0;
-  for (const Expected& e : scenes) {
-    SCOPED_TRACE(e.name);
-    // Under qemu (the ARM tests of scripts/test-aarch64.sh) one scene takes minutes (the
-    // emulated SVE kernel and the double reference): only tsukuba is compared there
-    // (EveryWidthFrom2To49AllTargets and the synthetic tests cover every target).
-    if (parvis::testing::kUnderEmulation && e.max_disp > 16) {
-      std::printf("[ CvfVsReference ] %s: trimmed under emulation (%s)\n", e.name,
-                  parvis::testing::kEmulatorName);
-      continue;
-    }
-    Scene s;
-    std::string why;
-    if (!LoadScene(e.name, &s, &why)) {
-      std::printf("[ CvfVsReference ] %s: %s, skipped\n", e.name, why.c_str());
-      continue;
-    }
-    ASSERT_EQ(s.max_disp, e.max_disp) << "meta.json max_disp";
-    const CvfOptions opt{.num_disparities = s.max_disp};
-    const int w = s.left.width(), h = s.left.height();
-    Image<float> fast = NewDisparity(w, h), ref = NewDisparity(w, h);
-    CvfStats fast_stats, ref_stats;
-    ASSERT_TRUE(
-        StereoCvf(s.left.cview(), s.right.cview(), opt, *ex, fast.view(), &fast_stats).ok());
-    ASSERT_TRUE(ref::StereoCvf(s.left.cview(), s.right.cview(), opt, ref.view(), &ref_stats).ok());
-    const Agreement a = Compare(fast.cview(), ref.cview(), 0.0f);
-    std::printf(
-        "[ CvfVsReference ] %-7s %dx%d D=%d: identical %.4f %% (%lld of %lld pixels differ); "
-        "inconsistent pixels fast %lld, ref %lld\n",
-        e.name, w, h, s.max_disp, 100.0 * a.share(), static_cast<long long>(a.differing),
-        static_cast<long long>(a.pixels), static_cast<long long>(fast_stats.inconsistent_pixels),
-        static_cast<long long>(ref_stats.inconsistent_pixels));
-    EXPECT_GE(a.share(), kMinIdenticalShare);
-    EXPECT_LE(std::abs(fast_stats.inconsistent_pixels - ref_stats.inconsistent_pixels),
-              AllowedDiffering(a.pixels));
-    ++tested;
-  }
-  if (tested == 0) GTEST_SKIP() << "no Middlebury data under " << MiddleburyDir("");
+// Full scenes: the fast path against the reference. Not built under the sanitizers, where one
+// scene takes minutes (TsukubaCropSubView is the real-image comparison there).
+#if !PARVIS_TEST_SANITIZED
+void ExpectSceneMatchesReference(const char* name, Scene s, int max_disp, Executor& ex) {
+  SCOPED_TRACE(name);
+  ASSERT_FALSE(s.left.empty()) << name;
+  ASSERT_EQ(s.max_disp, max_disp) << "meta.json max_disp";
+  const CvfOptions opt{.num_disparities = s.max_disp};
+  const int w = s.left.width(), h = s.left.height();
+  Image<float> fast = NewDisparity(w, h), ref = NewDisparity(w, h);
+  CvfStats fast_stats, ref_stats;
+  ASSERT_TRUE(StereoCvf(s.left.cview(), s.right.cview(), opt, ex, fast.view(), &fast_stats).ok());
+  ASSERT_TRUE(ref::StereoCvf(s.left.cview(), s.right.cview(), opt, ref.view(), &ref_stats).ok());
+  const Agreement a = Compare(fast.cview(), ref.cview(), 0.0f);
+  std::printf(
+      "[ CvfVsReference ] %-7s %dx%d D=%d: identical %.4f %% (%lld of %lld pixels differ); "
+      "inconsistent pixels fast %lld, ref %lld\n",
+      name, w, h, s.max_disp, 100.0 * a.share(), static_cast<long long>(a.differing),
+      static_cast<long long>(a.pixels), static_cast<long long>(fast_stats.inconsistent_pixels),
+      static_cast<long long>(ref_stats.inconsistent_pixels));
+  EXPECT_GE(a.share(), kMinIdenticalShare);
+  EXPECT_LE(std::abs(fast_stats.inconsistent_pixels - ref_stats.inconsistent_pixels),
+            AllowedDiffering(a.pixels));
 }
+
+TEST(CvfVsReference, BundledTsukuba) {
+  auto ex = MakeExecutor(0);
+  ExpectSceneMatchesReference("tsukuba", BundledTsukuba(), 16, *ex);
+}
+
+// Venus, Teddy, Cones: not under qemu (PARVIS_TEST_LARGE_SCENES; EveryWidthFrom2To49AllTargets
+// and the synthetic tests cover every target there).
+#if PARVIS_TEST_LARGE_SCENES
+TEST(CvfVsReference, MiddleburyScenes) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  auto ex = MakeExecutor(0);
+  for (const auto& [name, max_disp] :
+       {std::pair<const char*, int>{"venus", 20}, {"teddy", 60}, {"cones", 60}}) {
+    ExpectSceneMatchesReference(name, LoadScene(MiddleburyDir(name)), max_disp, *ex);
+  }
+}
+#endif  // PARVIS_TEST_LARGE_SCENES
+#endif  // !PARVIS_TEST_SANITIZED
 
 // The 128x96 top-left sub-view of tsukuba (padded stride, not the image's own size), D = 16:
 // the one real-image comparison that also runs under the sanitizers.
 TEST(CvfVsReference, TsukubaCropSubView) {
-  Scene s;
-  std::string why;
-  if (!LoadScene("tsukuba", &s, &why)) GTEST_SKIP() << why;
+  const Scene s = BundledTsukuba();
+  ASSERT_FALSE(s.left.empty());
   auto left = s.left.cview().SubView(0, 0, 128, 96);
   auto right = s.right.cview().SubView(0, 0, 128, 96);
   ASSERT_TRUE(left.ok() && right.ok());
@@ -384,13 +390,12 @@ struct Frame {
   CvfOptions opt;
 };
 
-// tsukuba with the default options (its 128x96 crop under sanitizers) when the data is there,
-// and a synthetic frame with sub-pixel output.
+// The bundled tsukuba with the default options (its 128x96 crop under sanitizers and qemu), and
+// a synthetic frame with sub-pixel output.
 std::vector<Frame> DeterminismFrames() {
   std::vector<Frame> frames;
-  Scene s;
-  std::string why;
-  if (LoadScene("tsukuba", &s, &why)) {
+  Scene s = BundledTsukuba();
+  if (!s.left.empty()) {
     // The full scene costs minutes per run under sanitizers and under qemu: a crop there.
     if (kSanitized || parvis::testing::kUnderEmulation) {
       Frame f{std::move(*Image<Rgb8>::Create(128, 96)),
@@ -603,15 +608,17 @@ int64_t CountAboveReplicateTieBound(ImageView<const float> disp, int radius, int
   return above;
 }
 
+struct TieInput {
+  std::string name;
+  Image<Rgb8> left, right;
+  CvfOptions opt;
+};
+
+// Each input on every compiled target: none above the bound, and agreement with the reference.
+void ExpectReplicateTieBound(const std::vector<TieInput>& inputs);
+
 TEST(CvfKnownAnswer, ReplicateBorderTiesGoToTheSmallerDisparity) {
-  PerTarget per_target;
-  auto ex = MakeExecutor(2);
-  struct Input {
-    std::string name;
-    Image<Rgb8> left, right;
-    CvfOptions opt;
-  };
-  std::vector<Input> inputs;
+  std::vector<TieInput> inputs;
   for (int r : {1, 2, 4}) {
     Image<Rgb8> left = RandomTexture(64, 24, 40 + r, kTextureLo, kTextureHi);
     Image<Rgb8> right = ShiftedCopy(left.cview(), 6, 50 + r, kTextureLo, kTextureHi);
@@ -621,16 +628,29 @@ TEST(CvfKnownAnswer, ReplicateBorderTiesGoToTheSmallerDisparity) {
          std::move(right),
          {.num_disparities = 24, .border = CvfBorder::kReplicate, .radius = r, .lr_check = false}});
   }
-  Scene teddy;
-  std::string why;
-  // Not under sanitizers or qemu (minutes there; the synthetic inputs run on every target).
-  if (!kSanitized && !parvis::testing::kUnderEmulation && LoadScene("teddy", &teddy, &why)) {
-    inputs.push_back({"teddy",
-                      std::move(teddy.left),
-                      std::move(teddy.right),
-                      {.num_disparities = 60, .border = CvfBorder::kReplicate, .lr_check = false}});
-  }
-  for (const Input& in : inputs) {
+  ExpectReplicateTieBound(inputs);
+}
+
+// The same on Teddy, on every target. Not built under the sanitizers or qemu
+// (PARVIS_TEST_LARGE_SCENES): minutes there (the synthetic inputs above run on every target).
+#if PARVIS_TEST_LARGE_SCENES
+TEST(CvfKnownAnswer, ReplicateBorderTiesGoToTheSmallerDisparityOnTeddy) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  Scene teddy = LoadScene(MiddleburyDir("teddy"));
+  ASSERT_FALSE(teddy.left.empty());
+  std::vector<TieInput> inputs;
+  inputs.push_back({"teddy",
+                    std::move(teddy.left),
+                    std::move(teddy.right),
+                    {.num_disparities = 60, .border = CvfBorder::kReplicate, .lr_check = false}});
+  ExpectReplicateTieBound(inputs);
+}
+#endif  // PARVIS_TEST_LARGE_SCENES
+
+void ExpectReplicateTieBound(const std::vector<TieInput>& inputs) {
+  PerTarget per_target;
+  auto ex = MakeExecutor(2);
+  for (const TieInput& in : inputs) {
     SCOPED_TRACE(in.name + " " + Describe(in.opt));
     const int w = in.left.width(), h = in.left.height();
     Image<float> ref = NewDisparity(w, h);
@@ -810,9 +830,8 @@ TEST(CvfBadArguments, Options) {
 // 5. Stats.
 
 TEST(CvfStats, InconsistentPixelsOnTsukubaCrop) {
-  Scene s;
-  std::string why;
-  if (!LoadScene("tsukuba", &s, &why)) GTEST_SKIP() << why;
+  const Scene s = BundledTsukuba();
+  ASSERT_FALSE(s.left.empty());
   auto left = s.left.cview().SubView(0, 0, 128, 96);
   auto right = s.right.cview().SubView(0, 0, 128, 96);
   ASSERT_TRUE(left.ok() && right.ok());
@@ -850,6 +869,7 @@ TEST(CvfStats, InconsistentPixelsOnTsukubaCrop) {
 // workspace cannot be allocated; StereoCvf must return an error, not write through a null
 // hwy::AllocateAligned result (SIGSEGV) nor let std::bad_alloc escape (SIGABRT).
 
+#if PARVIS_MEMORY_LIMIT_TESTS  // see memory_limit.h
 TEST(CvfOutOfMemory, EveryAllocationFailureIsAnError) {
   if (!parvis::testing::MemoryLimitUsable()) {
     GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
@@ -873,7 +893,9 @@ TEST(CvfOutOfMemory, EveryAllocationFailureIsAnError) {
                 ::testing::ExitedWithCode(0), "status: Internal: StereoCvf.*out of memory");
   }
 }
+#endif  // PARVIS_MEMORY_LIMIT_TESTS
 
+#if PARVIS_MEMORY_LIMIT_TESTS  // see memory_limit.h
 TEST(CvfOutOfMemory, WorkspaceWorksAgainAfterAFailure) {
   if (!parvis::testing::MemoryLimitUsable()) {
     GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
@@ -910,6 +932,7 @@ TEST(CvfOutOfMemory, WorkspaceWorksAgainAfterAFailure) {
         ::testing::ExitedWithCode(0), "first: Internal: StereoCvf.*out of memory");
   }
 }
+#endif  // PARVIS_MEMORY_LIMIT_TESTS
 
 }  // namespace
 }  // namespace parvis

@@ -136,7 +136,8 @@ void BoatPair(const std::string& shared, const std::string& out, const cv::Rect&
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3) Die("usage: make_fixtures SHARED_DATA_DIR OUT_DIR (e.g. ../shared/data tests/data)");
+  if (argc != 3)
+    Die("usage: make_fixtures SHARED_DATA_DIR OUT_DIR (e.g. ../shared/data tests/data)");
   const std::string shared = argv[1], out = argv[2];
   for (const char* sub : {"people", "hog", "oxford"}) fs::create_directories(out + "/" + sub);
 
