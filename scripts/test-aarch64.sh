@@ -17,8 +17,9 @@
 # -dev packages), configures the `aarch64` preset (cmake/toolchains/aarch64-linux-gnu.cmake) and
 # builds it, then for each setting: `parvis info` must name the expected target for every kernel,
 # and every test executable runs (two at a time, the longest first) with its gtest summary kept
-# in build/aarch64/test-logs/SETTING/. Exits non-zero if anything fails; prints the build time
-# and, per setting and executable, the tests run, passed, skipped and failed.
+# in build/aarch64/test-logs/SETTING/. Exits non-zero if anything fails or skips (see
+# AARCH64_ALLOW_SHARED_DATA_SKIPS below); prints the build time and, per setting and executable,
+# the tests run, passed, skipped and failed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -147,6 +148,15 @@ for s in "${settings[@]}"; do
       line="$line  FAILED (exit $rc; $log)"
       status=1
       grep -E '^\[  FAILED  \]|^\[  SKIPPED \]' "$log" | sort -u | head -40 >&2 || true
+    fi
+    # No test may skip: what cannot run under qemu is compiled out (tests/data/README.md). The
+    # one exception, by request: AARCH64_ALLOW_SHARED_DATA_SKIPS=1 on a clone without
+    # ../shared/data lets the shared-data skips (and only those) pass.
+    shared_skips=$(grep -c 'parvis: needs the shared data: ' "$log" || true)
+    if [ "${skipped:-0}" -gt 0 ] &&
+       { [ "${AARCH64_ALLOW_SHARED_DATA_SKIPS:-0}" != 1 ] || [ "$skipped" -gt "$shared_skips" ]; }; then
+      line="$line  SKIPS (none may skip here; $log)"
+      status=1
     fi
     summary+=("$line")
     echo "$line"

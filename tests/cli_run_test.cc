@@ -324,7 +324,7 @@ TEST(CliRun, TargetScheduleAndTargetFromDepth) {
     EXPECT_LE(t, 60);
     ASSERT_FALSE(rows[i][near].empty());
     const double d = std::stod(rows[i][near]);
-    EXPECT_GE(d, 0);
+    EXPECT_GT(d, 0);  // Tsukuba's nearest objects are at 14 px (>= 0 could not fail)
     EXPECT_LE(d, 15);
     if (i + 1 < rows.size()) {
       // The next frame's target follows this frame's disparity: 60 * d / 15, clamped.

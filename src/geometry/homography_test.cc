@@ -247,8 +247,8 @@ TEST(Homography, AccurateWithHalfOutliers) {
   EXPECT_EQ(est.inlier_mask.size(), m.size());
   // The stage rule: ~50 % inliers need log(0.005) / log(1 - 0.5^4) = 82 hypotheses: 1 stage.
   EXPECT_EQ(est.stages, 1);
-  EXPECT_GE(est.generation_ms, 0.0);
-  EXPECT_GE(est.verification_ms, 0.0);
+  EXPECT_GT(est.generation_ms, 0.0);  // 192 hypotheses on 1024 points are never free
+  EXPECT_GT(est.verification_ms, 0.0);
 }
 
 TEST(Homography, StagesNeededFollowsTheConfidenceFormula) {

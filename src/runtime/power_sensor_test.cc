@@ -8,9 +8,11 @@
 #include <sys/stat.h>
 
 #include <cerrno>
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "test_util.h"
@@ -415,9 +417,13 @@ TEST(PowerSensorDiscover, FallsBackToHwmon) {
   auto s = DiscoverPowerSensor(t.path().string());
   ASSERT_TRUE(s.ok()) << s.status().ToString();
   EXPECT_EQ((*s)->Name(), "hwmon(ina3221: power1)");
-  auto e = (*s)->EnergyJ();
-  ASSERT_TRUE(e.ok());
-  EXPECT_GE(*e, 0.0);
+  // 1 W integrated over time: the energy grows between two readings (>= 0 could not fail).
+  auto e1 = (*s)->EnergyJ();
+  ASSERT_TRUE(e1.ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  auto e2 = (*s)->EnergyJ();
+  ASSERT_TRUE(e2.ok());
+  EXPECT_GT(*e2, *e1);
 }
 
 TEST(PowerSensorDiscover, NothingFoundIsUnavailableListingWhatWasLookedFor) {

@@ -72,7 +72,7 @@ TEST(StereoCvfPipeline, ProcessesAndWritesOutputs) {
   ASSERT_TRUE((*p)->Run(f.view(), **ex).ok());
   auto near = (*p)->NearDisparityPx(95);
   ASSERT_TRUE(near.has_value());
-  EXPECT_GE(*near, 0);
+  EXPECT_GT(*near, 0);  // every pixel's true disparity is 2 (>= 0 could not fail)
   EXPECT_LE(*near, (*p)->MaxDisparityPx());
   EXPECT_EQ((*p)->MaxDisparityPx(), 7);
   parvis::testing::TempDir dir;
