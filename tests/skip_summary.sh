@@ -72,7 +72,7 @@ if [ "$explained" -gt 0 ]; then
   line="$line: $explained because the shared data ${dir:-../shared/data} is absent (set the CMake variable PARVIS_SHARED_DATA_DIR)"
 fi
 if [ "$unexplained" -gt 0 ]; then
-  line="$line; $unexplained unexplained:$names"
+  line="$line; $unexplained unexplained: $names"
 fi
 echo "$line"
 
