@@ -66,9 +66,11 @@ constexpr int kTextureLo = 112, kTextureHi = 144;
 
 int64_t AllowedDiffering(int64_t pixels) { return std::max<int64_t>(1, pixels / 1000); }
 
+#if PARVIS_TEST_LARGE_SCENES  // its only users
 std::string MiddleburyDir(const std::string& scene) {
   return parvis::testing::SharedDataDir() + "/middlebury2001_2003/" + scene;
 }
+#endif
 
 // max_disp from the scene's meta.json (a flat object; no JSON library in this test target).
 int ReadMaxDisp(const std::string& dir) {
