@@ -141,7 +141,8 @@ target_include_directories(parvis_runtime PRIVATE ${PROJECT_BINARY_DIR}/generate
 # The managed real-time loop: frames, kernel adapters, pacing, trace sinks, the machine. The one
 # module that depends on both the runtime and the kernels (the runtime includes no kernel).
 parvis_module(pipeline
-  SOURCES src/pipeline/frame.cc src/pipeline/colormap.cc src/pipeline/disparity_kernel.cc
+  SOURCES src/pipeline/frame.cc src/pipeline/colormap.cc src/pipeline/overlay.cc
+          src/pipeline/disparity_kernel.cc
           src/pipeline/cvf_kernel.cc src/pipeline/ssd_kernel.cc src/pipeline/harris_kernel.cc
           src/pipeline/hog_kernel.cc src/pipeline/registration_kernel.cc
           src/pipeline/trace_sink.cc src/pipeline/machine.cc src/pipeline/paced_loop.cc
@@ -197,6 +198,25 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/parvisConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/parvisConfig.cmake ${PROJECT_BINARY_DIR}/parvisConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/parvis)
 
+# ---- GStreamer elements (gst/) ----
+find_package(PkgConfig)
+if(PkgConfig_FOUND)
+  pkg_check_modules(PARVIS_GST IMPORTED_TARGET gstreamer-1.0>=1.18 gstreamer-base-1.0
+                    gstreamer-video-1.0)
+endif()
+if(PARVIS_GST_FOUND)
+  set(parvis_gst_default ON)
+else()
+  set(parvis_gst_default OFF)
+endif()
+option(PARVIS_BUILD_GST_PLUGIN "Build the GStreamer elements (libgstparvis.so)" ${parvis_gst_default})
+if(PARVIS_BUILD_GST_PLUGIN)
+  if(NOT PARVIS_GST_FOUND)
+    message(FATAL_ERROR "PARVIS_BUILD_GST_PLUGIN needs gstreamer-1.0, -base and -video (pkg-config)")
+  endif()
+  add_subdirectory(gst)
+endif()
+
 # ---- tests ----
 if(PARVIS_BUILD_TESTS)
   enable_testing()
@@ -250,6 +270,14 @@ if(PARVIS_BUILD_TESTS)
             src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc
             src/runtime/target_test.cc src/runtime/policy_test.cc src/runtime/pacer_test.cc
     DEPS parvis::runtime)
+  if(PARVIS_BUILD_GST_PLUGIN)
+    pkg_check_modules(PARVIS_GST_APP REQUIRED IMPORTED_TARGET gstreamer-app-1.0)
+    parvis_test(gst_elements_tests SOURCES tests/gst_elements_test.cc
+      DEPS parvis::pipeline parvis::io PkgConfig::PARVIS_GST PkgConfig::PARVIS_GST_APP)
+    add_dependencies(gst_elements_tests gstparvis)
+    target_compile_definitions(gst_elements_tests PRIVATE
+      PARVIS_GST_PLUGIN_DIR="$<TARGET_FILE_DIR:gstparvis>")
+  endif()
   parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_tests parvis_cli)
   target_compile_options(cli_tests PRIVATE ${PARVIS_CLI_OPT})
