@@ -13,6 +13,8 @@ packages=(
   libgtest-dev libgmock-dev
   libbenchmark-dev      # Google Benchmark (bench/ only)
   libopencv-dev libopencv-contrib-dev   # bench/ and test oracles only, never the library
+  libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev   # the GStreamer elements (gst/)
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav gstreamer1.0-tools
   gnuplot-nox           # plots written by `parvis run --plot`
   graphviz              # dot: docs/architecture.svg (scripts/architecture-graph.sh)
   clang libfuzzer-14-dev  # the libFuzzer targets of fuzz/ (the `fuzz` preset, scripts/fuzz.sh)
