@@ -274,7 +274,7 @@ if(PARVIS_BUILD_TESTS)
     pkg_check_modules(PARVIS_GST_APP REQUIRED IMPORTED_TARGET gstreamer-app-1.0)
     parvis_test(gst_elements_tests SOURCES tests/gst_elements_test.cc
       DEPS parvis::pipeline parvis::io PkgConfig::PARVIS_GST PkgConfig::PARVIS_GST_APP)
-    add_dependencies(gst_elements_tests gstparvis)
+    add_dependencies(gst_elements_tests gstparvis parvis_cli)
     target_compile_definitions(gst_elements_tests PRIVATE
       PARVIS_GST_PLUGIN_DIR="$<TARGET_FILE_DIR:gstparvis>")
   endif()

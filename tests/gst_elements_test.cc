@@ -189,6 +189,16 @@ TEST(ParvisStereo, LosslessVideoGivesTheKernelsDisparityBitForBit) {
       ASSERT_TRUE(
           k->Run(FrameView::Stereo(frames[i].left.cview(), frames[i].right.cview()), **ex).ok());
       EXPECT_EQ(DifferingFixed16(samples[i], k->disparity()), 0) << method << " frame " << i;
+      // And `parvis stereo` on the PNGs the video was encoded from gives the same map.
+      const std::string d = dir.File("cli_" + std::to_string(i) + ".pfm");
+      const testing::CliResult cli = testing::RunParvis(
+          "stereo " + dir.File("left_" + std::to_string(i) + ".png") + " " +
+          dir.File("right_" + std::to_string(i) + ".png") + " --method " + method +
+          " --max-disp 16 --out-pfm " + d);
+      ASSERT_EQ(cli.rc, 0) << cli.err;
+      auto pfm = ReadPfm(d);
+      ASSERT_TRUE(pfm.ok()) << pfm.status().message();
+      EXPECT_EQ(DifferingFixed16(samples[i], pfm->cview()), 0) << method << " frame " << i;
       EXPECT_EQ(GST_BUFFER_PTS(gst_sample_get_buffer(samples[i])), i * GST_SECOND / 10)
           << "timestamps are the left stream's";
     }
