@@ -26,6 +26,9 @@ namespace {
 void InitGst() {
   static const bool once = [] {
     setenv("GST_PLUGIN_PATH", PARVIS_GST_PLUGIN_DIR, 1);
+    // Scan plugins in this process: the scanner helper is not built with the sanitizers, and
+    // under ASan it cannot load an instrumented plugin.
+    setenv("GST_REGISTRY_FORK", "no", 1);
     gst_init(nullptr, nullptr);
     return true;
   }();
@@ -39,9 +42,11 @@ std::vector<GstSample*> RunPipeline(const std::string& description, std::string*
   std::vector<GstSample*> samples;
   GError* parse_error = nullptr;
   GstElement* pipeline = gst_parse_launch(description.c_str(), &parse_error);
-  if (!pipeline) {
+  if (!pipeline || parse_error) {  // a missing element is a recoverable error: still a failure
     *error = parse_error ? parse_error->message : "parse failed";
     if (parse_error) g_error_free(parse_error);
+    if (pipeline) gst_object_unref(pipeline);
+    ADD_FAILURE() << "gst_parse_launch: " << *error;
     return samples;
   }
   GstElement* sink = gst_bin_get_by_name(GST_BIN(pipeline), "out");
@@ -261,9 +266,14 @@ TEST(ParvisStereo, BadPipelinesAreElementErrors) {
 std::vector<GstStructure*> Messages(const std::string& description, const char* name) {
   InitGst();
   std::vector<GstStructure*> out;
-  GstElement* pipeline = gst_parse_launch(description.c_str(), nullptr);
-  EXPECT_NE(pipeline, nullptr);
-  if (!pipeline) return out;
+  GError* parse_error = nullptr;
+  GstElement* pipeline = gst_parse_launch(description.c_str(), &parse_error);
+  if (!pipeline || parse_error) {
+    ADD_FAILURE() << "gst_parse_launch: " << (parse_error ? parse_error->message : "failed");
+    if (parse_error) g_error_free(parse_error);
+    if (pipeline) gst_object_unref(pipeline);
+    return out;
+  }
   gst_element_set_state(pipeline, GST_STATE_PLAYING);
   GstBus* bus = gst_element_get_bus(pipeline);
   for (;;) {
