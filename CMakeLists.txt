@@ -28,6 +28,8 @@ find_package(hwy REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(yaml-cpp REQUIRED)  # calibration files (io only)
+find_package(tinyxml2 REQUIRED)  # calibration files (io only)
 
 # Warnings for our own targets only (third-party headers are SYSTEM includes).
 add_library(parvis_warnings INTERFACE)
@@ -61,21 +63,24 @@ endfunction()
 parvis_module(core
   SOURCES src/core/status.cc src/core/image.cc src/core/convert.cc src/core/file_write.cc
           src/core/executor.cc src/core/simd.cc src/core/file_read.cc src/core/message_text.cc
-          src/core/json_limits.cc src/core/resize.cc
+          src/core/json_limits.cc src/core/resize.cc src/core/calibration.cc
   DEPS Threads::Threads
   PRIVATE_DEPS hwy::hwy)
 
 # Image files: one codec per file (src/io/png.cc, jpeg.cc, pnm.cc, pfm.cc) behind the dispatch in
-# src/io/image_io.cc. The only module that links an image library.
+# src/io/image_io.cc. The only module that links an image library. Also the calibration files
+# (OpenCV FileStorage YAML/XML, ROS camera_info) and the PLY point-cloud writer.
 parvis_module(io
   SOURCES src/io/image_io.cc src/io/png.cc src/io/jpeg.cc src/io/pnm.cc src/io/pfm.cc
+          src/io/calibration_file.cc src/io/point_cloud.cc
   DEPS parvis::core
-  PRIVATE_DEPS PNG::PNG JPEG::JPEG)
+  PRIVATE_DEPS PNG::PNG JPEG::JPEG yaml-cpp tinyxml2::tinyxml2)
 
 parvis_module(stereo
   SOURCES src/stereo/block_match_ref.cc src/stereo/evaluation.cc src/stereo/cvf.cc
           src/stereo/cvf_ref.cc
           src/stereo/ssd.cc src/stereo/ssd_ref.cc src/stereo/lr_check.cc
+          src/stereo/rectify.cc src/stereo/rectify_ref.cc src/stereo/depth.cc
   DEPS parvis::core
   PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json hwy::hwy)
 
@@ -230,10 +235,11 @@ if(PARVIS_BUILD_TESTS)
             src/core/executor_test.cc src/core/file_read_test.cc src/core/file_write_test.cc
             src/core/resize_test.cc
     DEPS parvis::core)
-  parvis_test(io_tests SOURCES src/io/image_io_test.cc DEPS parvis::io PNG::PNG JPEG::JPEG)
+  parvis_test(io_tests SOURCES src/io/image_io_test.cc src/io/calibration_file_test.cc
+    DEPS parvis::io PNG::PNG JPEG::JPEG)
   parvis_test(stereo_tests
     SOURCES src/stereo/block_match_ref_test.cc src/stereo/evaluation_test.cc src/stereo/cvf_test.cc
-            src/stereo/ssd_test.cc
+            src/stereo/ssd_test.cc src/stereo/rectify_test.cc
     DEPS parvis::stereo parvis::io)
   parvis_test(features_tests SOURCES src/features/harris_test.cc
     DEPS parvis::features parvis::io hwy::hwy)

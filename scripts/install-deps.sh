@@ -10,6 +10,7 @@ packages=(
   libpng-dev libjpeg-dev
   libcli11-dev          # CLI argument parsing (tools/ only)
   nlohmann-json3-dev    # JSON (meta.json, --json output)
+  libyaml-cpp-dev libtinyxml2-dev  # calibration files: OpenCV FileStorage YAML/XML, ROS camera_info (io only)
   libgtest-dev libgmock-dev
   libbenchmark-dev      # Google Benchmark (bench/ only)
   libopencv-dev libopencv-contrib-dev   # bench/ and test oracles only, never the library

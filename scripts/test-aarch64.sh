@@ -58,6 +58,7 @@ packages=(
   libeigen3-dev nlohmann-json3-dev libcli11-dev      # architecture-independent headers
   g++-aarch64-linux-gnu qemu-user
   libhwy-dev:arm64 libpng-dev:arm64 libjpeg-dev:arm64 libgtest-dev:arm64 libgmock-dev:arm64
+  libyaml-cpp-dev:arm64 libtinyxml2-dev:arm64          # io: calibration files
 )
 if ! dpkg --print-foreign-architectures | grep -qx arm64; then
   echo "test-aarch64: dpkg --add-architecture arm64"
