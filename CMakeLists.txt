@@ -280,10 +280,17 @@ if(PARVIS_BUILD_TESTS)
             src/pipeline/machine_test.cc
     DEPS parvis::pipeline parvis::io)
   if(PARVIS_OPENCV_ORACLE)
-    find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
+    # calib3d for the rectification oracle; without it the image oracles still build.
+    find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)
+    set(oracle_sources tests/opencv_oracle_test.cc tests/resize_oracle_test.cc)
     if(OpenCV_FOUND)
-      parvis_test(oracle_tests SOURCES tests/opencv_oracle_test.cc tests/resize_oracle_test.cc
-        DEPS parvis::io ${OpenCV_LIBS})
+      list(APPEND oracle_sources tests/rectify_oracle_test.cc)
+    else()
+      find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
+    endif()
+    if(OpenCV_FOUND)
+      parvis_test(oracle_tests SOURCES ${oracle_sources}
+        DEPS parvis::io parvis::stereo ${OpenCV_LIBS})
       target_include_directories(oracle_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
     else()
       message(WARNING "OpenCV not found: oracle tests skipped")
