@@ -150,6 +150,7 @@ parvis_module(pipeline
           src/pipeline/cvf_kernel.cc src/pipeline/ssd_kernel.cc src/pipeline/harris_kernel.cc
           src/pipeline/hog_kernel.cc src/pipeline/registration_kernel.cc
           src/pipeline/trace_sink.cc src/pipeline/machine.cc src/pipeline/paced_loop.cc
+          src/pipeline/rectifying_kernel.cc
   DEPS parvis::runtime parvis::stereo parvis::features parvis::geometry parvis::detect
   PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json)
 
@@ -256,7 +257,8 @@ if(PARVIS_BUILD_TESTS)
             src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc
             src/runtime/target_test.cc src/runtime/policy_test.cc src/runtime/pacer_test.cc
     DEPS parvis::runtime)
-  parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
+  parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc
+              tests/cli_calib_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_tests parvis_cli)
   target_compile_options(cli_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)

@@ -22,6 +22,7 @@
 #include "parvis/runtime/clock.h"
 #include "parvis/runtime/policy.h"
 #include "parvis/core/message_text.h"
+#include "parvis/io/calibration_file.h"
 #include "pipeline.h"
 #include "plot.h"
 #include "run/frame_source.h"
@@ -170,6 +171,22 @@ class StatusLine {
 };
 
 // Everything a run needs, built from the arguments before any frame.
+// --calib: the stereo pipelines rectify every frame inside the kernel (RectifyingKernel).
+Status SetCalibration(const std::vector<std::string>& files, const PipelineInfo& info,
+                      PipelineConfig& config) {
+  if (files.empty()) return Status::Ok();
+  if (info.input != PipelineInput::kStereo) {
+    return InvalidArgumentError("--calib: pipeline " + info.name + " is not a stereo pipeline");
+  }
+  auto calib = ReadStereoCalibration(files);
+  if (!calib.ok()) return calib.status();
+  config.calibration = *calib;
+  for (const std::string& f : files) {
+    config.calibration_source += (config.calibration_source.empty() ? "" : ", ") + f;
+  }
+  return Status::Ok();
+}
+
 struct RunSetup {
   const PipelineInfo* info = nullptr;
   InputLayout input;
@@ -231,6 +248,7 @@ Result<RunSetup> SetUp(const RunArgs& a) {
     }
     config.max_disp = a.max_disp ? *a.max_disp : *s.input.meta_max_disp;
   }
+  PARVIS_RETURN_IF_ERROR(SetCalibration(a.calib, *s.info, config));
   auto kernel = s.info->make(config);
   if (!kernel.ok()) return kernel.status();
   s.kernel = std::move(*kernel);
@@ -478,6 +496,12 @@ void AddRunCommand(CLI::App& app, std::vector<Command>& commands) {
       ->default_val(10);
   cmd->add_option("--max-disp", a->max_disp,
                   "Stereo: disparities searched, 0..N-1 (default: max_disp of meta.json)");
+  cmd->add_option("--calib", a->calib,
+                  "Stereo: rectify every frame inside the kernel (timed with it): one OpenCV "
+                  "calibration file, or --calib LEFT.yaml --calib RIGHT.yaml (ROS camera_info); "
+                  "docs/calibration.md")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   cmd->add_option("--trace", a->trace_csv, "Write every frame (CSV)");
   cmd->add_option("--plot", a->plot_png, "Write a Figure-9-style PNG (gnuplot)");
   cmd->add_option("--out", a->out_dir, "Write the last frame's results into this folder");

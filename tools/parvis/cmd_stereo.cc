@@ -2,6 +2,7 @@
 //               [--threads T] [--repeat R] [--json]
 //               [--out-pfm F] [-o F.png [--disp-scale S]] [--color F.png]
 //               [--focal-px F --baseline-m B --depth-pfm F]
+//               [--calib FILE [--calib RIGHT.yaml]] [--depth-pfm F] [--out-ply F]
 // Contract and examples: docs/stereo-cli.md.
 #include <algorithm>
 #include <cmath>
@@ -14,7 +15,11 @@
 
 #include "parvis/pipeline/colormap.h"
 #include "commands.h"
+#include "parvis/io/calibration_file.h"
 #include "parvis/io/image_io.h"
+#include "parvis/io/ply.h"
+#include "parvis/stereo/depth.h"
+#include "parvis/stereo/rectify.h"
 #include "parvis/core/simd.h"
 #include "parvis/core/message_text.h"
 #include "stereo_methods.h"
@@ -42,6 +47,8 @@ struct StereoArgs {
   std::string out_pfm, out_png, color_png, depth_pfm;
   std::optional<double> disp_scale;
   std::optional<double> focal_px, baseline_m;
+  std::vector<std::string> calib;  // one OpenCV file, or two ROS camera_info files
+  std::string out_ply;
 };
 
 // Options whose presence (not only value) matters; filled in when the command is registered.
@@ -54,6 +61,7 @@ struct StereoOptions {
   CLI::Option* baseline_m = nullptr;
   CLI::Option* depth_pfm = nullptr;
   CLI::Option* fill = nullptr;
+  CLI::Option* out_ply = nullptr;
 };
 
 // "a, b and c": the methods with a capability, for error messages.
@@ -151,10 +159,22 @@ Status CheckStereoArgs(const StereoArgs& a, const StereoOptions& o) {
   if (a.disp_scale && o.out_png->count() == 0) {
     return InvalidArgumentError("--disp-scale needs -o (it only scales the PNG output)");
   }
-  // Depth: all three options or none.
+  if (a.calib.size() > 2) {
+    return InvalidArgumentError("--calib takes one OpenCV file or two ROS camera_info files "
+                                "(left, right), got " + std::to_string(a.calib.size()));
+  }
+  const bool has_calib = !a.calib.empty();
+  // Depth: from the calibration's Q, or from all three of --focal-px --baseline-m --depth-pfm.
   const bool has_f = a.focal_px.has_value(), has_b = a.baseline_m.has_value();
   const bool has_z = o.depth_pfm->count() > 0;
-  if (has_f || has_b || has_z) {
+  if (has_calib && (has_f || has_b)) {
+    return InvalidArgumentError("--focal-px/--baseline-m and --calib both define depth; with "
+                                "--calib depth comes from the calibration's Q");
+  }
+  if (o.out_ply->count() > 0 && !has_calib) {
+    return InvalidArgumentError("--out-ply needs --calib (the points come from its Q)");
+  }
+  if (!has_calib && (has_f || has_b || has_z)) {
     std::string missing;
     if (!has_f) missing += " --focal-px";
     if (!has_b) missing += " --baseline-m";
@@ -181,7 +201,8 @@ Status CheckStereoArgs(const StereoArgs& a, const StereoOptions& o) {
   } outputs[] = {{"--out-pfm", o.out_pfm, a.out_pfm},
                  {"-o", o.out_png, a.out_png},
                  {"--color", o.color_png, a.color_png},
-                 {"--depth-pfm", o.depth_pfm, a.depth_pfm}};
+                 {"--depth-pfm", o.depth_pfm, a.depth_pfm},
+                 {"--out-ply", o.out_ply, a.out_ply}};
   for (const auto& [name, option, path] : outputs) {
     if (option->count() == 0) continue;
     PARVIS_RETURN_IF_ERROR(CheckOutputFile(name, path));
@@ -231,6 +252,38 @@ int RunStereo(const StereoArgs& args, const StereoOptions& opts) {
         "--max-disp must satisfy 1 <= N < image width (" + std::to_string(width) + ") and N <= " +
         std::to_string(kMaxDisparities) + ", got " + std::to_string(args.max_disp)));
   }
+  // Rectification: maps made once for this size, the pair remapped before matching.
+  std::optional<StereoRectifier> rectifier;
+  double rectify_ms = 0;
+  if (!args.calib.empty()) {
+    std::string files;
+    for (const std::string& f : args.calib) files += (files.empty() ? "" : ", ") + f;
+    auto calib = ReadStereoCalibration(args.calib);
+    if (!calib.ok()) return Fail(calib.status());
+    auto r = StereoRectifier::Create(*calib, width, height);
+    if (!r.ok()) {
+      // The rectifier names its input "calibration"; name the files instead.
+      const std::string& m = r.status().message();
+      const std::string kPrefix = "calibration";
+      return Fail(Status(r.status().code(),
+                         m.rfind(kPrefix, 0) == 0 ? files + m.substr(kPrefix.size())
+                                                  : files + ": " + m));
+    }
+    rectifier = std::move(*r);
+    auto raw_l = std::move(*left);
+    auto raw_r = std::move(*right);
+    auto rl = Image<Rgb8>::Create(width, height);
+    if (!rl.ok()) return Fail(rl.status());
+    auto rr = Image<Rgb8>::Create(width, height);
+    if (!rr.ok()) return Fail(rr.status());
+    auto ms = TimedRuns(1, [&](bool) {
+      return rectifier->Rectify(raw_l.cview(), raw_r.cview(), **ex, rl->view(), rr->view());
+    });
+    if (!ms.ok()) return Fail(ms.status());
+    rectify_ms = Median(*ms);
+    left = std::move(*rl);
+    right = std::move(*rr);
+  }
   const int window = args.window.value_or(StereoParams().window);
   if (args.window && (window > width || window > height)) {
     return Fail(InvalidArgumentError("--window must not exceed the image size " +
@@ -273,11 +326,29 @@ int RunStereo(const StereoArgs& args, const StereoOptions& opts) {
     if (Status st = WritePng(args.color_png, rgb->cview()); !st.ok()) return Fail(st);
     written.push_back(args.color_png);
   }
-  if (!args.depth_pfm.empty()) {
+  if (!args.depth_pfm.empty() && rectifier) {
+    auto depth = Image<float>::Create(width, height);
+    if (!depth.ok()) return Fail(depth.status());
+    if (Status st = ::parvis::DepthFromDisparity(d, rectifier->calibration().Q, depth->view());
+        !st.ok()) {
+      return Fail(st);
+    }
+    if (Status st = WritePfm(args.depth_pfm, depth->cview()); !st.ok()) return Fail(st);
+    written.push_back(args.depth_pfm);
+  } else if (!args.depth_pfm.empty()) {
     auto depth = DepthFromDisparity(d, *args.focal_px, *args.baseline_m);
     if (!depth.ok()) return Fail(depth.status());
     if (Status st = WritePfm(args.depth_pfm, depth->cview()); !st.ok()) return Fail(st);
     written.push_back(args.depth_pfm);
+  }
+  if (!args.out_ply.empty()) {
+    PointCloud cloud;
+    if (Status st = ReprojectToPointCloud(d, left->cview(), rectifier->calibration().Q, cloud);
+        !st.ok()) {
+      return Fail(st);
+    }
+    if (Status st = WritePly(args.out_ply, cloud); !st.ok()) return Fail(st);
+    written.push_back(args.out_ply);
   }
 
   const int threads = (*ex)->NumWorkers();
@@ -287,6 +358,11 @@ int RunStereo(const StereoArgs& args, const StereoOptions& opts) {
               {"kernel_targets", KernelTargetsJson((*method)->kernels)},
               {"repeat", args.repeat}, {"median_ms", median_ms}, {"fps", fps},
               {"mpds", mpds},          {"outputs", written}};
+    if (rectifier) {
+      j["calib"] = args.calib;
+      j["rectify_ms"] = rectify_ms;
+      j["rectify_simd_target"] = RectifySimdTarget();
+    }
     if (!args.out_png.empty()) {
       j["png_disp_scale"] = png.scale;
       j["png_bit_depth"] = png.bits;
@@ -344,8 +420,18 @@ void AddStereoCommand(CLI::App& app, std::vector<Command>& commands) {
                                      "Stereo baseline in metres (> 0), for --depth-pfm");
   opts->depth_pfm = cmd->add_option(
       "--depth-pfm", args->depth_pfm,
-      "Write depth Z = focal_px * baseline_m / d in metres (PFM; +inf where d <= 0 or invalid); "
-      "needs --focal-px and --baseline-m");
+      "Write depth in metres (PFM; +inf where d <= 0 or invalid): from the calibration's Q with "
+      "--calib, else Z = focal_px * baseline_m / d with --focal-px and --baseline-m");
+  cmd->add_option("--calib", args->calib,
+                  "Rectify the pair first: one OpenCV FileStorage file (YAML/XML: K1 D1 K2 D2 R T, "
+                  "optional R1 R2 P1 P2 Q, image size) or --calib LEFT.yaml --calib RIGHT.yaml "
+                  "(ROS camera_info); docs/calibration.md")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  opts->out_ply = cmd->add_option(
+      "--out-ply", args->out_ply,
+      "Write the coloured point cloud (binary PLY; metres, from the calibration's Q; needs "
+      "--calib)");
   cmd->add_option("--window", args->window,
                   "Matching window W x W for the block-matching methods (ssd, ssd-mw5, ssd-lr, "
                   "ref-ssd, ref-sad): odd, 3 <= W <= 31, W <= image width and height; default 9");

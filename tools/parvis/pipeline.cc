@@ -5,6 +5,7 @@
 
 #include "parvis/pipeline/harris_kernel.h"
 #include "parvis/pipeline/hog_kernel.h"
+#include "parvis/pipeline/rectifying_kernel.h"
 #include "parvis/pipeline/registration_kernel.h"
 #include "stereo_methods.h"
 
@@ -65,7 +66,11 @@ Result<KernelPtr> StereoPipeline(const std::string& method, const PipelineConfig
   if (!m.ok()) return m.status();
   auto kernel = (*m)->make_kernel({.num_disparities = c.max_disp});
   if (!kernel.ok()) return kernel.status();
-  return KernelPtr(std::make_unique<MaxDispChecked>(std::move(*kernel), c.max_disp));
+  KernelPtr k = std::move(*kernel);
+  if (c.calibration) {
+    k = std::make_unique<RectifyingKernel>(std::move(k), *c.calibration, c.calibration_source);
+  }
+  return KernelPtr(std::make_unique<MaxDispChecked>(std::move(k), c.max_disp));
 }
 
 }  // namespace

@@ -12,10 +12,12 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "kernel_targets.h"
+#include "parvis/core/calibration.h"
 #include "parvis/core/image.h"
 #include "parvis/core/status.h"
 #include "parvis/pipeline/frame.h"
@@ -39,6 +41,9 @@ enum class PipelineInput { kStereo, kMono };
 // Parameters a user can set on the command line; each pipeline reads the ones it needs.
 struct PipelineConfig {
   int max_disp = 0;  // stereo: number of disparities D (0..D-1 searched); 1 <= D < width, <= 1024
+  // stereo: rectify every frame in the kernel (--calib); `calibration_source` names the files.
+  std::optional<StereoCalibration> calibration;
+  std::string calibration_source;
 };
 
 struct PipelineInfo {

@@ -32,6 +32,7 @@ struct RunArgs {
   std::optional<double> freq_mhz;
   double headroom_percent = 10;
   std::optional<int> max_disp;
+  std::vector<std::string> calib;  // --calib: one OpenCV file or two ROS camera_info files
   std::string trace_csv, plot_png, out_dir;
   std::string sysfs_root = "/sys";
   bool json = false;
