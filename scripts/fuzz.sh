@@ -44,6 +44,7 @@ dict_of() {
   case $1 in
     png | jpeg | pnm | sysfs) echo "fuzz/dict/$1.dict" ;;
     platform_json | meta_json) echo "fuzz/dict/json.dict" ;;
+    opencv_calibration | ros_camera_info) echo "fuzz/dict/calibration.dict" ;;
     *) echo "fuzz/dict/text_numbers.dict" ;;
   esac
 }
