@@ -189,6 +189,20 @@ target_compile_options(parvis_cli PRIVATE ${PARVIS_CLI_OPT})
 target_include_directories(parvis_cli PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 target_link_libraries(parvis_cli PRIVATE parvis_cli_run parvis::parvis CLI11::CLI11
                       nlohmann_json::nlohmann_json parvis_warnings)
+# `parvis calibrate` (tools/parvis/cmd_calibrate.cc): chessboard calibration is OpenCV's calib3d,
+# linked into the CLI only, and only when found; the library stays OpenCV-free.
+option(PARVIS_CALIBRATE "Build `parvis calibrate` when OpenCV's calib3d is found" ON)
+if(PARVIS_CALIBRATE)
+  find_package(OpenCV QUIET COMPONENTS core imgproc calib3d)
+  if(OpenCV_FOUND)
+    target_sources(parvis_cli PRIVATE tools/parvis/cmd_calibrate.cc)
+    target_compile_definitions(parvis_cli PRIVATE PARVIS_HAVE_CALIBRATE)
+    target_include_directories(parvis_cli SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+    target_link_libraries(parvis_cli PRIVATE opencv_core opencv_imgproc opencv_calib3d)
+  else()
+    message(STATUS "OpenCV calib3d not found: `parvis calibrate` is not built")
+  endif()
+endif()
 
 # ---- install + find_package(parvis) ----
 install(TARGETS parvis ${parvis_modules} EXPORT parvisTargets
