@@ -308,6 +308,11 @@ if(PARVIS_BUILD_TESTS)
       parvis_test(oracle_tests SOURCES ${oracle_sources}
         DEPS parvis::io parvis::stereo ${OpenCV_LIBS})
       target_include_directories(oracle_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+      if(TARGET opencv_calib3d AND PARVIS_CALIBRATE)
+        # The `parvis calibrate` test runs the CLI.
+        target_compile_definitions(oracle_tests PRIVATE PARVIS_HAVE_CALIBRATE)
+        add_dependencies(oracle_tests parvis_cli)
+      endif()
     else()
       message(WARNING "OpenCV not found: oracle tests skipped")
     endif()

@@ -19,9 +19,11 @@
 #include <string>
 
 #include "parvis/io/calibration_file.h"
+#include "parvis/io/image_io.h"
 #include "parvis/stereo/cvf.h"
 #include "parvis/stereo/evaluation.h"
 #include "parvis/stereo/rectify.h"
+#include "test_util.h"
 
 namespace parvis {
 namespace {
@@ -298,6 +300,107 @@ TEST(RectifyOracle, UnrectifiedMiddleburyPair) {
               bad_parvis, bad_opencv, bad_original);
   EXPECT_LE(std::abs(bad_parvis - bad_opencv), 0.5);
 }
+
+#ifdef PARVIS_HAVE_CALIBRATE
+// Renders a 9x6 (inner corners) chessboard of 0.04 m squares seen by camera k of `c` from board
+// pose (rb, tb) in camera 1's frame: rays of every raw pixel (cv::undistortPoints, 2x
+// supersampled) intersected with the board plane; white around the board.
+cv::Mat RenderBoard(const StereoCalibration& c, int k, const cv::Mat& rays, int w, int h,
+                    const cv::Mat& rb, const cv::Mat& tb) {
+  cv::Mat R = ToMat(c.R), T(3, 1, CV_64F, const_cast<double*>(c.T.data()));
+  const cv::Mat Rk = k ? cv::Mat(R * rb) : rb;
+  const cv::Mat tk = k ? cv::Mat(R * tb + T) : tb;
+  double rt[9], o[3];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) rt[i * 3 + j] = Rk.at<double>(j, i);
+  for (int i = 0; i < 3; ++i) {  // camera centre in board coordinates: -Rk^T tk
+    o[i] = -(rt[i * 3] * tk.at<double>(0) + rt[i * 3 + 1] * tk.at<double>(1) +
+             rt[i * 3 + 2] * tk.at<double>(2));
+  }
+  cv::Mat big(2 * h, 2 * w, CV_8U);
+  const double sq = 0.04;
+  const cv::Point2f* ray = rays.ptr<cv::Point2f>();
+  for (int y = 0; y < 2 * h; ++y) {
+    for (int x = 0; x < 2 * w; ++x) {
+      const cv::Point2f r = ray[y * 2 * w + x];
+      double d[3];
+      for (int i = 0; i < 3; ++i) d[i] = rt[i * 3] * r.x + rt[i * 3 + 1] * r.y + rt[i * 3 + 2];
+      const double s = -o[2] / d[2];
+      const double bx = o[0] + s * d[0], by = o[1] + s * d[1];
+      // Squares -1..9 by -1..6: 10 x 7 squares whose inner corners are the 9 x 6 grid.
+      const int i = static_cast<int>(std::floor(bx / sq)) + 1, j = static_cast<int>(std::floor(by / sq)) + 1;
+      const bool on_board = s > 0 && i >= 0 && i < 10 && j >= 0 && j < 7;
+      big.at<uint8_t>(y, x) = on_board && (i + j) % 2 == 0 ? 30 : 225;
+    }
+  }
+  cv::Mat out;
+  cv::resize(big, out, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  return out;
+}
+
+TEST(CalibrateCli, RecoversFocalLengthAndBaselineFromSyntheticBoards) {
+  const int w = 640, h = 480;
+  StereoCalibration c = Rig(w, h, 520);
+  parvis::testing::TempDir dir;
+  fs::create_directories(dir.path() / "boards" / "left");
+  fs::create_directories(dir.path() / "boards" / "right");
+  cv::Mat rays[2];
+  for (int k = 0; k < 2; ++k) {
+    std::vector<cv::Point2f> px;
+    for (int y = 0; y < 2 * h; ++y)
+      for (int x = 0; x < 2 * w; ++x) px.emplace_back((x + 0.5f) / 2 - 0.5f, (y + 0.5f) / 2 - 0.5f);
+    cv::undistortPoints(px, rays[k], ToMat(k ? c.K2 : c.K1), ToMat(k ? c.D2 : c.D1), cv::noArray(),
+                        cv::noArray(),
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 1e-10));
+    rays[k] = rays[k].reshape(2, 1);
+  }
+  // Ten poses, 0.7 to 1.1 m away, tilted up to about 0.45 rad, the board in both views.
+  const double poses[][6] = {{0.0, 0.0, 0.0, -0.12, -0.10, 0.8},   {0.3, 0.1, 0.0, -0.15, -0.1, 0.9},
+                             {-0.3, 0.2, 0.1, -0.1, -0.12, 0.85},  {0.1, -0.4, 0.0, -0.2, -0.08, 1.0},
+                             {-0.2, 0.4, -0.1, -0.05, -0.1, 0.95}, {0.4, 0.0, 0.2, -0.15, -0.15, 1.1},
+                             {0.0, 0.3, -0.2, -0.18, -0.05, 0.75}, {-0.4, -0.2, 0.1, -0.1, -0.14, 1.0},
+                             {0.2, 0.2, 0.3, -0.2, -0.12, 0.9},    {-0.1, -0.3, -0.3, -0.08, -0.06, 0.8}};
+  int n = 0;
+  for (const auto& p : poses) {
+    cv::Mat rb, om = (cv::Mat_<double>(3, 1) << p[0], p[1], p[2]);
+    cv::Rodrigues(om, rb);
+    const cv::Mat tb = (cv::Mat_<double>(3, 1) << p[3], p[4], p[5]);
+    for (int k = 0; k < 2; ++k) {
+      const cv::Mat img = RenderBoard(c, k, rays[k], w, h, rb, tb);
+      Image<uint8_t> g = FromMat<uint8_t>(img);
+      const std::string path = (dir.path() / "boards" / (k ? "right" : "left") /
+                                ("pair" + std::to_string(n) + ".png")).string();
+      ASSERT_TRUE(WritePng(path, g.cview()).ok());
+    }
+    ++n;
+  }
+  const std::string out = dir.File("stereo.yaml");
+  auto r = parvis::testing::RunParvis("calibrate " + dir.File("boards") +
+                                      " --board 9x6 --square-m 0.04 -o " + out + " --json");
+  ASSERT_EQ(r.rc, 0) << r.err << r.out;
+  std::printf("parvis calibrate: %s\n", r.out.c_str());
+  auto got = ReadStereoCalibration({out});
+  ASSERT_TRUE(got.ok()) << got.status().ToString();
+  const double baseline = std::sqrt(c.T[0] * c.T[0] + c.T[1] * c.T[1] + c.T[2] * c.T[2]);
+  const double got_baseline =
+      std::sqrt(got->T[0] * got->T[0] + got->T[1] * got->T[1] + got->T[2] * got->T[2]);
+  std::printf("fx1 %.2f (true %.2f), fx2 %.2f (true %.2f), baseline %.5f m (true %.5f m)\n",
+              got->K1[0], c.K1[0], got->K2[0], c.K2[0], got_baseline, baseline);
+  EXPECT_NEAR(got->K1[0], c.K1[0], 0.01 * c.K1[0]);
+  EXPECT_NEAR(got->K2[0], c.K2[0], 0.01 * c.K2[0]);
+  EXPECT_NEAR(got_baseline, baseline, 0.01 * baseline);
+  EXPECT_EQ(got->image_width, w);
+  // Too few pairs: exit 2.
+  fs::create_directories(dir.path() / "two" / "left");
+  fs::create_directories(dir.path() / "two" / "right");
+  for (const char* side : {"left", "right"})
+    for (const char* f : {"pair0.png", "pair1.png"})
+      fs::copy_file(dir.path() / "boards" / side / f, dir.path() / "two" / side / f);
+  r = parvis::testing::RunParvis("calibrate " + dir.File("two") + " --board 9x6 --square-m 0.04 -o " + out);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("need at least 3"), std::string::npos) << r.err;
+}
+#endif  // PARVIS_HAVE_CALIBRATE
 
 }  // namespace
 }  // namespace parvis

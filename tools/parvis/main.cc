@@ -55,6 +55,9 @@ int main(int argc, char** argv) {
   AddHarrisCommand(app, commands);
   AddHomographyCommand(app, commands);
   AddDetectCommand(app, commands);
+#ifdef PARVIS_HAVE_CALIBRATE
+  AddCalibrateCommand(app, commands);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {
