@@ -65,8 +65,11 @@ Status ReprojectToPointCloud(ImageView<const float> disparity, ImageView<const R
     for (int x = 0; x < disparity.width(); ++x) {
       double p[3];
       if (!Reproject(Q, x, y, disparity(x, y), p)) continue;
-      cloud.xyz.push_back({static_cast<float>(p[0]), static_cast<float>(p[1]),
-                           static_cast<float>(p[2])});
+      const std::array<float, 3> f = {static_cast<float>(p[0]), static_cast<float>(p[1]),
+                                      static_cast<float>(p[2])};
+      // A tiny disparity can put a point beyond float's range; it is no useful point.
+      if (!std::isfinite(f[0]) || !std::isfinite(f[1]) || !std::isfinite(f[2])) continue;
+      cloud.xyz.push_back(f);
       cloud.rgb.push_back(colour(x, y));
     }
   }

@@ -8,7 +8,7 @@
 //   PARVIS_RETURN_IF_ERROR(parvis::ReprojectToPointCloud(disparity, left, Q, cloud));
 //
 // Invalid: a disparity that is not finite or <= 0, or a point with W <= 0 (behind the camera),
-// gives depth +inf and no point. Thread-safety: reentrant.
+// gives depth +inf and no point (also a point beyond float range). Thread-safety: reentrant.
 #pragma once
 
 #include "parvis/core/calibration.h"
