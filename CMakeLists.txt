@@ -28,6 +28,8 @@ find_package(hwy REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(yaml-cpp REQUIRED)  # calibration files (io only)
+find_package(tinyxml2 REQUIRED)  # calibration files (io only)
 
 # Warnings for our own targets only (third-party headers are SYSTEM includes).
 add_library(parvis_warnings INTERFACE)
@@ -61,21 +63,24 @@ endfunction()
 parvis_module(core
   SOURCES src/core/status.cc src/core/image.cc src/core/convert.cc src/core/file_write.cc
           src/core/executor.cc src/core/simd.cc src/core/file_read.cc src/core/message_text.cc
-          src/core/json_limits.cc src/core/resize.cc
+          src/core/json_limits.cc src/core/resize.cc src/core/calibration.cc
   DEPS Threads::Threads
   PRIVATE_DEPS hwy::hwy)
 
 # Image files: one codec per file (src/io/png.cc, jpeg.cc, pnm.cc, pfm.cc) behind the dispatch in
-# src/io/image_io.cc. The only module that links an image library.
+# src/io/image_io.cc. The only module that links an image library. Also the calibration files
+# (OpenCV FileStorage YAML/XML, ROS camera_info) and the PLY point-cloud writer.
 parvis_module(io
   SOURCES src/io/image_io.cc src/io/png.cc src/io/jpeg.cc src/io/pnm.cc src/io/pfm.cc
+          src/io/calibration_file.cc src/io/point_cloud.cc
   DEPS parvis::core
-  PRIVATE_DEPS PNG::PNG JPEG::JPEG)
+  PRIVATE_DEPS PNG::PNG JPEG::JPEG yaml-cpp tinyxml2::tinyxml2)
 
 parvis_module(stereo
   SOURCES src/stereo/block_match_ref.cc src/stereo/evaluation.cc src/stereo/cvf.cc
           src/stereo/cvf_ref.cc
           src/stereo/ssd.cc src/stereo/ssd_ref.cc src/stereo/lr_check.cc
+          src/stereo/rectify.cc src/stereo/rectify_ref.cc src/stereo/depth.cc
   DEPS parvis::core
   PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json hwy::hwy)
 
@@ -146,6 +151,7 @@ parvis_module(pipeline
           src/pipeline/cvf_kernel.cc src/pipeline/ssd_kernel.cc src/pipeline/harris_kernel.cc
           src/pipeline/hog_kernel.cc src/pipeline/registration_kernel.cc
           src/pipeline/trace_sink.cc src/pipeline/machine.cc src/pipeline/paced_loop.cc
+          src/pipeline/rectifying_kernel.cc
   DEPS parvis::runtime parvis::stereo parvis::features parvis::geometry parvis::detect
   PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json)
 
@@ -184,6 +190,20 @@ target_compile_options(parvis_cli PRIVATE ${PARVIS_CLI_OPT})
 target_include_directories(parvis_cli PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 target_link_libraries(parvis_cli PRIVATE parvis_cli_run parvis::parvis CLI11::CLI11
                       nlohmann_json::nlohmann_json parvis_warnings)
+# `parvis calibrate` (tools/parvis/cmd_calibrate.cc): chessboard calibration is OpenCV's calib3d,
+# linked into the CLI only, and only when found; the library stays OpenCV-free.
+option(PARVIS_CALIBRATE "Build `parvis calibrate` when OpenCV's calib3d is found" ON)
+if(PARVIS_CALIBRATE)
+  find_package(OpenCV QUIET COMPONENTS core imgproc calib3d)
+  if(OpenCV_FOUND)
+    target_sources(parvis_cli PRIVATE tools/parvis/cmd_calibrate.cc)
+    target_compile_definitions(parvis_cli PRIVATE PARVIS_HAVE_CALIBRATE)
+    target_include_directories(parvis_cli SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+    target_link_libraries(parvis_cli PRIVATE opencv_core opencv_imgproc opencv_calib3d)
+  else()
+    message(STATUS "OpenCV calib3d not found: `parvis calibrate` is not built")
+  endif()
+endif()
 
 # ---- install + find_package(parvis) ----
 install(TARGETS parvis ${parvis_modules} EXPORT parvisTargets
@@ -250,10 +270,11 @@ if(PARVIS_BUILD_TESTS)
             src/core/executor_test.cc src/core/file_read_test.cc src/core/file_write_test.cc
             src/core/resize_test.cc
     DEPS parvis::core)
-  parvis_test(io_tests SOURCES src/io/image_io_test.cc DEPS parvis::io PNG::PNG JPEG::JPEG)
+  parvis_test(io_tests SOURCES src/io/image_io_test.cc src/io/calibration_file_test.cc
+    DEPS parvis::io PNG::PNG JPEG::JPEG)
   parvis_test(stereo_tests
     SOURCES src/stereo/block_match_ref_test.cc src/stereo/evaluation_test.cc src/stereo/cvf_test.cc
-            src/stereo/ssd_test.cc
+            src/stereo/ssd_test.cc src/stereo/rectify_test.cc
     DEPS parvis::stereo parvis::io)
   parvis_test(features_tests SOURCES src/features/harris_test.cc
     DEPS parvis::features parvis::io hwy::hwy)
@@ -278,7 +299,8 @@ if(PARVIS_BUILD_TESTS)
     target_compile_definitions(gst_elements_tests PRIVATE
       PARVIS_GST_PLUGIN_DIR="$<TARGET_FILE_DIR:gstparvis>")
   endif()
-  parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
+  parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc
+              tests/cli_calib_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_tests parvis_cli)
   target_compile_options(cli_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
@@ -302,11 +324,23 @@ if(PARVIS_BUILD_TESTS)
             src/pipeline/machine_test.cc
     DEPS parvis::pipeline parvis::io)
   if(PARVIS_OPENCV_ORACLE)
-    find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
+    # calib3d for the rectification oracle; without it the image oracles still build.
+    find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)
+    set(oracle_sources tests/opencv_oracle_test.cc tests/resize_oracle_test.cc)
     if(OpenCV_FOUND)
-      parvis_test(oracle_tests SOURCES tests/opencv_oracle_test.cc tests/resize_oracle_test.cc
-        DEPS parvis::io ${OpenCV_LIBS})
+      list(APPEND oracle_sources tests/rectify_oracle_test.cc)
+    else()
+      find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
+    endif()
+    if(OpenCV_FOUND)
+      parvis_test(oracle_tests SOURCES ${oracle_sources}
+        DEPS parvis::io parvis::stereo ${OpenCV_LIBS})
       target_include_directories(oracle_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+      if(TARGET opencv_calib3d AND PARVIS_CALIBRATE)
+        # The `parvis calibrate` test runs the CLI.
+        target_compile_definitions(oracle_tests PRIVATE PARVIS_HAVE_CALIBRATE)
+        add_dependencies(oracle_tests parvis_cli)
+      endif()
     else()
       message(WARNING "OpenCV not found: oracle tests skipped")
     endif()
@@ -334,6 +368,7 @@ if(PARVIS_BUILD_BENCHMARKS)
   parvis_bench(bench_hog bench/hog_bench.cc)
   parvis_bench(bench_hog_oracle bench/hog_opencv_oracle.cc)
   parvis_bench(bench_rtm bench/rtm_bench.cc)
+  parvis_bench(bench_rectify bench/rectify_bench.cc)
 endif()
 
 # ---- fuzzers (libFuzzer; the `fuzz` preset, clang only; docs/fuzzing.md) ----
@@ -374,4 +409,6 @@ if(PARVIS_BUILD_FUZZERS)
   parvis_fuzzer(hog_model DEPS parvis::detect)
   parvis_fuzzer(annotations_csv SOURCES src/detect/detection_eval.cc DEPS parvis::core)
   parvis_fuzzer(sysfs DEPS parvis::runtime)
+  parvis_fuzzer(opencv_calibration DEPS parvis::io)
+  parvis_fuzzer(ros_camera_info DEPS parvis::io)
 endif()
