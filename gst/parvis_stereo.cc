@@ -8,12 +8,16 @@
 #include <gst/gst.h>
 #include <gst/video/video.h>
 
+#include <algorithm>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "elements.h"
 #include "parvis/pipeline/colormap.h"
+#include "parvis/io/calibration_file.h"
 #include "parvis/pipeline/overlay.h"
+#include "parvis/pipeline/rectifying_kernel.h"
 #include "parvis/pipeline/stereo_kernels.h"
 #include "runner.h"
 #include "video_frame.h"
@@ -79,12 +83,15 @@ struct _ParvisStereo {
   gint threads;
   gint output;
   gint layout;
+  gchar* calib;  // calibration file(s), comma-separated; null or empty: the input is rectified
   // Streaming state.
   GstAggregatorPad* left_pad;
   GstVideoInfo out_info;
   gboolean out_caps_set;
   std::unique_ptr<FrameRunner>* runner;  // C++ state behind a pointer: GObject zero-fills
+  const parvis::DisparityKernel* disparity_kernel;  // the runner's, or the one it wraps
   gint runner_method, runner_max_disp, runner_window;
+  std::string* runner_calib;
   gint64 frame_index;
 };
 
@@ -100,6 +107,7 @@ enum {
   kPropThreads,
   kPropOutput,
   kPropLayout,
+  kPropCalib,
 };
 
 GstStaticPadTemplate kSinkLeft = GST_STATIC_PAD_TEMPLATE(
@@ -173,6 +181,7 @@ GstFlowReturn Aggregate(GstAggregator* agg, gboolean timeout) {
   const int method = self->method, max_disp = self->max_disp, window = self->window;
   const int output = self->output, layout = self->layout, threads = self->threads;
   const double target_fps = self->target_fps;
+  const std::string calib = self->calib ? self->calib : "";
   GST_OBJECT_UNLOCK(self);
 
   GstAggregatorPad* right_pad = layout == kLayoutSeparate ? RightPad(self) : nullptr;
@@ -250,9 +259,27 @@ GstFlowReturn Aggregate(GstAggregator* agg, gboolean timeout) {
   parvis::FrameView frame{self->frame_index, 0, {}, l, r};
 
   if (!self->runner->get() || self->runner_method != method || self->runner_max_disp != max_disp ||
-      self->runner_window != window) {
-    *self->runner = std::make_unique<FrameRunner>(MakeKernel(method, max_disp, window));
+      self->runner_window != window || *self->runner_calib != calib) {
+    std::unique_ptr<parvis::Kernel> k = MakeKernel(method, max_disp, window);
+    self->disparity_kernel = static_cast<const parvis::DisparityKernel*>(k.get());
+    if (!calib.empty()) {
+      std::vector<std::string> paths;
+      for (size_t a = 0; a <= calib.size();) {
+        const size_t b = std::min(calib.find(',', a), calib.size());
+        paths.push_back(calib.substr(a, b - a));
+        a = b + 1;
+      }
+      auto c = parvis::ReadStereoCalibration(paths);
+      if (!c.ok()) {
+        unmap();
+        cleanup();
+        return Fail(self, c.status().WithContext("parvisstereo calib"));
+      }
+      k = std::make_unique<parvis::RectifyingKernel>(std::move(k), *c, calib);
+    }
+    *self->runner = std::make_unique<FrameRunner>(std::move(k));
     self->runner_method = method, self->runner_max_disp = max_disp, self->runner_window = window;
+    *self->runner_calib = calib;
   }
   FrameRunner& runner = **self->runner;
   parvis::Status st = runner.Run(frame, {.threads = threads, .target_fps = target_fps});
@@ -261,8 +288,7 @@ GstFlowReturn Aggregate(GstAggregator* agg, gboolean timeout) {
     cleanup();
     return Fail(self, st.WithContext("parvisstereo"));
   }
-  const auto& kernel = static_cast<const parvis::DisparityKernel&>(runner.kernel());
-  const parvis::ImageView<const float> d = kernel.disparity();
+  const parvis::ImageView<const float> d = self->disparity_kernel->disparity();
   NegotiateOutput(self, linfo, d.width(), d.height(), output);
   GstBuffer* out = gst_buffer_new_allocate(nullptr, GST_VIDEO_INFO_SIZE(&self->out_info), nullptr);
   GstVideoFrame of;
@@ -331,6 +357,10 @@ void SetProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
     case kPropThreads: self->threads = g_value_get_int(value); break;
     case kPropOutput: self->output = g_value_get_enum(value); break;
     case kPropLayout: self->layout = g_value_get_enum(value); break;
+    case kPropCalib:
+      g_free(self->calib);
+      self->calib = g_value_dup_string(value);
+      break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
   }
   GST_OBJECT_UNLOCK(self);
@@ -347,6 +377,7 @@ void GetProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case kPropThreads: g_value_set_int(value, self->threads); break;
     case kPropOutput: g_value_set_enum(value, self->output); break;
     case kPropLayout: g_value_set_enum(value, self->layout); break;
+    case kPropCalib: g_value_set_string(value, self->calib); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
   }
   GST_OBJECT_UNLOCK(self);
@@ -355,6 +386,8 @@ void GetProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
 void Finalize(GObject* object) {
   ParvisStereo* self = PARVIS_STEREO(object);
   delete self->runner;
+  delete self->runner_calib;
+  g_free(self->calib);
   G_OBJECT_CLASS(parvis_stereo_parent_class)->finalize(object);
 }
 
@@ -399,6 +432,13 @@ static void parvis_stereo_class_init(ParvisStereoClass* klass) {
       gobject, kPropLayout,
       g_param_spec_enum("stereo-layout", "Stereo layout", "How the two views arrive",
                         LayoutType(), kLayoutSeparate, flags));
+  g_object_class_install_property(
+      gobject, kPropCalib,
+      g_param_spec_string("calib", "Calibration",
+                          "Raw input: rectify each pair with this calibration first (an OpenCV "
+                          "FileStorage YAML/XML file, or LEFT.yaml,RIGHT.yaml ROS camera_info "
+                          "files; docs/calibration.md). Empty: the input is rectified",
+                          nullptr, flags));
   gst_element_class_add_static_pad_template_with_gtype(element, &kSinkLeft,
                                                        GST_TYPE_AGGREGATOR_PAD);
   gst_element_class_add_static_pad_template_with_gtype(element, &kSinkRight,
@@ -426,6 +466,7 @@ static void parvis_stereo_init(ParvisStereo* self) {
   self->output = kOutputDisparity16;
   self->layout = kLayoutSeparate;
   self->runner = new std::unique_ptr<FrameRunner>();
+  self->runner_calib = new std::string();
   GstPadTemplate* templ =
       gst_element_class_get_pad_template(GST_ELEMENT_GET_CLASS(self), "sink_left");
   self->left_pad = GST_AGGREGATOR_PAD(g_object_new(GST_TYPE_AGGREGATOR_PAD, "name", "sink_left",
