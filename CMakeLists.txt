@@ -29,6 +29,24 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 
+# GStreamer (video input and output, parvis::video): on by default where pkg-config finds it;
+# OFF gives a build without it (the ARM cross build), where `parvis run` refuses video inputs.
+find_package(PkgConfig QUIET)
+set(parvis_gst_default OFF)
+if(PkgConfig_FOUND)
+  pkg_check_modules(GST QUIET IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-video-1.0)
+  if(GST_FOUND)
+    set(parvis_gst_default ON)
+  endif()
+endif()
+option(PARVIS_WITH_GSTREAMER "Build parvis::video (GStreamer input/output) and the CLI's video options"
+       ${parvis_gst_default})
+if(PARVIS_WITH_GSTREAMER AND NOT GST_FOUND)
+  message(FATAL_ERROR "PARVIS_WITH_GSTREAMER is ON but pkg-config finds no gstreamer-1.0, "
+                      "gstreamer-app-1.0 and gstreamer-video-1.0 (scripts/install-deps.sh "
+                      "installs them); configure with -DPARVIS_WITH_GSTREAMER=OFF to build without")
+endif()
+
 # Warnings for our own targets only (third-party headers are SYSTEM includes).
 add_library(parvis_warnings INTERFACE)
 # -Wno-missing-field-initializers: options structs are filled with designated initialisers
@@ -145,8 +163,19 @@ parvis_module(pipeline
           src/pipeline/cvf_kernel.cc src/pipeline/ssd_kernel.cc src/pipeline/harris_kernel.cc
           src/pipeline/hog_kernel.cc src/pipeline/registration_kernel.cc
           src/pipeline/trace_sink.cc src/pipeline/machine.cc src/pipeline/paced_loop.cc
+          src/pipeline/overlay.cc
   DEPS parvis::runtime parvis::stereo parvis::features parvis::geometry parvis::detect
   PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json)
+
+# Video through GStreamer: sources (files, V4L2, RTSP, descriptions), stereo splitting and
+# pairing, the writer. Frames are pipeline::FrameView planes; no kernel is used here.
+if(PARVIS_WITH_GSTREAMER)
+  parvis_module(video
+    SOURCES src/video/gst_util.cc src/video/video_source.cc src/video/stereo_source.cc
+            src/video/video_writer.cc
+    DEPS parvis::core parvis::pipeline
+    PRIVATE_DEPS PkgConfig::GST)
+endif()
 
 get_property(parvis_modules GLOBAL PROPERTY PARVIS_MODULES)
 add_library(parvis INTERFACE)
@@ -158,7 +187,8 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 # trace, plot): a tools-only library (not installed) so their unit tests can link them. It is
 # the one place that depends on both the runtime and the kernels.
 add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/stereo_methods.cc
-            tools/parvis/kernel_targets.cc tools/parvis/plot.cc tools/parvis/run/frame_source.cc)
+            tools/parvis/kernel_targets.cc tools/parvis/plot.cc tools/parvis/run/frame_source.cc
+            $<IF:$<BOOL:${PARVIS_WITH_GSTREAMER}>,tools/parvis/run/video_input.cc,tools/parvis/run/video_input_none.cc>)
 target_include_directories(parvis_cli_run PUBLIC ${PROJECT_SOURCE_DIR}/tools/parvis)
 target_link_libraries(parvis_cli_run PUBLIC parvis::parvis nlohmann_json::nlohmann_json
                       PRIVATE parvis_warnings)
@@ -273,6 +303,14 @@ if(PARVIS_BUILD_TESTS)
     SOURCES src/pipeline/paced_loop_test.cc src/pipeline/kernels_test.cc
             src/pipeline/machine_test.cc
     DEPS parvis::pipeline parvis::io)
+  if(PARVIS_WITH_GSTREAMER)
+    parvis_test(video_tests SOURCES src/video/video_test.cc DEPS parvis::video)
+    # The CLI on encoded Middlebury frames; it encodes them with GStreamer itself.
+    parvis_test(cli_video_tests SOURCES tests/cli_video_test.cc
+                DEPS parvis::io parvis::video PkgConfig::GST nlohmann_json::nlohmann_json)
+    add_dependencies(cli_video_tests parvis_cli)
+    target_compile_options(cli_video_tests PRIVATE ${PARVIS_CLI_OPT})
+  endif()
   if(PARVIS_OPENCV_ORACLE)
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
     if(OpenCV_FOUND)

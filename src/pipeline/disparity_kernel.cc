@@ -71,6 +71,17 @@ Result<std::vector<std::string>> DisparityKernel::WriteOutputs(const std::string
   return std::vector<std::string>{grey, color};
 }
 
+Status DisparityKernel::Render(Image<Rgb8>& out) const {
+  if (!have_frame_) {
+    return InvalidArgumentError(std::string(name()) + ": no frame processed yet, nothing to draw");
+  }
+  auto rgb = ColorizeDisparity(disparity_.cview(),
+                               static_cast<float>(std::max(num_disparities_ - 1, 1)));
+  if (!rgb.ok()) return rgb.status();
+  out = std::move(*rgb);
+  return Status::Ok();
+}
+
 Result<std::optional<double>> DisparityPercentile(ImageView<const float> disparity,
                                                   double percentile) {
   if (!std::isfinite(percentile) || percentile < 0 || percentile > 100) {

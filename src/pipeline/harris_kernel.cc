@@ -7,6 +7,7 @@
 #include "parvis/core/convert.h"
 #include "parvis/core/file_write.h"
 #include "parvis/io/image_io.h"
+#include "parvis/pipeline/overlay.h"
 
 namespace parvis {
 
@@ -46,23 +47,26 @@ Result<std::vector<std::string>> HarrisKernel::WriteOutputs(const std::string& d
   const std::filesystem::path base(dir);
   const std::string png = (base / "corners.png").string();
   const std::string csv = (base / "corners.csv").string();
-  auto rgb = Image<Rgb8>::Create(grey_.width(), grey_.height());
-  if (!rgb.ok()) return rgb.status();
-  PARVIS_RETURN_IF_ERROR(GreyToRgb(grey_.cview(), rgb->view()));
+  Image<Rgb8> rgb;
+  PARVIS_RETURN_IF_ERROR(Render(rgb));
   std::ostringstream text;
   text << "x,y,response\n";
   text.precision(17);
-  for (const HarrisCorner& c : corners_) {
-    text << c.x << "," << c.y << "," << c.response << "\n";
-    const int cx = static_cast<int>(c.x), cy = static_cast<int>(c.y);
-    for (int d = -3; d <= 3; ++d) {
-      if (cx + d >= 0 && cx + d < grey_.width()) (*rgb)(cx + d, cy) = {255, 0, 0};
-      if (cy + d >= 0 && cy + d < grey_.height()) (*rgb)(cx, cy + d) = {255, 0, 0};
-    }
-  }
-  PARVIS_RETURN_IF_ERROR(WritePng(png, rgb->cview()));
+  for (const HarrisCorner& c : corners_) text << c.x << "," << c.y << "," << c.response << "\n";
+  PARVIS_RETURN_IF_ERROR(WritePng(png, rgb.cview()));
   PARVIS_RETURN_IF_ERROR(WriteFileAtomic(csv, text.str()));
   return std::vector<std::string>{png, csv};
+}
+
+// The frame in grey with a red 7x7 cross on every corner.
+Status HarrisKernel::Render(Image<Rgb8>& out) const {
+  if (!have_frame_) return InvalidArgumentError("harris: no frame processed yet, nothing to draw");
+  PARVIS_RETURN_IF_ERROR(FitRgb(out, grey_.width(), grey_.height()));
+  PARVIS_RETURN_IF_ERROR(GreyToRgb(grey_.cview(), out.view()));
+  for (const HarrisCorner& c : corners_) {
+    DrawCross(out.view(), static_cast<int>(c.x), static_cast<int>(c.y), 3, {255, 0, 0});
+  }
+  return Status::Ok();
 }
 
 }  // namespace parvis

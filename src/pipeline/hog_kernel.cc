@@ -8,6 +8,7 @@
 #include "parvis/core/convert.h"
 #include "parvis/core/file_write.h"
 #include "parvis/io/image_io.h"
+#include "parvis/pipeline/overlay.h"
 
 namespace parvis {
 
@@ -44,24 +45,32 @@ Result<std::vector<std::string>> HogKernel::WriteOutputs(const std::string& dir)
   const std::filesystem::path base(dir);
   const std::string png = (base / "people.png").string();
   const std::string csv = (base / "people.csv").string();
-  Image<Rgb8> rgb = last_.Clone();
+  Image<Rgb8> rgb;
+  PARVIS_RETURN_IF_ERROR(Render(rgb));
   std::ostringstream text;
   text << "x,y,w,h,score\n";
   text.precision(10);
-  auto put = [&](int x, int y) {
-    if (x >= 0 && y >= 0 && x < rgb.width() && y < rgb.height()) rgb(x, y) = {0, 255, 0};
-  };
   for (const HogDetection& d : detections_) {
     text << d.x << "," << d.y << "," << d.w << "," << d.h << "," << d.score << "\n";
-    const int x0 = static_cast<int>(std::lround(d.x)), y0 = static_cast<int>(std::lround(d.y));
-    const int x1 = static_cast<int>(std::lround(d.x + d.w)) - 1;
-    const int y1 = static_cast<int>(std::lround(d.y + d.h)) - 1;
-    for (int x = x0; x <= x1; ++x) put(x, y0), put(x, y1);
-    for (int y = y0; y <= y1; ++y) put(x0, y), put(x1, y);
   }
   PARVIS_RETURN_IF_ERROR(WritePng(png, rgb.cview()));
   PARVIS_RETURN_IF_ERROR(WriteFileAtomic(csv, text.str()));
   return std::vector<std::string>{png, csv};
+}
+
+// The frame with a green box around every detection.
+Status HogKernel::Render(Image<Rgb8>& out) const {
+  if (!have_frame_) return InvalidArgumentError("hog: no frame processed yet, nothing to draw");
+  PARVIS_RETURN_IF_ERROR(FitRgb(out, last_.width(), last_.height()));
+  for (int y = 0; y < last_.height(); ++y) {
+    std::copy(last_.Row(y), last_.Row(y) + last_.width(), out.Row(y));
+  }
+  for (const HogDetection& d : detections_) {
+    DrawRect(out.view(), static_cast<int>(std::lround(d.x)), static_cast<int>(std::lround(d.y)),
+             static_cast<int>(std::lround(d.x + d.w)) - 1,
+             static_cast<int>(std::lround(d.y + d.h)) - 1, {0, 255, 0});
+  }
+  return Status::Ok();
 }
 
 }  // namespace parvis

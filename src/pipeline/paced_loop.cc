@@ -19,7 +19,7 @@ double SlotEndS(const FrameRecord& r) {
 // A frame copied out of the caller's buffers, for kDropOldest's queue. Its images are
 // reallocated only when the size or format changes.
 struct OwnedFrame {
-  int64_t index = 0, capture_ns = 0;
+  int64_t index = 0, capture_ns = 0, dropped = 0;
   std::string name;
   PixelFormat format = PixelFormat::kNone;
   bool stereo = false;
@@ -40,7 +40,7 @@ struct OwnedFrame {
   }
 
   Status CopyFrom(const FrameView& f) {
-    index = f.index, capture_ns = f.capture_ns, name = std::string(f.name);
+    index = f.index, capture_ns = f.capture_ns, dropped = f.dropped, name = std::string(f.name);
     format = f.left.format, stereo = f.stereo();
     const PlaneView* planes[2] = {&f.left, &f.right};
     for (int i = 0; i < (stereo ? 2 : 1); ++i) {
@@ -55,7 +55,7 @@ struct OwnedFrame {
 
   FrameView View() const {
     FrameView v;
-    v.index = index, v.capture_ns = capture_ns, v.name = name;
+    v.index = index, v.capture_ns = capture_ns, v.dropped = dropped, v.name = name;
     auto plane = [&](int i) {
       return format == PixelFormat::kGrey8 ? PlaneView::Grey(grey[i].cview())
                                            : PlaneView::Rgb(rgb[i].cview());
@@ -205,11 +205,12 @@ Result<PushResult> PacedLoop::Push(const FrameView& frame) {
   const bool slot_open = clock_.NowS() >= pacer_->NextSlotClockS();
   if (slot_open && q.waiting.empty()) return Process(frame);  // no copy
   if (q.free.empty()) {
-    // Full: the oldest waiting frame gives way.
+    // Full: the oldest waiting frame gives way (and what its source dropped before it is
+    // carried to the next record).
     q.free.push_back(q.waiting.front());
+    dropped_pending_ += 1 + q.buffers[q.waiting.front()].dropped;
+    summary_.dropped_frames += 1 + q.buffers[q.waiting.front()].dropped;
     q.waiting.pop_front();
-    ++dropped_pending_;
-    ++summary_.dropped_frames;
   }
   const int slot = q.free.back();
   q.free.pop_back();
@@ -228,6 +229,11 @@ Result<PushResult> PacedLoop::Push(const FrameView& frame) {
   auto r = Process(q.buffers[oldest].View());
   q.free.push_back(oldest);
   return r;
+}
+
+Status PacedLoop::WaitForSlot() {
+  if (!started_ || finished_) return Status::Ok();
+  return pacer_->WaitForNextSlot(options_.stop);
 }
 
 Result<PushResult> PacedLoop::Process(const FrameView& frame) {
@@ -255,6 +261,8 @@ Result<PushResult> PacedLoop::Process(const FrameView& frame) {
   }
   pacer_->KernelStarted();
   const double t0 = clock_.NowS();
+  std::optional<double> age_ms;
+  if (frame.capture_ns != 0) age_ms = (t0 * 1e9 - static_cast<double>(frame.capture_ns)) / 1e6;
   const Status run = kernel_.Run(frame, *machine_.executor);
   const double t1 = clock_.NowS();
   if (!run.ok()) {
@@ -282,7 +290,9 @@ Result<PushResult> PacedLoop::Process(const FrameView& frame) {
   static_cast<rtm::SlotRecord&>(rec) = *slot;
   rec.frame = frame.index;
   rec.file = std::string(frame.name);
-  rec.dropped = dropped_pending_;
+  rec.dropped = dropped_pending_ + frame.dropped;
+  rec.age_ms = age_ms;
+  summary_.dropped_frames += frame.dropped;
   dropped_pending_ = 0;
   if (options_.target.depth) {
     near_disp_ = kernel_.NearDisparityPx(options_.target.depth->percentile);

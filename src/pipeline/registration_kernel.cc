@@ -11,6 +11,7 @@
 #include "parvis/core/convert.h"
 #include "parvis/core/file_write.h"
 #include "parvis/geometry/registration.h"
+#include "parvis/pipeline/overlay.h"
 
 namespace parvis {
 
@@ -30,6 +31,12 @@ Status RegistrationKernel::Run(const FrameView& frame, Executor& executor) {
   PARVIS_RETURN_IF_ERROR(CheckFrameFits(frame, name(), false, grey_.width(), grey_.height()));
   auto grey = GreyOf(frame.left, grey_);
   if (!grey.ok()) return grey.status();
+  // A grey frame is used where it lies; Render needs it after Run.
+  if (grey->data() != grey_.cview().data()) {
+    for (int y = 0; y < grey_.height(); ++y) {
+      std::copy(grey->Row(y), grey->Row(y) + grey_.width(), grey_.Row(y));
+    }
+  }
   PARVIS_RETURN_IF_ERROR(DetectFeatures(*grey, options_.features, executor, cur_, features_ws_));
   estimate_ = HomographyEstimate{};
   matches_ = 0;
@@ -97,6 +104,29 @@ Result<std::vector<std::string>> RegistrationKernel::WriteOutputs(const std::str
   const std::string path = (std::filesystem::path(dir) / "homography.json").string();
   PARVIS_RETURN_IF_ERROR(WriteFileAtomic(path, j.dump(2) + "\n"));
   return std::vector<std::string>{path};
+}
+
+Status RegistrationKernel::Render(Image<Rgb8>& out) const {
+  if (!have_frame_) {
+    return InvalidArgumentError("homography: no frame processed yet, nothing to draw");
+  }
+  const int w = grey_.width(), h = grey_.height();
+  PARVIS_RETURN_IF_ERROR(FitRgb(out, w, h));
+  PARVIS_RETURN_IF_ERROR(GreyToRgb(grey_.cview(), out.view()));
+  if (!estimate_.found) return Status::Ok();
+  // The previous frame's border where the homography puts it in this frame.
+  const Homography& H = estimate_.H;
+  const double cx[4] = {0, w - 1.0, w - 1.0, 0}, cy[4] = {0, 0, h - 1.0, h - 1.0};
+  double px[4], py[4];
+  for (int i = 0; i < 4; ++i) {
+    const double z = H[6] * cx[i] + H[7] * cy[i] + H[8];
+    px[i] = (H[0] * cx[i] + H[1] * cy[i] + H[2]) / z;
+    py[i] = (H[3] * cx[i] + H[4] * cy[i] + H[5]) / z;
+  }
+  for (int i = 0; i < 4; ++i) {
+    DrawLine(out.view(), px[i], py[i], px[(i + 1) % 4], py[(i + 1) % 4], {0, 255, 0});
+  }
+  return Status::Ok();
 }
 
 }  // namespace parvis

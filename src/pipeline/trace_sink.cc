@@ -17,7 +17,7 @@ std::string OptNum(const std::optional<double>& v) {
 
 std::string TraceCsvHeader() {
   return "frame,file,time_s,target_fps,slot_ms,latency_ms,wait_ms,fps,late,cores,freq_mhz,"
-         "power_w,energy_j,training,near_disp_px,dropped\n";
+         "power_w,energy_j,training,near_disp_px,dropped,age_ms\n";
 }
 
 std::string TraceCsvLine(const FrameRecord& r) {
@@ -29,12 +29,13 @@ std::string TraceCsvLine(const FrameRecord& r) {
     file = q + "\"";
   }
   char buf[512];
-  std::snprintf(buf, sizeof(buf), ",%.6f,%.6g,%.4f,%.4f,%.4f,%.4f,%d,%d,%s,%s,%s,%d,%s,%lld\n",
+  std::snprintf(buf, sizeof(buf), ",%.6f,%.6g,%.4f,%.4f,%.4f,%.4f,%d,%d,%s,%s,%s,%d,%s,%lld,%s\n",
                 r.time_s, r.target_fps, r.slot_ms, r.latency_ms, r.wait_ms, 1000.0 / r.latency_ms,
                 r.late ? 1 : 0, r.knobs.cores,
                 r.knobs.freq_khz != 0 ? OptNum(r.knobs.freq_khz / 1000.0).c_str() : "",
                 OptNum(r.power_w).c_str(), OptNum(r.energy_j).c_str(), r.training ? 1 : 0,
-                OptNum(r.near_disp_px).c_str(), static_cast<long long>(r.dropped));
+                OptNum(r.near_disp_px).c_str(), static_cast<long long>(r.dropped),
+                OptNum(r.age_ms).c_str());
   return std::to_string(r.frame) + "," + file + buf;
 }
 

@@ -26,6 +26,7 @@
 #include "plot.h"
 #include "run/frame_source.h"
 #include "run/run_command.h"
+#include "run/video_input.h"
 
 namespace parvis::cli {
 namespace {
@@ -74,8 +75,29 @@ class StopOnSignals {
   bool installed_term_ = false;
 };
 
+// The input as the user named it, for messages and the JSON.
+std::string InputText(const RunArgs& a) {
+  return a.input.empty() ? a.input_left + " + " + a.input_right : a.input;
+}
+
 // Every check that needs neither the input nor the machine, in one block, before anything runs.
 Status CheckArgs(const RunArgs& a) {
+  const bool pair = !a.input_left.empty() || !a.input_right.empty();
+  if (pair == !a.input.empty() || (pair && (a.input_left.empty() || a.input_right.empty()))) {
+    return InvalidArgumentError("give the input once: --input PATH|VIDEO, or --input-left VIDEO "
+                                "--input-right VIDEO");
+  }
+  if (!a.stereo_layout.empty() && pair) {
+    return InvalidArgumentError("--stereo-layout splits one --input; --input-left and "
+                                "--input-right are two views already");
+  }
+  if (pair && a.loop) {
+    return InvalidArgumentError("--loop repeats a folder; a video plays once");
+  }
+  if (!a.out_video.empty()) PARVIS_RETURN_IF_ERROR(CheckVideoOutput(a.out_video));
+  if (a.out_every_frame && a.out_dir.empty()) {
+    return InvalidArgumentError("--out-every-frame needs --out DIR");
+  }
   if (a.frames && *a.frames < 1) {
     return InvalidArgumentError("--frames must be >= 1 (or left out: all frames), got " +
                                 std::to_string(*a.frames));
@@ -105,8 +127,10 @@ Status CheckArgs(const RunArgs& a) {
     return InvalidArgumentError("--max-disp must be >= 1, got " + std::to_string(*a.max_disp));
   }
   std::set<std::string> seen;
+  const std::string out_video_file = a.out_video.rfind("gst:", 0) == 0 ? "" : a.out_video;
   for (const auto& [option, path] :
-       {std::pair<std::string, std::string>{"--trace", a.trace_csv}, {"--plot", a.plot_png}}) {
+       {std::pair<std::string, std::string>{"--trace", a.trace_csv}, {"--plot", a.plot_png},
+        {"--out-video", out_video_file}}) {
     if (path.empty()) continue;
     PARVIS_RETURN_IF_ERROR(CheckOutputFile(option, path));
     if (!seen.insert(fs::absolute(path).lexically_normal().string()).second) {
@@ -172,7 +196,10 @@ class StatusLine {
 // Everything a run needs, built from the arguments before any frame.
 struct RunSetup {
   const PipelineInfo* info = nullptr;
-  InputLayout input;
+  InputLayout input;                    // folders
+  std::unique_ptr<FrameSource> video;   // or a video input, opened (its first frame is there)
+  VideoInputInfo video_info;
+  std::string input_kind;
   std::unique_ptr<::parvis::Kernel> kernel;
   Machine machine;
   LoopOptions loop;  // without trace and callback
@@ -203,11 +230,42 @@ Status CheckInput(const RunArgs& a, const PipelineInfo& info, const InputLayout&
     return InvalidArgumentError("--target-from-depth needs a stereo pipeline; " + a.pipeline +
                                 " measures no depth");
   }
+  if (a.realtime || !a.stereo_layout.empty()) {
+    return InvalidArgumentError(std::string(a.realtime ? "--realtime" : "--stereo-layout") +
+                                " is for video inputs; --input " + a.input + " is a folder");
+  }
   if (input.kind == InputKind::kScene && !a.loop && a.frames.value_or(1) > 1) {
     return InvalidArgumentError("--frames " + std::to_string(*a.frames) +
                                 ": a scene folder is one frame; add --loop to repeat it");
   }
   return Status::Ok();
+}
+
+// A video input must suit the pipeline: stereo (a pair or a layout) for stereo, mono for mono.
+Status CheckVideoInput(const RunArgs& a, const PipelineInfo& info, const VideoInputInfo& v) {
+  if (info.input == PipelineInput::kStereo && !v.stereo) {
+    return InvalidArgumentError("--input " + a.input + ": " + a.pipeline +
+                                " needs stereo input: --stereo-layout side-by-side|top-bottom "
+                                "for one video holding both views, or --input-left and "
+                                "--input-right");
+  }
+  if (info.input == PipelineInput::kMono && v.stereo) {
+    return InvalidArgumentError(a.pipeline + " takes one view; drop --stereo-layout / "
+                                "--input-left --input-right");
+  }
+  if (a.target_from_depth && info.input != PipelineInput::kStereo) {
+    return InvalidArgumentError("--target-from-depth needs a stereo pipeline; " + a.pipeline +
+                                " measures no depth");
+  }
+  if (a.loop) return InvalidArgumentError("--loop repeats a folder; a video plays once");
+  return Status::Ok();
+}
+
+// A video (file, URI, gst:) rather than a folder: by its form, or a regular file.
+bool IsVideoInput(const RunArgs& a) {
+  if (!a.input_left.empty()) return true;
+  std::error_code ec;
+  return HasVideoScheme(a.input) || fs::is_regular_file(a.input, ec);
 }
 
 Result<RunSetup> SetUp(const RunArgs& a) {
@@ -219,14 +277,28 @@ Result<RunSetup> SetUp(const RunArgs& a) {
   s.info = *info;
   auto target = TargetOf(a);
   if (!target.ok()) return target.status();
-  auto input = DiscoverInput(a.input);
-  if (!input.ok()) return input.status();
-  s.input = std::move(*input);
-  PARVIS_RETURN_IF_ERROR(CheckInput(a, *s.info, s.input));
+  if (IsVideoInput(a)) {
+    auto video = OpenVideoInput({.input = a.input,
+                                 .input_left = a.input_left,
+                                 .input_right = a.input_right,
+                                 .stereo_layout = a.stereo_layout,
+                                 .realtime = a.realtime},
+                                &s.video_info);
+    if (!video.ok()) return video.status();
+    s.video = std::move(*video);
+    s.input_kind = s.video_info.kind;
+    PARVIS_RETURN_IF_ERROR(CheckVideoInput(a, *s.info, s.video_info));
+  } else {
+    auto input = DiscoverInput(a.input);
+    if (!input.ok()) return input.status();
+    s.input = std::move(*input);
+    s.input_kind = InputKindName(s.input.kind);
+    PARVIS_RETURN_IF_ERROR(CheckInput(a, *s.info, s.input));
+  }
   PipelineConfig config;
   if (s.info->input == PipelineInput::kStereo) {
     if (!a.max_disp && !s.input.meta_max_disp) {
-      return InvalidArgumentError("--max-disp is needed: " + a.input +
+      return InvalidArgumentError("--max-disp is needed: " + InputText(a) +
                                   " has no meta.json with max_disp");
     }
     config.max_disp = a.max_disp ? *a.max_disp : *s.input.meta_max_disp;
@@ -270,6 +342,7 @@ struct StreamOutcome {
   Status frame_error;                // a frame that could not be read or processed
   bool interrupted = false;
   bool any_frame = false;            // the input held at least one frame
+  bool video_written = false;        // --out-video finished
   std::vector<FrameRecord> plotted;  // only with --plot: the loop itself keeps no history
 };
 
@@ -283,25 +356,67 @@ Result<StreamOutcome> Stream(const RunArgs& a, RunSetup& s) {
   StatusLine status_line;
   LoopOptions options = s.loop;
   options.trace = trace ? &*trace : nullptr;
-  options.on_frame = [&](const FrameRecord& r, const ::parvis::Kernel&) {
+  // --out-video: opened at the first frame (its size is the rendered one), so a stream that
+  // fails before it leaves no file.
+  std::unique_ptr<VideoOutput> video_out;
+  Image<Rgb8> rendered;
+  std::optional<int64_t> pts_ns;  // of the frame being pushed
+  const double out_fps =
+      s.video_info.fps > 0 ? s.video_info.fps : std::clamp(a.target_fps.value_or(30.0), 1.0, 1000.0);
+  options.on_frame = [&](const FrameRecord& r, const ::parvis::Kernel& kernel) {
     if (!a.plot_png.empty()) out.plotted.push_back(r);
     if (show) status_line.Show(r);
+    if (a.out_every_frame) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "frame-%06lld", static_cast<long long>(r.frame));
+      const std::string dir = (fs::path(a.out_dir) / name).string();
+      std::error_code ec;
+      fs::create_directories(dir, ec);
+      if (ec) return IoError("--out " + dir + ": cannot create: " + ec.message());
+      auto files = kernel.WriteOutputs(dir);
+      if (!files.ok()) return files.status();
+    }
+    if (!a.out_video.empty()) {
+      PARVIS_RETURN_IF_ERROR(kernel.Render(rendered));
+      if (!video_out) {
+        auto v = OpenVideoOutput(a.out_video, rendered.width(), rendered.height(), out_fps);
+        if (!v.ok()) return v.status();
+        video_out = std::move(*v);
+      }
+      // The input's own timestamps where it has them (a video), else the slot start.
+      const int64_t t = pts_ns ? *pts_ns : static_cast<int64_t>(std::llround(r.time_s * 1e9));
+      PARVIS_RETURN_IF_ERROR(video_out->Write(rendered.cview(), t));
+    }
     return Status::Ok();
   };
   rtm::SteadyClock clock;
   auto loop = PacedLoop::Create(*s.kernel, s.machine, clock, options);
   if (!loop.ok()) return loop.status();
-  FrameReader reader(s.input, {.loop = a.loop, .max_frames = a.frames.value_or(0)});
+  std::unique_ptr<FrameSource> source =
+      s.video ? std::move(s.video)
+              : std::make_unique<FolderSource>(
+                    s.input, FrameReaderOptions{.loop = a.loop, .max_frames = a.frames.value_or(0)});
+  source->UseClock(clock);
   StopOnSignals stop;
-  for (;;) {
-    auto f = reader.Next();
+  for (int64_t pushed = 0;; ++pushed) {
+    if (a.frames && pushed >= *a.frames) break;
+    // A live source's newest frame is taken once its slot has come: it does not age in Push.
+    if (source->live()) {
+      PARVIS_RETURN_IF_ERROR((*loop)->WaitForSlot());
+      if (g_stop != 0) {
+        out.interrupted = true;
+        break;
+      }
+    }
+    auto f = source->Next();
     if (!f.ok()) {
       out.frame_error = f.status();
       break;
     }
     if (!*f) break;
     out.any_frame = true;
-    auto r = (*loop)->Push((*f)->view());
+    pts_ns = (*f)->pts_ns;
+    auto r = (*loop)->Push((*f)->view);
     if (!r.ok()) return r.status();
     if (r->stopped) {
       out.interrupted = true;
@@ -312,9 +427,14 @@ Result<StreamOutcome> Stream(const RunArgs& a, RunSetup& s) {
       break;
     }
   }
-  reader.Stop();
+  source->Stop();
   PARVIS_RETURN_IF_ERROR((*loop)->Finish());
   out.summary = (*loop)->summary();
+  // The video of the frames processed, also after a bad frame or a signal (like the trace).
+  if (video_out) {
+    PARVIS_RETURN_IF_ERROR(video_out->Finish());
+    out.video_written = true;
+  }
   return out;
 }
 
@@ -323,6 +443,7 @@ Result<std::vector<std::string>> WriteRunOutputs(const RunArgs& a, const RunSetu
                                                  const StreamOutcome& o) {
   std::vector<std::string> written;
   if (!a.trace_csv.empty()) written.push_back(a.trace_csv);
+  if (o.video_written) written.push_back(a.out_video);
   if (o.summary.frames == 0) return written;
   if (!a.out_dir.empty()) {
     auto files = s.kernel->WriteOutputs(a.out_dir);
@@ -332,7 +453,7 @@ Result<std::vector<std::string>> WriteRunOutputs(const RunArgs& a, const RunSetu
   if (!a.plot_png.empty()) {
     const Machine& m = s.machine;
     const std::string title =
-        (a.title.empty() ? "parvis run " + a.pipeline : a.title) + " (" + a.input + ", policy " +
+        (a.title.empty() ? "parvis run " + a.pipeline : a.title) + " (" + InputText(a) + ", policy " +
         a.policy + ", " + std::to_string(m.executor->NumWorkers()) + " workers, " +
         (m.knob ? "cpufreq" : "no frequency knob") + ", " +
         (m.sensor ? m.sensor->Name() : std::string("no power sensor")) + ")";
@@ -355,8 +476,8 @@ Json RunJson(const RunArgs& a, const RunSetup& s, const StreamOutcome& o,
           {"mean_power_w", OptJson(r.mean_power_w)},
           {"energy_per_frame_j", OptJson(r.energy_per_frame_j)},
           {"pipeline", a.pipeline},
-          {"input", a.input},
-          {"input_kind", InputKindName(s.input.kind)},
+          {"input", InputText(a)},
+          {"input_kind", s.input_kind},
           {"width", r.width},
           {"height", r.height},
           {"policy", a.policy},
@@ -447,8 +568,24 @@ void AddRunCommand(CLI::App& app, std::vector<Command>& commands) {
   cmd->add_option("PIPELINE", a->pipeline, pipelines)->required();
   cmd->add_option("--input", a->input,
                   "A scene folder (left.* and right.*), a folder with left/ and right/ "
-                  "subfolders of stereo frames, or a folder of mono frames")
-      ->required();
+                  "subfolders of stereo frames, a folder of mono frames, or a video: a file, "
+                  "v4l2:///dev/videoN, rtsp://..., gst:DESCRIPTION (docs/video.md)");
+  cmd->add_option("--input-left", a->input_left,
+                  "Stereo from two videos: the left one (with --input-right; paired by "
+                  "timestamp)");
+  cmd->add_option("--input-right", a->input_right, "Stereo from two videos: the right one");
+  cmd->add_option("--stereo-layout", a->stereo_layout,
+                  "--input VIDEO holds both views: side-by-side (left half = left) or "
+                  "top-bottom (top half = left)");
+  cmd->add_flag("--realtime", a->realtime,
+                "Play a video file at its own frame rate, as a camera: the newest frame wins, "
+                "frames not taken are dropped and counted");
+  cmd->add_option("--out-video", a->out_video,
+                  "Write what the kernel shows (colour disparity, corners, boxes, registration) "
+                  "as F.mkv (FFV1, lossless), F.webm (VP8), F.mp4 (MPEG-4) or gst:DESCRIPTION");
+  cmd->add_flag("--out-every-frame", a->out_every_frame,
+                "With --out DIR: every frame's results into DIR/frame-NNNNNN/ (written inside "
+                "the loop: they count in the next frame's wait)");
   cmd->add_flag("--loop", a->loop, "Repeat the input (a scene: the same pair every frame)");
   cmd->add_option("--frames", a->frames,
                   "Stop after N >= 1 frames (default: all; with --loop: until Ctrl-C)");

@@ -51,6 +51,7 @@ class MaxDispChecked final : public ::parvis::Kernel {
   Result<std::vector<std::string>> WriteOutputs(const std::string& dir) const override {
     return inner_->WriteOutputs(dir);
   }
+  Status Render(Image<Rgb8>& out) const override { return inner_->Render(out); }
 
  private:
   KernelPtr inner_;

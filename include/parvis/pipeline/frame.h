@@ -40,16 +40,21 @@ struct FrameView {
   std::string_view name;   // the file or source, for messages and the trace (may be empty)
   PlaneView left;          // or the only image of a mono frame
   PlaneView right;         // empty for mono frames
+  // Frames the source dropped since the previous frame it handed out (a live camera whose
+  // newest frame wins); the loop adds them to the record's `dropped` and the summary.
+  int64_t dropped = 0;
 
   static FrameView Mono(ImageView<const uint8_t> grey) {
-    return {0, 0, {}, PlaneView::Grey(grey), {}};
+    return {0, 0, {}, PlaneView::Grey(grey), {}, 0};
   }
-  static FrameView Mono(ImageView<const Rgb8> rgb) { return {0, 0, {}, PlaneView::Rgb(rgb), {}}; }
+  static FrameView Mono(ImageView<const Rgb8> rgb) {
+    return {0, 0, {}, PlaneView::Rgb(rgb), {}, 0};
+  }
   static FrameView Stereo(ImageView<const uint8_t> l, ImageView<const uint8_t> r) {
-    return {0, 0, {}, PlaneView::Grey(l), PlaneView::Grey(r)};
+    return {0, 0, {}, PlaneView::Grey(l), PlaneView::Grey(r), 0};
   }
   static FrameView Stereo(ImageView<const Rgb8> l, ImageView<const Rgb8> r) {
-    return {0, 0, {}, PlaneView::Rgb(l), PlaneView::Rgb(r)};
+    return {0, 0, {}, PlaneView::Rgb(l), PlaneView::Rgb(r), 0};
   }
   bool stereo() const { return !right.empty(); }
 };

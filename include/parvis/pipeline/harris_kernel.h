@@ -27,6 +27,7 @@ class PARVIS_API HarrisKernel final : public Kernel {
   Status Prepare(int width, int height) override;
   Status Run(const FrameView& frame, Executor& executor) override;
   Result<std::vector<std::string>> WriteOutputs(const std::string& dir) const override;
+  Status Render(Image<Rgb8>& out) const override;
   const std::vector<HarrisCorner>& corners() const { return corners_; }
   const HarrisOptions& options() const { return options_; }
 

@@ -30,6 +30,7 @@ class PARVIS_API HogKernel final : public Kernel {
   Status Prepare(int width, int height) override;
   Status Run(const FrameView& frame, Executor& executor) override;
   Result<std::vector<std::string>> WriteOutputs(const std::string& dir) const override;
+  Status Render(Image<Rgb8>& out) const override;
   const std::vector<HogDetection>& detections() const { return detections_; }
   const HogDetectOptions& options() const { return options_; }
 

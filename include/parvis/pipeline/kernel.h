@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "parvis/core/executor.h"
+#include "parvis/core/image.h"
 #include "parvis/core/export.h"
 #include "parvis/core/status.h"
 #include "parvis/pipeline/frame.h"
@@ -49,6 +50,11 @@ class PARVIS_API Kernel {
   // Writes the last frame's results into the existing folder `dir` (atomic writes) and returns
   // the paths; InvalidArgument before the first frame.
   virtual Result<std::vector<std::string>> WriteOutputs(const std::string& dir) const = 0;
+  // The last frame as a person wants to watch it (`parvis run --out-video`): the colour
+  // disparity (stereo), or the frame with the kernel's findings drawn on it (overlay.h), into
+  // `out`, reallocated only when its size differs. InvalidArgument before the first frame and
+  // for kernels that draw nothing (the default).
+  virtual Status Render(Image<Rgb8>& out) const;
 };
 
 // InvalidArgument unless `frame` fits a kernel prepared for width x height: `stereo` kernels

@@ -92,7 +92,7 @@ struct PushResult {
 struct LoopSummary {
   int width = 0, height = 0;   // of the first frame
   int64_t frames = 0;          // processed
-  int64_t dropped_frames = 0;  // kDropOldest
+  int64_t dropped_frames = 0;  // kDropOldest, and the sources' (FrameView::dropped)
   int64_t late_frames = 0;     // all frames
   int train_frames = 0;        // frames of the first training
   int64_t stream_frames = 0;
@@ -117,6 +117,10 @@ class PARVIS_API PacedLoop {
   ~PacedLoop();
 
   Result<PushResult> Push(const FrameView& frame);
+  // Waits until the next frame's slot has come (at once before the first frame, or when it
+  // already has): a live source takes its newest frame after this, so the frame does not age
+  // waiting inside Push. Ends early when *stop is set.
+  Status WaitForSlot();
   // Processes the frames still queued (kDropOldest), then finishes the trace sink. Idempotent.
   Status Finish();
 

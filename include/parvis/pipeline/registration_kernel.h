@@ -9,7 +9,8 @@
 // The first frame has no previous one: found = false, 0 matches. A model the verification
 // refuses (docs/homography.md, "Verification") is no homography: found = false, its inliers in
 // model_inliers() and the reason in rejected_reason(). Input: grey as given, RGB converted into
-// a buffer sized in Prepare. Output (WriteOutputs): homography.json.
+// a buffer sized in Prepare. Output (WriteOutputs): homography.json. Render: the frame in grey with
+// the previous frame's outline mapped by the homography (green) when one was found.
 #pragma once
 
 #include <string>
@@ -29,6 +30,7 @@ class PARVIS_API RegistrationKernel final : public Kernel {
   Status Prepare(int width, int height) override;
   Status Run(const FrameView& frame, Executor& executor) override;
   Result<std::vector<std::string>> WriteOutputs(const std::string& dir) const override;
+  Status Render(Image<Rgb8>& out) const override;
 
   const HomographyEstimate& estimate() const { return estimate_; }
   int matches() const { return matches_; }

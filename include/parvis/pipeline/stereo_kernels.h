@@ -32,6 +32,7 @@ class PARVIS_API DisparityKernel : public Kernel {
   std::optional<double> NearDisparityPx(double percentile) const override;
   double MaxDisparityPx() const override { return num_disparities_ - 1; }
   Result<std::vector<std::string>> WriteOutputs(const std::string& dir) const override;
+  Status Render(Image<Rgb8>& out) const override;
   ImageView<const float> disparity() const { return disparity_.cview(); }
 
  protected:

@@ -34,7 +34,10 @@ struct FrameRecord : rtm::SlotRecord {
   int64_t frame = 0;                   // FrameView::index
   std::string file;                    // FrameView::name
   std::optional<double> near_disp_px;  // content-driven targets: the percentile measured
-  int64_t dropped = 0;                 // frames dropped (kDropOldest) since the last record
+  int64_t dropped = 0;                 // frames dropped since the last record: by the loop
+                                       // (kDropOldest) and by the source (FrameView::dropped)
+  std::optional<double> age_ms;        // kernel start minus FrameView::capture_ns; empty when
+                                       // the capture time is unknown (0)
 };
 
 class PARVIS_API TraceSink {

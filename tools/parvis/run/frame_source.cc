@@ -222,6 +222,26 @@ void FrameReader::ReadLoop() {
   cv_.notify_all();
 }
 
+Result<std::optional<SourceFrame>> FolderSource::Next() {
+  auto f = reader_.Next();
+  if (!f.ok()) return f.status();
+  if (!*f) return std::optional<SourceFrame>();
+  return std::optional<SourceFrame>(SourceFrame{(*f)->view(), *f, std::nullopt});
+}
+
+bool HasVideoScheme(const std::string& spec) {
+  if (spec.rfind("gst:", 0) == 0) return true;
+  const size_t sep = spec.find("://");
+  if (sep == std::string::npos || sep == 0) return false;
+  for (size_t i = 0; i < sep; ++i) {
+    const unsigned char c = static_cast<unsigned char>(spec[i]);
+    if (!(std::isalpha(c) || (i > 0 && (std::isdigit(c) || c == '+' || c == '-' || c == '.')))) {
+      return false;
+    }
+  }
+  return true;
+}
+
 Result<std::shared_ptr<const Frame>> FrameReader::Next() {
   std::unique_lock<std::mutex> lock(mu_);
   if (failed_) return std::shared_ptr<const Frame>();

@@ -1,5 +1,14 @@
-// Where `parvis run` gets its frames: the input layouts, and a reader thread that decodes frames
-// ahead of the frame loop so file I/O does not land inside a frame's time.
+// Where `parvis run` gets its frames: one FrameSource interface with two implementations, the
+// folders of image files here (FolderSource over FrameReader: the input layouts, and a reader
+// thread that decodes frames ahead of the frame loop so file I/O does not land inside a frame's
+// time) and the GStreamer inputs in run/video_input.h.
+//
+//   std::unique_ptr<parvis::cli::FrameSource> src = ...;   // FolderSource or OpenVideoInput
+//   for (;;) {
+//     auto f = src->Next();                    // Result<optional<SourceFrame>>; nullopt = end
+//     if (!f.ok() || !*f) break;
+//     loop.Push((*f)->view);                   // valid while (*f)->keep lives
+//   }
 //
 //   auto input = parvis::cli::DiscoverInput("data/middlebury/tsukuba");    // Result<InputLayout>
 //   parvis::cli::FrameReader reader(*input, {.loop = true, .max_frames = 100});
@@ -26,6 +35,7 @@
 #include <vector>
 
 #include "parvis/core/status.h"
+#include "parvis/runtime/clock.h"
 #include "pipeline.h"
 
 namespace parvis::cli {
@@ -92,5 +102,40 @@ class FrameReader {
 // InvalidArgument naming both files and sizes.
 Status CheckFrameSize(const Frame& f, const std::string& right_name,
                       const std::optional<std::pair<int, int>>& expected);
+
+// One frame of a FrameSource: `view` is valid while `keep` lives.
+struct SourceFrame {
+  FrameView view;
+  std::shared_ptr<const void> keep;
+  std::optional<int64_t> pts_ns;  // the stream's own timestamp (video inputs), for --out-video
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // The next frame; nullopt at the end. An error comes after every frame before it and ends
+  // the stream.
+  virtual Result<std::optional<SourceFrame>> Next() = 0;
+  virtual void Stop() = 0;  // from the loop's thread: no more frames are wanted
+  // A live source drops what is not taken: take a frame only once its slot has come.
+  virtual bool live() const { return false; }
+  // Capture times from here on are given on `clock` (FrameView::capture_ns).
+  virtual void UseClock(rtm::Clock& clock) { (void)clock; }
+};
+
+// The folder layouts above through a FrameReader (behaviour as FrameReader's).
+class FolderSource final : public FrameSource {
+ public:
+  FolderSource(InputLayout input, FrameReaderOptions options)
+      : reader_(std::move(input), options) {}
+  Result<std::optional<SourceFrame>> Next() override;
+  void Stop() override { reader_.Stop(); }
+
+ private:
+  FrameReader reader_;
+};
+
+// True for a spec that names a video source by its form ("gst:..." or "scheme://...").
+bool HasVideoScheme(const std::string& spec);
 
 }  // namespace parvis::cli

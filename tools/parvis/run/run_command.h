@@ -18,6 +18,11 @@ namespace parvis::cli {
 struct RunArgs {
   std::string pipeline;
   std::string input;
+  std::string input_left, input_right;  // two video sources paired by timestamp
+  std::string stereo_layout;            // --input VIDEO holds both views: side-by-side, top-bottom
+  bool realtime = false;                // video files at their own rate, newest frame wins
+  std::string out_video;                // what Kernel::Render draws, as .mkv/.webm/.mp4 or gst:
+  bool out_every_frame = false;         // --out: every frame into DIR/frame-NNNNNN/
   bool loop = false;
   // Frames to run, >= 1; empty = all (a scene without loop: 1; with loop: until SIGINT).
   std::optional<int64_t> frames;
