@@ -16,6 +16,10 @@ packages=(
   gnuplot-nox           # plots written by `parvis run --plot`
   graphviz              # dot: docs/architecture.svg (scripts/architecture-graph.sh)
   clang libfuzzer-14-dev  # the libFuzzer targets of fuzz/ (the `fuzz` preset, scripts/fuzz.sh)
+  # GStreamer (parvis::video, docs/video.md): the libraries and headers, the decoders and
+  # muxers of plugins-base/-good, libav for FFV1 and MPEG-4, gst-launch-1.0 for the README.
+  libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav gstreamer1.0-tools
 )
 
 missing=()
