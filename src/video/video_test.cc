@@ -260,6 +260,33 @@ TEST(VideoWriter, MkvRoundTripIsLosslessWithTimestamps) {
   }
 }
 
+// --realtime: a file plays at its own rate as a camera would; a slow consumer sees drops.
+TEST(VideoSource, RealtimeFilePlaysAtItsRateAndDrops) {
+  TempDir t;
+  const std::string path = t.File("clip.mkv");
+  const auto frames = NoiseFrames(8, 16, 16);
+  auto w = VideoWriter::Open(path, {.width = 16, .height = 16, .fps = 20});
+  ASSERT_TRUE(w.ok());
+  for (int i = 0; i < 8; ++i) ASSERT_TRUE((*w)->Write(frames[i].cview(), i * 50'000'000).ok());
+  ASSERT_TRUE((*w)->Finish().ok());
+  auto src = VideoSource::Open(path, {.realtime = true});
+  ASSERT_TRUE(src.ok()) << src.status().message();
+  EXPECT_TRUE((*src)->info().live);
+  const int64_t t0 = SteadyNowNs();
+  int64_t seen = 0, dropped = 0;
+  for (;;) {
+    auto f = (*src)->Next();
+    ASSERT_TRUE(f.ok());
+    if (!*f) break;
+    ++seen;
+    dropped += (*f)->dropped_before();
+    std::this_thread::sleep_for(std::chrono::milliseconds(120));  // 2.4 frame periods
+  }
+  EXPECT_GE(SteadyNowNs() - t0, 350'000'000);  // 8 frames at 20 fps take 350 ms at least
+  EXPECT_GT(dropped, 0);
+  EXPECT_EQ(seen + dropped, 8);
+}
+
 TEST(VideoWriter, NothingLeftWithoutFinishAndBadSpecs) {
   TempDir t;
   {
