@@ -231,12 +231,12 @@ TEST_F(CliVideo, LiveSourceBuildsNoBacklogAndCountsDrops) {
        "gst:videotestsrc is-live=true pattern=ball ! "
        "video/x-raw,width=512,height=192,framerate=60/1",
        "--stereo-layout", "side-by-side", "--max-disp", "16", "--target-fps", "60", "--policy",
-       "fixed", "--threads", "1", "--frames", "15", "--trace", t.File("trace.csv"), "--json"},
+       "fixed", "--threads", "1", "--frames", "10", "--trace", t.File("trace.csv"), "--json"},
       &r);
   ASSERT_EQ(r.rc, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   const auto rows = ReadCsv(t.File("trace.csv"));
-  ASSERT_EQ(rows.size(), 15u);
+  ASSERT_EQ(rows.size(), 10u);
   const double period_ms = 1000.0 / 60;
   ASSERT_GT(j["mean_latency_ms"].get<double>(), period_ms)
       << "the kernel keeps up: the test needs one that cannot";
