@@ -31,6 +31,25 @@ find_package(CLI11 REQUIRED)
 find_package(yaml-cpp REQUIRED)  # calibration files (io only)
 find_package(tinyxml2 REQUIRED)  # calibration files (io only)
 
+# GStreamer (video input and output, parvis::video): on by default where pkg-config finds it;
+# OFF gives a build without it (the ARM cross build), where `parvis run` refuses video inputs.
+find_package(PkgConfig QUIET)
+set(parvis_gst_default OFF)
+if(PkgConfig_FOUND)
+  pkg_check_modules(GST QUIET IMPORTED_TARGET gstreamer-1.0>=1.18 gstreamer-base-1.0 gstreamer-app-1.0
+                    gstreamer-video-1.0)
+  if(GST_FOUND)
+    set(parvis_gst_default ON)
+  endif()
+endif()
+option(PARVIS_WITH_GSTREAMER "Build parvis::video (GStreamer input/output) and the CLI's video options"
+       ${parvis_gst_default})
+if(PARVIS_WITH_GSTREAMER AND NOT GST_FOUND)
+  message(FATAL_ERROR "PARVIS_WITH_GSTREAMER is ON but pkg-config finds no gstreamer-1.0, "
+                      "gstreamer-base-1.0, gstreamer-app-1.0 and gstreamer-video-1.0 (scripts/install-deps.sh "
+                      "installs them); configure with -DPARVIS_WITH_GSTREAMER=OFF to build without")
+endif()
+
 # Warnings for our own targets only (third-party headers are SYSTEM includes).
 add_library(parvis_warnings INTERFACE)
 # -Wno-missing-field-initializers: options structs are filled with designated initialisers
@@ -155,6 +174,16 @@ parvis_module(pipeline
   DEPS parvis::runtime parvis::stereo parvis::features parvis::geometry parvis::detect
   PRIVATE_DEPS parvis::io nlohmann_json::nlohmann_json)
 
+# Video through GStreamer: sources (files, V4L2, RTSP, descriptions), stereo splitting and
+# pairing, the writer. Frames are pipeline::FrameView planes; no kernel is used here.
+if(PARVIS_WITH_GSTREAMER)
+  parvis_module(video
+    SOURCES src/video/gst_util.cc src/video/video_source.cc src/video/stereo_source.cc
+            src/video/video_writer.cc
+    DEPS parvis::core parvis::pipeline
+    PRIVATE_DEPS PkgConfig::GST)
+endif()
+
 get_property(parvis_modules GLOBAL PROPERTY PARVIS_MODULES)
 add_library(parvis INTERFACE)
 add_library(parvis::parvis ALIAS parvis)
@@ -165,7 +194,8 @@ target_link_libraries(parvis INTERFACE ${parvis_modules})
 # trace, plot): a tools-only library (not installed) so their unit tests can link them. It is
 # the one place that depends on both the runtime and the kernels.
 add_library(parvis_cli_run STATIC tools/parvis/pipeline.cc tools/parvis/stereo_methods.cc
-            tools/parvis/kernel_targets.cc tools/parvis/plot.cc tools/parvis/run/frame_source.cc)
+            tools/parvis/kernel_targets.cc tools/parvis/plot.cc tools/parvis/run/frame_source.cc
+            $<IF:$<BOOL:${PARVIS_WITH_GSTREAMER}>,tools/parvis/run/video_input.cc,tools/parvis/run/video_input_none.cc>)
 target_include_directories(parvis_cli_run PUBLIC ${PROJECT_SOURCE_DIR}/tools/parvis)
 target_link_libraries(parvis_cli_run PUBLIC parvis::parvis nlohmann_json::nlohmann_json
                       PRIVATE parvis_warnings)
@@ -219,20 +249,10 @@ install(FILES ${PROJECT_BINARY_DIR}/parvisConfig.cmake ${PROJECT_BINARY_DIR}/par
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/parvis)
 
 # ---- GStreamer elements (gst/) ----
-find_package(PkgConfig)
-if(PkgConfig_FOUND)
-  pkg_check_modules(PARVIS_GST IMPORTED_TARGET gstreamer-1.0>=1.18 gstreamer-base-1.0
-                    gstreamer-video-1.0)
-endif()
-if(PARVIS_GST_FOUND)
-  set(parvis_gst_default ON)
-else()
-  set(parvis_gst_default OFF)
-endif()
-option(PARVIS_BUILD_GST_PLUGIN "Build the GStreamer elements (libgstparvis.so)" ${parvis_gst_default})
+option(PARVIS_BUILD_GST_PLUGIN "Build the GStreamer elements (libgstparvis.so)" ${PARVIS_WITH_GSTREAMER})
 if(PARVIS_BUILD_GST_PLUGIN)
-  if(NOT PARVIS_GST_FOUND)
-    message(FATAL_ERROR "PARVIS_BUILD_GST_PLUGIN needs gstreamer-1.0, -base and -video (pkg-config)")
+  if(NOT PARVIS_WITH_GSTREAMER)
+    message(FATAL_ERROR "PARVIS_BUILD_GST_PLUGIN needs PARVIS_WITH_GSTREAMER")
   endif()
   add_subdirectory(gst)
 endif()
@@ -292,9 +312,8 @@ if(PARVIS_BUILD_TESTS)
             src/runtime/target_test.cc src/runtime/policy_test.cc src/runtime/pacer_test.cc
     DEPS parvis::runtime)
   if(PARVIS_BUILD_GST_PLUGIN)
-    pkg_check_modules(PARVIS_GST_APP REQUIRED IMPORTED_TARGET gstreamer-app-1.0)
     parvis_test(gst_elements_tests SOURCES tests/gst_elements_test.cc
-      DEPS parvis::pipeline parvis::io PkgConfig::PARVIS_GST PkgConfig::PARVIS_GST_APP)
+      DEPS parvis::pipeline parvis::io PkgConfig::GST)
     add_dependencies(gst_elements_tests gstparvis parvis_cli)
     target_compile_definitions(gst_elements_tests PRIVATE
       PARVIS_GST_PLUGIN_DIR="$<TARGET_FILE_DIR:gstparvis>")
@@ -323,6 +342,14 @@ if(PARVIS_BUILD_TESTS)
     SOURCES src/pipeline/paced_loop_test.cc src/pipeline/kernels_test.cc
             src/pipeline/machine_test.cc
     DEPS parvis::pipeline parvis::io)
+  if(PARVIS_WITH_GSTREAMER)
+    parvis_test(video_tests SOURCES src/video/video_test.cc DEPS parvis::video)
+    # The CLI on encoded Middlebury frames; it encodes them with GStreamer itself.
+    parvis_test(cli_video_tests SOURCES tests/cli_video_test.cc
+                DEPS parvis::io parvis::video PkgConfig::GST nlohmann_json::nlohmann_json)
+    add_dependencies(cli_video_tests parvis_cli)
+    target_compile_options(cli_video_tests PRIVATE ${PARVIS_CLI_OPT})
+  endif()
   if(PARVIS_OPENCV_ORACLE)
     # calib3d for the rectification oracle; without it the image oracles still build.
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)

@@ -7,7 +7,9 @@
 #include <gst/video/gstvideofilter.h>
 #include <gst/video/video.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <memory>
 #include <string>
 
@@ -156,7 +158,10 @@ GstFlowReturn HarrisTransform(GstVideoFilter* filter, GstVideoFrame* frame) {
   if (r != GST_FLOW_OK) return r;
   const auto& k = static_cast<const parvis::HarrisKernel&>(self->state->runner->kernel());
   const parvis::ImageView<parvis::Rgb8> out = Writable(frame);
-  for (const parvis::HarrisCorner& c : k.corners()) DrawCross(out, c.x, c.y, 3, {255, 0, 0});
+  for (const parvis::HarrisCorner& c : k.corners()) {
+    DrawCross(out, static_cast<int>(std::lround(c.x)), static_cast<int>(std::lround(c.y)), 3,
+              {255, 0, 0});
+  }
   Post(filter, gst_structure_new("parvis-harris", "frame", G_TYPE_INT64,
                                  self->state->frame_index++, "corners", G_TYPE_INT,
                                  static_cast<int>(k.corners().size()), "latency-ms",
@@ -254,7 +259,11 @@ GstFlowReturn DetectTransform(GstVideoFilter* filter, GstVideoFrame* frame) {
   GValue boxes = G_VALUE_INIT;
   gst_value_array_init(&boxes, static_cast<guint>(k.detections().size()));
   for (const parvis::HogDetection& d : k.detections()) {
-    DrawRect(out, d.x, d.y, d.w, d.h, 2, {0, 255, 0});
+    // Two pixels wide, inside the box (corners inclusive, clamped to stay in int range).
+    auto px = [](double v) { return static_cast<int>(std::lround(std::clamp(v, -1e9, 1e9))); };
+    const int x0 = px(d.x), y0 = px(d.y), x1 = px(d.x + d.w) - 1, y1 = px(d.y + d.h) - 1;
+    DrawRect(out, x0, y0, x1, y1, {0, 255, 0});
+    DrawRect(out, x0 + 1, y0 + 1, x1 - 1, y1 - 1, {0, 255, 0});
     const double v[5] = {d.x, d.y, d.w, d.h, d.score};
     GValue box = DoubleArray(v, 5);
     gst_value_array_append_and_take_value(&boxes, &box);

@@ -4,64 +4,42 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <string>
 
 #include "parvis/core/message_text.h"
+#include "parvis/pipeline/kernel.h"
 
 namespace parvis {
 namespace {
 
-// Coordinates far outside any image are clamped before the cast so the int arithmetic below
-// cannot overflow; a shape that far out is clipped away anyway.
-constexpr double kFar = 1 << 28;
-
-bool ToPixel(double v, int64_t& out) {
-  if (!std::isfinite(v)) return false;
-  out = static_cast<int64_t>(std::lround(std::clamp(v, -kFar, kFar)));
-  return true;
-}
-
-void Put(ImageView<Rgb8> image, int64_t x, int64_t y, Rgb8 color) {
-  if (x >= 0 && y >= 0 && x < image.width() && y < image.height()) {
-    image(static_cast<int>(x), static_cast<int>(y)) = color;
-  }
-}
-
-void FillRect(ImageView<Rgb8> image, int64_t x0, int64_t y0, int64_t x1, int64_t y1,
-              Rgb8 color) {  // [x0, x1) x [y0, y1), clipped
-  x0 = std::max<int64_t>(x0, 0), y0 = std::max<int64_t>(y0, 0);
-  x1 = std::min<int64_t>(x1, image.width()), y1 = std::min<int64_t>(y1, image.height());
-  for (int64_t y = y0; y < y1; ++y) {
-    Rgb8* row = image.Row(static_cast<int>(y));
-    for (int64_t x = x0; x < x1; ++x) row[x] = color;
+void Put(ImageView<Rgb8> img, int64_t x, int64_t y, Rgb8 c) {
+  if (x >= 0 && y >= 0 && x < img.width() && y < img.height()) {
+    img.Row(static_cast<int>(y))[x] = c;
   }
 }
 
 }  // namespace
 
-void DrawCross(ImageView<Rgb8> image, double x, double y, int half, Rgb8 color) {
-  int64_t cx, cy;
-  if (!ToPixel(x, cx) || !ToPixel(y, cy) || half < 0) return;
-  FillRect(image, cx - half, cy, cx + half + 1, cy + 1, color);
-  FillRect(image, cx, cy - half, cx + 1, cy + half + 1, color);
+void DrawCross(ImageView<Rgb8> img, int x, int y, int half_px, Rgb8 color) {
+  for (int d = -half_px; d <= half_px; ++d) {
+    Put(img, int64_t{x} + d, y, color);
+    Put(img, x, int64_t{y} + d, color);
+  }
 }
 
-void DrawRect(ImageView<Rgb8> image, double x, double y, double w, double h, int thickness,
-              Rgb8 color) {
-  int64_t x0, y0, x1, y1;
-  if (!ToPixel(x, x0) || !ToPixel(y, y0) || !ToPixel(x + w, x1) || !ToPixel(y + h, y1)) return;
-  if (x1 <= x0 || y1 <= y0 || thickness < 1) return;
-  const int64_t t = thickness;
-  FillRect(image, x0, y0, x1, std::min(y0 + t, y1), color);      // top
-  FillRect(image, x0, std::max(y1 - t, y0), x1, y1, color);      // bottom
-  FillRect(image, x0, y0, std::min(x0 + t, x1), y1, color);      // left
-  FillRect(image, std::max(x1 - t, x0), y0, x1, y1, color);      // right
+void DrawRect(ImageView<Rgb8> img, int x0, int y0, int x1, int y1, Rgb8 color) {
+  // Only the part of each edge inside the image is walked.
+  const int64_t xa = std::max<int64_t>(x0, -1), xb = std::min<int64_t>(x1, img.width());
+  const int64_t ya = std::max<int64_t>(y0, -1), yb = std::min<int64_t>(y1, img.height());
+  for (int64_t x = xa; x <= xb; ++x) Put(img, x, y0, color), Put(img, x, y1, color);
+  for (int64_t y = ya; y <= yb; ++y) Put(img, x0, y, color), Put(img, x1, y, color);
 }
 
-void DrawLine(ImageView<Rgb8> image, double x0, double y0, double x1, double y1, Rgb8 color) {
+void DrawLine(ImageView<Rgb8> img, double x0, double y0, double x1, double y1, Rgb8 color) {
   if (!std::isfinite(x0) || !std::isfinite(y0) || !std::isfinite(x1) || !std::isfinite(y1)) return;
   // Liang-Barsky: clip the segment to the image grown by a pixel, so the walk below covers at
-  // most the image's span whatever the endpoints.
-  const double lo_x = -1, lo_y = -1, hi_x = image.width(), hi_y = image.height();
+  // most the image's span whatever the end points.
+  const double lo_x = -1, lo_y = -1, hi_x = img.width(), hi_y = img.height();
   double t0 = 0, t1 = 1;
   const double dx = x1 - x0, dy = y1 - y0;
   const double p[4] = {-dx, dx, -dy, dy};
@@ -72,8 +50,11 @@ void DrawLine(ImageView<Rgb8> image, double x0, double y0, double x1, double y1,
       continue;
     }
     const double r = q[i] / p[i];
-    if (p[i] < 0) t0 = std::max(t0, r);
-    else t1 = std::min(t1, r);
+    if (p[i] < 0) {
+      t0 = std::max(t0, r);
+    } else {
+      t1 = std::min(t1, r);
+    }
     if (t0 > t1) return;
   }
   int64_t ax = std::lround(x0 + t0 * dx), ay = std::lround(y0 + t0 * dy);
@@ -82,12 +63,20 @@ void DrawLine(ImageView<Rgb8> image, double x0, double y0, double x1, double y1,
   const int64_t sx = ax < bx ? 1 : -1, sy = ay < by ? 1 : -1;
   int64_t err = ddx + ddy;
   while (true) {
-    Put(image, ax, ay, color);
+    Put(img, ax, ay, color);
     if (ax == bx && ay == by) break;
     const int64_t e2 = 2 * err;
     if (e2 >= ddy) err += ddy, ax += sx;
     if (e2 <= ddx) err += ddx, ay += sy;
   }
+}
+
+Status FitRgb(Image<Rgb8>& img, int width, int height) {
+  if (img.width() == width && img.height() == height) return Status::Ok();
+  auto fresh = Image<Rgb8>::Create(width, height);
+  if (!fresh.ok()) return fresh.status();
+  img = std::move(*fresh);
+  return Status::Ok();
 }
 
 Status DisparityToFixed16(ImageView<const float> disparity, ImageView<uint16_t> out) {
@@ -108,6 +97,11 @@ Status DisparityToFixed16(ImageView<const float> disparity, ImageView<uint16_t> 
     }
   }
   return Status::Ok();
+}
+
+Status Kernel::Render(Image<Rgb8>& out) const {
+  (void)out;
+  return InvalidArgumentError(std::string(name()) + ": draws no picture of its results");
 }
 
 }  // namespace parvis
