@@ -18,7 +18,8 @@ using parvis::testing::RunParvis;
 using parvis::testing::TempDir;
 using parvis::testing::WriteText;
 
-const std::string kTsukuba = parvis::testing::SharedDataDir() + "/middlebury2001_2003/tsukuba";
+// The bundled Tsukuba pair (data/middlebury/tsukuba, the same files as the shared copy).
+const std::string kTsukuba = parvis::testing::BundledDataDir() + "/middlebury/tsukuba";
 const std::string kFixtures = std::string(PARVIS_SOURCE_DIR) + "/tests/data/calib/";
 
 std::string Matrix(int rows, int cols, const std::string& data) {
@@ -37,7 +38,6 @@ std::string TsukubaCalibration(const std::string& size_key = "image_width: 384\n
 }
 
 TEST(CliStereoCalib, RectifiesThenWritesDepthFromQAndPly) {
-  if (!fs::exists(kTsukuba)) GTEST_SKIP() << "shared data not found";
   TempDir dir;
   WriteText(dir.File("c.yaml"), TsukubaCalibration());
   auto r = RunParvis("stereo " + kTsukuba + "/left.png " + kTsukuba + "/right.png --max-disp 16 "
@@ -66,7 +66,6 @@ TEST(CliStereoCalib, RectifiesThenWritesDepthFromQAndPly) {
 }
 
 TEST(CliStereoCalib, WrongImageSizeAndBrokenFilesExitTwoNamingFileAndKey) {
-  if (!fs::exists(kTsukuba)) GTEST_SKIP() << "shared data not found";
   TempDir dir;
   const std::string pair = "stereo " + kTsukuba + "/left.png " + kTsukuba + "/right.png --max-disp 16 ";
   auto r = RunParvis(pair + "--calib " + kFixtures + "opencv_stereo.yaml");
@@ -91,7 +90,6 @@ TEST(CliStereoCalib, WrongImageSizeAndBrokenFilesExitTwoNamingFileAndKey) {
 }
 
 TEST(CliRunCalib, RectifiesInsideTheKernelLikeStereo) {
-  if (!fs::exists(kTsukuba)) GTEST_SKIP() << "shared data not found";
   TempDir dir;
   WriteText(dir.File("c.yaml"), TsukubaCalibration());
   fs::create_directories(dir.path() / "sys");

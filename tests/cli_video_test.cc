@@ -25,7 +25,8 @@ using parvis::testing::ParvisProcess;
 using parvis::testing::TempDir;
 
 constexpr int kW = 128, kH = 96, kFrames = 3;
-const char* const kScenes[kFrames] = {"tsukuba", "venus", "teddy"};
+// Frame i: the 128x96 crop of the bundled Tsukuba pair at (kOffsets[i][0], kOffsets[i][1]).
+constexpr int kOffsets[kFrames][2] = {{0, 0}, {96, 64}, {200, 150}};
 
 // Runs a gst-launch style description to its end in this process (no gst-launch-1.0 needed).
 bool RunGst(const std::string& description) {
@@ -112,7 +113,7 @@ bool SameRgb(parvis::ImageView<const Rgb8> a, parvis::ImageView<const Rgb8> b) {
   return true;
 }
 
-// One set of inputs for the suite: the 128x96 top-left crops of three Middlebury scenes as
+// One set of inputs for the suite: three 128x96 crops of the bundled Tsukuba pair as
 // left_%d / right_%d / sbs_%d (side by side) PNGs, and their FFV1 videos.
 class CliVideo : public ::testing::Test {
  protected:
@@ -120,15 +121,14 @@ class CliVideo : public ::testing::Test {
     dir_ = new TempDir();
     const fs::path d = dir_->path();
     for (int i = 0; i < kFrames; ++i) {
-      const fs::path scene = fs::path(parvis::testing::SharedDataDir()) / "middlebury2001_2003" /
-                             kScenes[i];
+      const fs::path scene = fs::path(parvis::testing::BundledDataDir()) / "middlebury" / "tsukuba";
       auto l = parvis::ReadRgb8((scene / "left.png").string());
       auto r = parvis::ReadRgb8((scene / "right.png").string());
-      ASSERT_TRUE(l.ok() && r.ok()) << scene << " (shared data)";
+      ASSERT_TRUE(l.ok() && r.ok()) << scene;
       auto sbs = Image<Rgb8>::Create(2 * kW, kH);
       for (const auto& [img, name, x0] :
            {std::tuple{&*l, "left", 0}, std::tuple{&*r, "right", kW}}) {
-        auto crop = img->cview().SubView(0, 0, kW, kH);
+        auto crop = img->cview().SubView(kOffsets[i][0], kOffsets[i][1], kW, kH);
         ASSERT_TRUE(crop.ok());
         ASSERT_TRUE(parvis::WritePng((d / (std::string(name) + "_" + std::to_string(i) + ".png"))
                                          .string(),
@@ -188,7 +188,7 @@ TEST_F(CliVideo, StereoCvfFromTwoVideosEqualsStereoBitForBit) {
   for (int i = 0; i < kFrames; ++i) {
     EXPECT_EQ(rows[i].at("dropped"), "0");
     EXPECT_TRUE(SameGrey(FrameDir(t, i) + "/disparity.png", Reference("cvf", i)))
-        << "frame " << i << " (" << kScenes[i] << ")";
+        << "frame " << i << " (crop at " << kOffsets[i][0] << "," << kOffsets[i][1] << ")";
   }
   auto v = parvis::video::VideoSource::Open(t.File("depth.mkv"));
   ASSERT_TRUE(v.ok()) << v.status().message();
@@ -217,7 +217,7 @@ TEST_F(CliVideo, StereoSsdFromSideBySideEqualsStereoBitForBit) {
   EXPECT_EQ(j["input_kind"], "video side-by-side");
   for (int i = 0; i < kFrames; ++i) {
     EXPECT_TRUE(SameGrey(FrameDir(t, i) + "/disparity.png", Reference("ssd", i)))
-        << "frame " << i << " (" << kScenes[i] << ")";
+        << "frame " << i << " (crop at " << kOffsets[i][0] << "," << kOffsets[i][1] << ")";
   }
 }
 

@@ -212,10 +212,9 @@ TEST(RectifyOracle, CalibrationFilesWrittenByFileStorage) {
   fs::remove_all(dir);
 }
 
-// Loads Middlebury `scene`; false (skip) when the shared data is absent.
+// Loads the bundled Middlebury `scene` (data/middlebury/, the shared copy's files).
 bool LoadScene(const std::string& scene, StereoScene& out) {
-  const std::string dir = std::string(PARVIS_SHARED_DATA_DIR) + "/middlebury2001_2003/" + scene;
-  if (!fs::exists(dir)) return false;
+  const std::string dir = parvis::testing::BundledDataDir() + "/middlebury/" + scene;
   auto s = LoadStereoScene(dir);
   EXPECT_TRUE(s.ok()) << s.status().ToString();
   if (!s.ok()) return false;
@@ -238,7 +237,7 @@ double CvfBadPercent(const StereoScene& scene, ImageView<const Rgb8> l, ImageVie
 
 TEST(RectifyOracle, UnrectifiedMiddleburyPair) {
   StereoScene scene;
-  if (!LoadScene("tsukuba", scene)) GTEST_SKIP() << "shared Middlebury data not found";
+  ASSERT_TRUE(LoadScene("tsukuba", scene));
   const int w = scene.left.width(), h = scene.left.height();
   StereoCalibration calib = Rig(w, h, 0.9 * w);
   calib.image_width = w, calib.image_height = h;
