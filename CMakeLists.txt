@@ -369,7 +369,8 @@ if(PARVIS_BUILD_TESTS)
       target_include_directories(oracle_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
       if(TARGET opencv_calib3d AND PARVIS_CALIBRATE)
         # The `parvis calibrate` test runs the CLI.
-        target_compile_definitions(oracle_tests PRIVATE PARVIS_HAVE_CALIBRATE)
+        target_compile_definitions(oracle_tests PRIVATE PARVIS_HAVE_CALIBRATE
+                                   $<$<BOOL:${PARVIS_WITH_GSTREAMER}>:PARVIS_HAVE_VIDEO>)
         add_dependencies(oracle_tests parvis_cli)
       endif()
     else()

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/calib3d.hpp>
@@ -389,6 +390,42 @@ TEST(CalibrateCli, RecoversFocalLengthAndBaselineFromSyntheticBoards) {
   EXPECT_NEAR(got->K2[0], c.K2[0], 0.01 * c.K2[0]);
   EXPECT_NEAR(got_baseline, baseline, 0.01 * baseline);
   EXPECT_EQ(got->image_width, w);
+#ifdef PARVIS_HAVE_VIDEO
+  // The same boards as a lossless stereo video (FFV1, 10 fps): captured every 0.1 s of stream
+  // time, and on ten Enter presses read from stdin; both calibrate as the folder does.
+  for (const char* side : {"left", "right"}) {
+    const std::string enc =
+        "gst-launch-1.0 -q multifilesrc location=" + dir.File("boards") + "/" + side +
+        "/pair%d.png index=0 stop-index=9 caps=image/png,framerate=10/1 ! pngdec ! videoconvert "
+        "! video/x-raw,format=GRAY8 ! avenc_ffv1 ! matroskamux ! filesink location=" +
+        dir.File(std::string(side) + ".mkv");
+    ASSERT_EQ(std::system(enc.c_str()), 0) << enc;
+  }
+  parvis::testing::WriteText(dir.File("enters.txt"), std::string(10, '\n'));
+  const std::string inputs = " --input-left " + dir.File("left.mkv") + " --input-right " +
+                             dir.File("right.mkv") + " --board 9x6 --square-m 0.04 --pairs 10";
+  for (const std::string& how :
+       std::vector<std::string>{" --capture-every-s 0.1", " < " + dir.File("enters.txt")}) {
+    const std::string out_v = dir.File("video.yaml");
+    auto rv = parvis::testing::RunParvis("calibrate" + inputs + " -o " + out_v + " --json" + how);
+    ASSERT_EQ(rv.rc, 0) << how << ": " << rv.err << rv.out;
+    std::printf("parvis calibrate from video (%s): %s\n", how.c_str(), rv.out.c_str());
+    auto gv = ReadStereoCalibration({out_v});
+    ASSERT_TRUE(gv.ok()) << gv.status().ToString();
+    const double gb = std::sqrt(gv->T[0] * gv->T[0] + gv->T[1] * gv->T[1] + gv->T[2] * gv->T[2]);
+    EXPECT_NEAR(gv->K1[0], c.K1[0], 0.01 * c.K1[0]) << how;
+    EXPECT_NEAR(gv->K2[0], c.K2[0], 0.01 * c.K2[0]) << how;
+    EXPECT_NEAR(gb, baseline, 0.01 * baseline) << how;
+  }
+  // A mono video cannot be calibrated; DIR and a video together are refused.
+  auto mono = parvis::testing::RunParvis("calibrate --input " + dir.File("left.mkv") +
+                                         " --board 9x6 --square-m 0.04 -o " + out);
+  EXPECT_EQ(mono.rc, 2);
+  EXPECT_NE(mono.err.find("needs a stereo input"), std::string::npos) << mono.err;
+  auto both = parvis::testing::RunParvis("calibrate " + dir.File("boards") + inputs + " -o " + out);
+  EXPECT_EQ(both.rc, 2);
+  EXPECT_NE(both.err.find("give the pairs once"), std::string::npos) << both.err;
+#endif
   // Too few pairs: exit 2.
   fs::create_directories(dir.path() / "two" / "left");
   fs::create_directories(dir.path() / "two" / "right");
