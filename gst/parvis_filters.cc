@@ -43,17 +43,7 @@ GstStaticPadTemplate kSrc = GST_STATIC_PAD_TEMPLATE(
 
 void InstallCommon(GObjectClass* gobject, GstElementClass* element, const char* longname,
                    const char* description) {
-  const auto flags = static_cast<GParamFlags>(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS |
-                                              GST_PARAM_MUTABLE_PLAYING);
-  g_object_class_install_property(
-      gobject, kPropTargetFps,
-      g_param_spec_double("target-fps", "Target fps",
-                          "Frame-rate target for the run-time manager (0: unmanaged, as fast as "
-                          "the kernel runs)",
-                          0.0, 1000.0, 0.0, flags));
-  g_object_class_install_property(
-      gobject, kPropThreads,
-      g_param_spec_int("threads", "Threads", "Worker threads (0: every CPU)", 0, 1024, 0, flags));
+  parvis::gst::InstallRunnerProperties(gobject, kPropTargetFps, kPropThreads);
   gst_element_class_add_static_pad_template(element, &kSink);
   gst_element_class_add_static_pad_template(element, &kSrc);
   gst_element_class_set_static_metadata(element, longname, "Filter/Effect/Video", description,

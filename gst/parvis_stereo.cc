@@ -415,15 +415,7 @@ static void parvis_stereo_class_init(ParvisStereoClass* klass) {
       gobject, kPropWindow,
       g_param_spec_int("window", "Window", "SSD window size (odd), ssd methods only", 1, 31, 9,
                        flags));
-  g_object_class_install_property(
-      gobject, kPropTargetFps,
-      g_param_spec_double("target-fps", "Target fps",
-                          "Frame-rate target for the run-time manager (0: unmanaged, as fast as "
-                          "the kernel runs)",
-                          0.0, 1000.0, 0.0, flags));
-  g_object_class_install_property(
-      gobject, kPropThreads,
-      g_param_spec_int("threads", "Threads", "Worker threads (0: every CPU)", 0, 1024, 0, flags));
+  parvis::gst::InstallRunnerProperties(gobject, kPropTargetFps, kPropThreads);
   g_object_class_install_property(
       gobject, kPropOutput,
       g_param_spec_enum("output", "Output", "What the src pad carries", OutputType(),

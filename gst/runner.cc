@@ -1,9 +1,25 @@
 // The elements' frame runner (contract in runner.h).
 #include "runner.h"
 
+#include <gst/gst.h>
+
 #include <chrono>
 
 namespace parvis::gst {
+
+void InstallRunnerProperties(GObjectClass* klass, guint prop_target_fps, guint prop_threads) {
+  const auto flags = static_cast<GParamFlags>(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS |
+                                              GST_PARAM_MUTABLE_PLAYING);
+  g_object_class_install_property(
+      klass, prop_target_fps,
+      g_param_spec_double("target-fps", "Target fps",
+                          "Frame-rate target for the run-time manager (0: unmanaged, as fast as "
+                          "the kernel runs)",
+                          0.0, 1000.0, 0.0, flags));
+  g_object_class_install_property(
+      klass, prop_threads,
+      g_param_spec_int("threads", "Threads", "Worker threads (0: every CPU)", 0, 1024, 0, flags));
+}
 
 Status FrameRunner::Start(const FrameView& frame, const RunnerOptions& o) {
   Stop();

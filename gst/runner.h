@@ -11,6 +11,8 @@
 // Thread-safety: one streaming thread.
 #pragma once
 
+#include <glib-object.h>
+
 #include <memory>
 #include <optional>
 
@@ -27,6 +29,10 @@ struct RunnerOptions {
   int threads = 0;          // 0 = every CPU
   double target_fps = 0;    // 0 = unmanaged: as fast as the kernel runs
 };
+
+// Installs the RunnerOptions as the element properties `target-fps` (double, 0..1000, default 0)
+// and `threads` (int, 0..1024, default 0) under the ids given; both changeable while playing.
+void InstallRunnerProperties(GObjectClass* klass, guint prop_target_fps, guint prop_threads);
 
 class FrameRunner {
  public:
