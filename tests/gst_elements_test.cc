@@ -23,6 +23,18 @@
 namespace parvis {
 namespace {
 
+// gst_deinit at the end of the program: GStreamer's thread pools are stopped before the process
+// exits, so LeakSanitizer's end-of-process check never meets a streaming thread mid-exit (its
+// tracer crashed there under ASan).
+class GstEnvironment : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    if (gst_is_initialized()) gst_deinit();
+  }
+};
+const ::testing::Environment* const kGstEnvironment =
+    ::testing::AddGlobalTestEnvironment(new GstEnvironment);
+
 void InitGst() {
   static const bool once = [] {
     setenv("GST_PLUGIN_PATH", PARVIS_GST_PLUGIN_DIR, 1);
