@@ -10,12 +10,18 @@ packages=(
   libpng-dev libjpeg-dev
   libcli11-dev          # CLI argument parsing (tools/ only)
   nlohmann-json3-dev    # JSON (meta.json, --json output)
+  libyaml-cpp-dev libtinyxml2-dev  # calibration files: OpenCV FileStorage YAML/XML, ROS camera_info (io only)
   libgtest-dev libgmock-dev
   libbenchmark-dev      # Google Benchmark (bench/ only)
   libopencv-dev libopencv-contrib-dev   # bench/ and test oracles only, never the library
   gnuplot-nox           # plots written by `parvis run --plot`
   graphviz              # dot: docs/architecture.svg (scripts/architecture-graph.sh)
   clang libfuzzer-14-dev  # the libFuzzer targets of fuzz/ (the `fuzz` preset, scripts/fuzz.sh)
+  # GStreamer (parvis::video and the elements of gst/, docs/video.md, docs/gstreamer.md): the
+  # libraries and headers, the decoders and muxers of plugins-base/-good, libav for FFV1 and
+  # MPEG-4, gst-launch-1.0 for the README.
+  libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav gstreamer1.0-tools
 )
 
 missing=()
