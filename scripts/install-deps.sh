@@ -24,9 +24,13 @@ packages=(
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-libav gstreamer1.0-tools
 )
 
+# Installed for this machine's architecture (or architecture-independent): with arm64 multiarch
+# (scripts/test-aarch64.sh) a package's arm64 copy alone does not count.
+native=$(dpkg --print-architecture)
 missing=()
 for p in "${packages[@]}"; do
-  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+  if ! dpkg-query -W -f='${Status} ${Architecture}\n' "$p" 2>/dev/null |
+       grep -qE "^install ok installed ($native|all)\$"; then
     missing+=("$p")
   fi
 done

@@ -59,7 +59,7 @@ packages=(
   libeigen3-dev nlohmann-json3-dev libcli11-dev      # architecture-independent headers
   g++-aarch64-linux-gnu qemu-user
   libhwy-dev:arm64 libpng-dev:arm64 libjpeg-dev:arm64 libgtest-dev:arm64 libgmock-dev:arm64
-  libyaml-cpp-dev:arm64 libtinyxml2-dev:arm64          # io: calibration files
+  libyaml-cpp0.7:arm64 libtinyxml2-dev:arm64           # io: calibration files
 )
 if ! dpkg --print-foreign-architectures | grep -qx arm64; then
   echo "test-aarch64: dpkg --add-architecture arm64"
@@ -78,10 +78,23 @@ if [ ${#missing[@]} -gt 0 ]; then
   "${sudo_cmd[@]}" apt-get update -qq || echo "test-aarch64: apt-get update failed; trying the cached package lists"
   "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" > /dev/null
 fi
+# libyaml-cpp-dev is not Multi-Arch: installing its arm64 package would remove the host's (and
+# break the native and fuzz builds). Its headers and CMake package are unpacked into the build
+# folder instead, and point at the arm64 runtime library installed above.
+yaml_dev=$PWD/build/aarch64-deps/yaml-cpp
+yaml_cmake=$yaml_dev/usr/lib/aarch64-linux-gnu/cmake/yaml-cpp
+if [ ! -f "$yaml_cmake/yaml-cpp-config.cmake" ]; then
+  rm -rf "$yaml_dev"
+  mkdir -p "$yaml_dev"
+  (cd "$yaml_dev" && apt-get download -qq libyaml-cpp-dev:arm64 2> /dev/null)
+  dpkg-deb -x "$yaml_dev"/libyaml-cpp-dev_*_arm64.deb "$yaml_dev"
+  runtime=$(readlink -f /usr/lib/aarch64-linux-gnu/libyaml-cpp.so.0.7)
+  ln -sf "$runtime" "$yaml_dev/usr/lib/aarch64-linux-gnu/$(basename "$runtime")"
+fi
 
 # ---- 2. Cross build ----
 build_start=$(date +%s)
-cmake --preset aarch64 > /dev/null
+cmake --preset aarch64 -Dyaml-cpp_DIR="$yaml_cmake" > /dev/null
 cmake --build --preset aarch64
 build_s=$(( $(date +%s) - build_start ))
 echo "test-aarch64: cross build took ${build_s} s"
