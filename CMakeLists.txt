@@ -257,6 +257,33 @@ if(PARVIS_BUILD_GST_PLUGIN)
   add_subdirectory(gst)
 endif()
 
+# ---- Python module (python/, docs/python.md) ----
+# On by default where pybind11, the interpreter's headers and numpy are found. Debian's
+# pybind11-dev and python3-numpy are for Debian's interpreter, so that is the one looked for
+# first (a pyenv or venv python3 earlier on PATH has no numpy); -DPython3_EXECUTABLE= overrides.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3 AND NOT CMAKE_CROSSCOMPILING)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+set(parvis_python_default OFF)
+if(NOT CMAKE_CROSSCOMPILING)
+  find_package(Python3 QUIET COMPONENTS Interpreter Development.Module NumPy)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG QUIET)
+    if(pybind11_FOUND)
+      set(parvis_python_default ON)
+    endif()
+  endif()
+endif()
+option(PARVIS_BUILD_PYTHON "Build the Python module (pybind11)" ${parvis_python_default})
+if(PARVIS_BUILD_PYTHON)
+  if(NOT parvis_python_default)
+    message(FATAL_ERROR "PARVIS_BUILD_PYTHON is ON but pybind11, the Python headers or numpy were "
+                        "not found (scripts/install-deps.sh installs pybind11-dev python3-dev "
+                        "python3-numpy)")
+  endif()
+  add_subdirectory(python)
+endif()
+
 # ---- tests ----
 if(PARVIS_BUILD_TESTS)
   enable_testing()
@@ -354,6 +381,14 @@ if(PARVIS_BUILD_TESTS)
     add_dependencies(cli_video_tests parvis_cli)
     target_compile_options(cli_video_tests PRIVATE ${PARVIS_CLI_OPT})
   endif()
+  if(PARVIS_BUILD_PYTHON)
+    # The module's tests (python/tests, pytest): one CTest test, after the C++ ones it compares
+    # against (the CLI among them).
+    add_test(NAME python_tests
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+    set_tests_properties(python_tests PROPERTIES TIMEOUT 600
+      ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PARVIS_CLI=$<TARGET_FILE:parvis_cli>;PARVIS_SHARED_DATA_DIR=${PARVIS_SHARED_DATA_DIR};PARVIS_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  endif()
   if(PARVIS_OPENCV_ORACLE)
     # calib3d for the rectification oracle; without it the image oracles still build.
     find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)
@@ -401,6 +436,9 @@ if(PARVIS_BUILD_BENCHMARKS)
   parvis_bench(bench_hog_oracle bench/hog_opencv_oracle.cc)
   parvis_bench(bench_rtm bench/rtm_bench.cc)
   parvis_bench(bench_rectify bench/rectify_bench.cc)
+  # The C++ side of bench/python_bench.py (Python binding overhead).
+  parvis_bench(bench_binding bench/binding_bench.cc)
+  target_compile_definitions(bench_binding PRIVATE PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # ---- fuzzers (libFuzzer; the `fuzz` preset, clang only; docs/fuzzing.md) ----

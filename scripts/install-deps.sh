@@ -11,6 +11,8 @@ packages=(
   libcli11-dev          # CLI argument parsing (tools/ only)
   nlohmann-json3-dev    # JSON (meta.json, --json output)
   libyaml-cpp-dev libtinyxml2-dev  # calibration files: OpenCV FileStorage YAML/XML, ROS camera_info (io only)
+  # The Python module (python/, docs/python.md), its tests and the examples' figure.
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
   libgtest-dev libgmock-dev
   libbenchmark-dev      # Google Benchmark (bench/ only)
   libopencv-dev libopencv-contrib-dev   # bench/ and test oracles only, never the library
