@@ -436,9 +436,15 @@ if(PARVIS_BUILD_BENCHMARKS)
   parvis_bench(bench_hog_oracle bench/hog_opencv_oracle.cc)
   parvis_bench(bench_rtm bench/rtm_bench.cc)
   parvis_bench(bench_rectify bench/rectify_bench.cc)
-  # The C++ side of bench/python_bench.py (Python binding overhead).
-  parvis_bench(bench_binding bench/binding_bench.cc)
-  target_compile_definitions(bench_binding PRIVATE PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # Python binding overhead: the C++ calls and the module's, in one process (embedded Python).
+  if(PARVIS_BUILD_PYTHON)
+    parvis_bench(bench_binding bench/binding_bench.cc)
+    find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Embed)
+    target_link_libraries(bench_binding PRIVATE pybind11::embed Python3::Python)
+    add_dependencies(bench_binding parvis_python)
+    target_compile_definitions(bench_binding PRIVATE PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                               PARVIS_PYTHON_DIR="${PROJECT_BINARY_DIR}/python")
+  endif()
 endif()
 
 # ---- fuzzers (libFuzzer; the `fuzz` preset, clang only; docs/fuzzing.md) ----

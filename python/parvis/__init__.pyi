@@ -39,13 +39,14 @@ def stereo_cvf(left: Image, right: Image, *, num_disparities: int = 64, alpha: f
                eps: float = 0.0001, lr_check: bool = True, median_radius: int = 9,
                sigma_s: float = 9.0, sigma_c: float = 0.1, subpixel: bool = False,
                color: Color = "rgb", executor: Optional[Executor] = None,
-               return_stats: bool = False) -> Any:
-    """FloatImage, or (FloatImage, dict) with return_stats=True."""
+               out: Optional[FloatImage] = None, return_stats: bool = False) -> Any:
+    """FloatImage (`out` when given), or (FloatImage, dict) with return_stats=True."""
 
 def stereo_ssd(left: Image, right: Image, *, num_disparities: int = 64, window: int = 9,
                multi_window: bool = False, lr_check: bool = False, fill: bool = True,
                color: Color = "rgb", executor: Optional[Executor] = None,
-               return_right: bool = False, return_stats: bool = False) -> Any:
+               out: Optional[FloatImage] = None, return_right: bool = False,
+               return_stats: bool = False) -> Any:
     """FloatImage, or a tuple (disparity[, right_disparity][, stats])."""
 
 # ---- features and geometry ----

@@ -184,6 +184,17 @@ template InputImage<Rgb8> TypedInput(const py::handle&, const char*);
 template InputImage<Rgb16> TypedInput(const py::handle&, const char*);
 template InputImage<RgbF> TypedInput(const py::handle&, const char*);
 
+ImageView<float> FloatOutput(const py::handle& obj, int width, int height, const char* what) {
+  InputImage<float> in = TypedInput<float>(obj, what);
+  if (in.view.width() != width || in.view.height() != height) {
+    throw py::value_error(std::string(what) + ": shape must be (" + std::to_string(height) + ", " +
+                          std::to_string(width) + "), the input's, got " + ShapeText(in.array));
+  }
+  if (!in.array.writeable()) throw py::value_error(std::string(what) + ": the array is read-only");
+  return ImageView<float>(const_cast<float*>(in.view.data()), width, height,
+                          in.view.stride_bytes());
+}
+
 template <typename T>
 py::array ToArray(Image<T> image) {
   using Channel = typename PixelTraits<T>::Channel;

@@ -74,6 +74,10 @@ InputImage<Rgb8> RgbOnlyInput(const py::handle& obj, const char* what, ColorOrde
 template <typename T>
 InputImage<T> TypedInput(const py::handle& obj, const char* what);
 
+// A caller's float32 HxW array to write a result into (numpy's `out=`): writeable, pixels
+// adjacent in a row, exactly width x height; TypeError/ValueError naming `what` otherwise.
+ImageView<float> FloatOutput(const py::handle& obj, int width, int height, const char* what);
+
 // An array that owns `image` (moved into a capsule): shape HxW or HxWx3, the image's strides.
 template <typename T>
 py::array ToArray(Image<T> image);

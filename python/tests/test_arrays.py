@@ -148,3 +148,22 @@ def test_homography_none_when_not_found():
     H, mask, stats = parvis.homography(np.zeros((3, 2)), np.zeros((3, 2)))
     assert H is None and not mask.any() and not stats["found"]
     assert stats["failure"] == "too_few_correspondences" and stats["failure_reason"]
+
+
+def test_out_receives_the_disparity(pair):
+    left, right = pair
+    out = np.full(left.shape[:2], -1, np.float32)
+    r = parvis.stereo_ssd(left, right, num_disparities=16, out=out)
+    assert r is out
+    np.testing.assert_array_equal(out, parvis.stereo_ssd(left, right, num_disparities=16))
+    big = np.zeros((left.shape[0], left.shape[1] + 8), np.float32)
+    r = parvis.stereo_cvf(left, right, num_disparities=16, out=big[:, 4:-4])  # a strided view
+    np.testing.assert_array_equal(big[:, 4:-4], parvis.stereo_cvf(left, right, num_disparities=16))
+    assert not big[:, :4].any() and not big[:, -4:].any()  # nothing written outside the view
+    with pytest.raises(ValueError, match="shape must be"):
+        parvis.stereo_ssd(left, right, num_disparities=16, out=out[:10])
+    with pytest.raises(TypeError, match="float32"):
+        parvis.stereo_ssd(left, right, num_disparities=16, out=out.astype(np.float64))
+    out.flags.writeable = False
+    with pytest.raises(ValueError, match="read-only"):
+        parvis.stereo_ssd(left, right, num_disparities=16, out=out)
