@@ -42,6 +42,12 @@ T ValueOrThrow(Result<T> r) {
 // "uint8", "float64", ... for messages.
 std::string DtypeName(const py::dtype& dtype);
 
+// A C++ optional as Python: its value, or None.
+template <typename T>
+py::object OrNone(const std::optional<T>& v) {
+  return v ? py::cast(*v) : py::none();
+}
+
 enum class ColorOrder { kRgb, kBgr };
 // "rgb" or "bgr"; ValueError naming `color` otherwise.
 ColorOrder ParseColorOrder(const std::string& color);

@@ -148,24 +148,12 @@ class PythonKernel final : public Kernel {
 };
 
 py::dict RecordDict(const FrameRecord& r) {
-  py::dict d;
+  py::dict d = SlotDict(r);
   d["frame"] = r.frame;
   d["file"] = r.file;
-  d["slot"] = r.slot;
-  d["time_s"] = r.time_s;
-  d["target_fps"] = r.target_fps;
-  d["slot_ms"] = r.slot_ms;
-  d["latency_ms"] = r.latency_ms;
-  d["wait_ms"] = r.wait_ms;
-  d["late"] = r.late;
-  d["cores"] = r.knobs.cores;
-  d["freq_khz"] = r.knobs.freq_khz;
-  d["power_w"] = r.power_w ? py::cast(*r.power_w) : py::none();
-  d["energy_j"] = r.energy_j ? py::cast(*r.energy_j) : py::none();
-  d["training"] = r.training;
-  d["near_disp_px"] = r.near_disp_px ? py::cast(*r.near_disp_px) : py::none();
+  d["near_disp_px"] = OrNone(r.near_disp_px);
   d["dropped"] = r.dropped;
-  d["age_ms"] = r.age_ms ? py::cast(*r.age_ms) : py::none();
+  d["age_ms"] = OrNone(r.age_ms);
   return d;
 }
 
@@ -183,9 +171,9 @@ py::dict SummaryDict(const LoopSummary& s) {
   d["deadline_miss_percent"] = s.deadline_miss_percent;
   d["mean_threads"] = s.mean_threads;
   d["mean_latency_ms"] = s.mean_latency_ms;
-  d["mean_freq_mhz"] = s.mean_freq_mhz ? py::cast(*s.mean_freq_mhz) : py::none();
-  d["mean_power_w"] = s.mean_power_w ? py::cast(*s.mean_power_w) : py::none();
-  d["energy_per_frame_j"] = s.energy_per_frame_j ? py::cast(*s.energy_per_frame_j) : py::none();
+  d["mean_freq_mhz"] = OrNone(s.mean_freq_mhz);
+  d["mean_power_w"] = OrNone(s.mean_power_w);
+  d["energy_per_frame_j"] = OrNone(s.energy_per_frame_j);
   d["duration_s"] = s.duration_s;
   return d;
 }

@@ -26,25 +26,8 @@ using rtm::KnobSpace;
 py::dict MeasurementDict(const rtm::FrameMeasurement& m) {
   py::dict d;
   d["latency_ms"] = m.latency_ms;
-  d["energy_j"] = m.energy_j ? py::cast(*m.energy_j) : py::none();
-  d["power_w"] = m.power_w ? py::cast(*m.power_w) : py::none();
-  return d;
-}
-
-py::dict SlotDict(const rtm::SlotRecord& r) {
-  py::dict d;
-  d["slot"] = r.slot;
-  d["time_s"] = r.time_s;
-  d["target_fps"] = r.target_fps;
-  d["slot_ms"] = r.slot_ms;
-  d["latency_ms"] = r.latency_ms;
-  d["wait_ms"] = r.wait_ms;
-  d["late"] = r.late;
-  d["cores"] = r.knobs.cores;
-  d["freq_khz"] = r.knobs.freq_khz;
-  d["power_w"] = r.power_w ? py::cast(*r.power_w) : py::none();
-  d["energy_j"] = r.energy_j ? py::cast(*r.energy_j) : py::none();
-  d["training"] = r.training;
+  d["energy_j"] = OrNone(m.energy_j);
+  d["power_w"] = OrNone(m.power_w);
   return d;
 }
 
@@ -194,6 +177,23 @@ std::unique_ptr<rtm::SimulatedPlatform> MakeSimulated(rtm::PlatformModel model,
 
 }  // namespace
 
+py::dict SlotDict(const rtm::SlotRecord& r) {
+  py::dict d;
+  d["slot"] = r.slot;
+  d["time_s"] = r.time_s;
+  d["target_fps"] = r.target_fps;
+  d["slot_ms"] = r.slot_ms;
+  d["latency_ms"] = r.latency_ms;
+  d["wait_ms"] = r.wait_ms;
+  d["late"] = r.late;
+  d["cores"] = r.knobs.cores;
+  d["freq_khz"] = r.knobs.freq_khz;
+  d["power_w"] = OrNone(r.power_w);
+  d["energy_j"] = OrNone(r.energy_j);
+  d["training"] = r.training;
+  return d;
+}
+
 rtm::ManagerOptions ManagerOptionsFrom(const py::dict& kw) {
   rtm::ManagerOptions o;
   for (const auto& [key_obj, value] : kw) {
@@ -288,7 +288,7 @@ meeting the target, re-learning when the workload changes. Not thread-safe: one 
                                py::dict d;
                                d["knobs"] = c.knobs;
                                d["fps"] = c.fps;
-                               d["power_w"] = c.power_w ? py::cast(*c.power_w) : py::none();
+                               d["power_w"] = OrNone(c.power_w);
                                d["feasible"] = c.feasible;
                                return d;
                              })

@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 
 #include "parvis/runtime/manager.h"
+#include "parvis/runtime/pacer.h"
 
 namespace parvis::py_bindings {
 
@@ -18,5 +19,8 @@ void RegisterLoop(pybind11::module_& m);      // loop.cc: the managed loop and i
 // ManagerOptions from keyword arguments named as its fields (runtime.cc): ValueError for an
 // unknown name or a value CheckManagerOptions refuses. Manager(), run_scenario and Loop use it.
 rtm::ManagerOptions ManagerOptionsFrom(const pybind11::dict& options);
+
+// One paced frame as a dict (runtime.cc): the keys of `parvis run --trace`'s columns.
+pybind11::dict SlotDict(const rtm::SlotRecord& record);
 
 }  // namespace parvis::py_bindings
