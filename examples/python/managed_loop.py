@@ -5,7 +5,8 @@ so the loop meets the target frame rate with as few cores as it can; prints fps 
     python3 examples/python/managed_loop.py data/middlebury/tsukuba --target-fps 60 --frames 40
 
 Every image file of FOLDER is a frame (repeated until --frames); the kernel is Harris corners.
-Frames come from a Python generator: a cv2.VideoCapture loop would do the same.
+Frames come from a Python generator; frames of a cv2.VideoCapture would do the same
+(run_loop(..., color="bgr"): OpenCV's channel order).
 """
 import argparse
 from pathlib import Path

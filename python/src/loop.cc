@@ -236,28 +236,26 @@ class PyLoop {
   void SetKernelObject(py::object k) { kernel_object_ = std::move(k); }
 
   py::object Push(const py::handle& left, const py::handle& right, std::optional<int64_t> index,
-                  int64_t capture_ns, int64_t dropped) {
+                  int64_t capture_ns, int64_t dropped, const std::string& color) {
     // The frame's planes: grey or RGB as given (the kernel converts what it must).
     std::optional<InputImage<uint8_t>> gl, gr;
     std::optional<InputImage<Rgb8>> cl, cr;
     FrameView f;
     const bool stereo = !right.is_none();
-    if (IsColourArray(left, "left")) {
-      cl = TypedInput<Rgb8>(left, "left");
-      f.left = PlaneView::Rgb(cl->view);
-    } else {
-      gl = TypedInput<uint8_t>(left, "left");
-      f.left = PlaneView::Grey(gl->view);
-    }
-    if (stereo) {
-      if (IsColourArray(right, "right")) {
-        cr = TypedInput<Rgb8>(right, "right");
-        f.right = PlaneView::Rgb(cr->view);
-      } else {
-        gr = TypedInput<uint8_t>(right, "right");
-        f.right = PlaneView::Grey(gr->view);
+    const ColorOrder order = ParseColorOrder(color);
+    // A colour plane as given, or swapped into a buffer when it is BGR (cv2.VideoCapture).
+    auto plane = [order](const py::handle& obj, const char* what,
+                         std::optional<InputImage<uint8_t>>& grey,
+                         std::optional<InputImage<Rgb8>>& rgb) {
+      if (IsColourArray(obj, what)) {
+        rgb = RgbOnlyInput(obj, what, order);
+        return PlaneView::Rgb(rgb->view);
       }
-    }
+      grey = TypedInput<uint8_t>(obj, what);
+      return PlaneView::Grey(grey->view);
+    };
+    f.left = plane(left, "left", gl, cl);
+    if (stereo) f.right = plane(right, "right", gr, cr);
     f.index = index.value_or(next_index_);
     next_index_ = f.index + 1;
     f.capture_ns = capture_ns;
@@ -323,6 +321,31 @@ py::object DisparityOf(const DisparityKernel& k) {
   return ToArray(std::move(copy));
 }
 
+RegistrationOptions RegistrationOptionsFrom(const py::dict& kw) {
+  using R = RegistrationOptions;
+  auto f = [](const char* name, auto set) {
+    return Field<R>{name, [set](R& o, const py::handle& v) { set(o, v); }};
+  };
+  return OptionsFrom<R>(
+      kw,
+      {f("max_features", [](R& o, const py::handle& v) { o.features.max_features = v.cast<int>(); }),
+       f("levels", [](R& o, const py::handle& v) { o.features.levels = v.cast<int>(); }),
+       f("scale_factor", [](R& o, const py::handle& v) { o.features.scale_factor = v.cast<double>(); }),
+       f("ratio", [](R& o, const py::handle& v) { o.matching.ratio = v.cast<double>(); }),
+       f("mutual", [](R& o, const py::handle& v) { o.matching.mutual = v.cast<bool>(); }),
+       f("threshold_px", [](R& o, const py::handle& v) { o.ransac.threshold_px = v.cast<double>(); }),
+       f("confidence", [](R& o, const py::handle& v) { o.ransac.confidence = v.cast<double>(); }),
+       f("stage_hypotheses", [](R& o, const py::handle& v) { o.ransac.stage_hypotheses = v.cast<int>(); }),
+       f("max_stages", [](R& o, const py::handle& v) { o.ransac.max_stages = v.cast<int>(); }),
+       f("seed", [](R& o, const py::handle& v) { o.ransac.seed = v.cast<uint64_t>(); }),
+       f("min_inliers", [](R& o, const py::handle& v) { o.ransac.min_inliers = v.cast<int>(); }),
+       f("refine", [](R& o, const py::handle& v) { o.ransac.refine = v.cast<bool>(); }),
+       f("alpha", [](R& o, const py::handle& v) { o.verification.alpha = v.cast<double>(); }),
+       f("beta", [](R& o, const py::handle& v) { o.verification.beta = v.cast<double>(); }),
+       f("check_geometry", [](R& o, const py::handle& v) { o.verification.check_geometry = v.cast<bool>(); })},
+      "RegistrationKernel");
+}
+
 }  // namespace
 
 void RegisterLoop(py::module_& m) {
@@ -362,8 +385,11 @@ disparity() is the last frame's disparity (a copy), or None before the first fra
         return out;
       }, "N x 5 float64: x, y, w, h, score.");
   py::class_<RegistrationKernel, Kernel, std::shared_ptr<RegistrationKernel>>(
-      m, "RegistrationKernel", "Frame-to-frame homography in the loop (default options).")
-      .def(py::init([] { return std::make_shared<RegistrationKernel>(); }))
+      m, "RegistrationKernel",
+      "Frame-to-frame homography in the loop; options as register_images()'s.")
+      .def(py::init([](const py::kwargs& kw) {
+        return std::make_shared<RegistrationKernel>(RegistrationOptionsFrom(kw));
+      }))
       .def("homography", [](const RegistrationKernel& k) -> py::object {
         const HomographyEstimate& e = k.estimate();
         if (!e.found) return py::none();
@@ -416,9 +442,10 @@ wins, drops counted). trace: a CSV path (the format of `parvis run --trace`).)do
            py::arg("frequency_knob") = true, py::arg("manager") = py::dict())
       .def("push", &PyLoop::Push, py::arg("left"), py::arg("right") = py::none(), py::kw_only(),
            py::arg("index") = py::none(), py::arg("capture_ns") = 0, py::arg("dropped") = 0,
-           "Pushes one frame (HxW grey or HxWx3 RGB uint8, read without a copy); returns its "
-           "record, or None when it was queued (drop-oldest). Raises what the frame or on_frame "
-           "raised.")
+           py::arg("color") = "rgb",
+           "Pushes one frame (HxW grey or HxWx3 RGB uint8, read without a copy; color=\"bgr\" "
+           "for OpenCV's frames, swapped into a copy); returns its record, or None when it was "
+           "queued (drop-oldest). Raises what the frame or on_frame raised.")
       .def("finish", &PyLoop::Finish, "Processes what is queued and closes the trace. Idempotent.")
       .def_property_readonly("summary", &PyLoop::Summary)
       .def_property_readonly("notes", &PyLoop::Notes,

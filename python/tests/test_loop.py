@@ -81,3 +81,22 @@ def test_errors_raise_where_they_began(pair):
         parvis.Loop(parvis.HarrisKernel(), target_fps=-3)
     with pytest.raises(TypeError):
         parvis.Loop(parvis.HarrisKernel(), target_fps=10).push(None)
+
+
+def test_bgr_frames_and_registration_options(pair):
+    # cv2.VideoCapture frames are BGR: color="bgr" gives the RGB results.
+    left, right = pair
+    kernel = parvis.CvfKernel(num_disparities=16)
+    loop = parvis.Loop(kernel, target_fps=1000, policy="fixed")
+    loop.push(np.ascontiguousarray(left[..., ::-1]), np.ascontiguousarray(right[..., ::-1]),
+              color="bgr")
+    np.testing.assert_array_equal(kernel.disparity(),
+                                  parvis.stereo_cvf(left, right, num_disparities=16))
+    reg = parvis.RegistrationKernel(max_features=500, seed=4, threshold_px=2.0)
+    loop = parvis.Loop(reg, target_fps=1000, policy="fixed")
+    loop.push(left)
+    loop.push(right)
+    H, _, _ = parvis.register_images(left, right, max_features=500, seed=4, threshold_px=2.0)
+    np.testing.assert_array_equal(reg.homography(), H)
+    with pytest.raises(ValueError, match="unknown option"):
+        parvis.RegistrationKernel(max_feature=5)
