@@ -203,7 +203,8 @@ target_link_libraries(parvis_cli_run PUBLIC parvis::parvis nlohmann_json::nlohma
 add_executable(parvis_cli tools/parvis/main.cc tools/parvis/cli_common.cc
                tools/parvis/cmd_eval.cc
                tools/parvis/cmd_stereo.cc tools/parvis/cmd_rtm.cc
-               tools/parvis/cmd_rtm_platform.cc tools/parvis/cmd_run.cc tools/parvis/cmd_demo.cc
+               tools/parvis/cmd_rtm_platform.cc tools/parvis/cmd_rtm_evaluate.cc
+               tools/parvis/rtm_scenario.cc tools/parvis/cmd_run.cc tools/parvis/cmd_demo.cc
                tools/parvis/cmd_harris.cc tools/parvis/cmd_homography.cc
                tools/parvis/cmd_detect.cc)
 target_compile_definitions(parvis_cli PRIVATE PARVIS_VERSION="${PROJECT_VERSION}"

@@ -145,6 +145,13 @@ Status Policy::SetTarget(double fps) {
   return Status::Ok();
 }
 
+Status Policy::RefreshTruth() {
+  if (options_.kind != PolicyKind::kOracle) return Status::Ok();
+  oracle_cache_.clear();
+  if (target_fps_ > 0) return SetTarget(target_fps_);
+  return Status::Ok();
+}
+
 Knobs Policy::Next() const {
   switch (options_.kind) {
     case PolicyKind::kManager: return manager_->NextKnobs();

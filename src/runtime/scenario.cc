@@ -47,6 +47,8 @@ Result<RunResult> RunScenario(Workload& w, const Scenario& scenario, const Polic
   double sum_power = 0, sum_energy = 0, sum_err = 0, sum_err_under = 0;
   int power_frames = 0, misses = 0;
   bool first_training = (*policy)->training();
+  std::optional<int64_t> truth_version;
+  if (options.truth_version) truth_version = options.truth_version();
   for (;;) {
     if (first_training && !(*policy)->training()) {
       first_training = false;
@@ -57,6 +59,10 @@ Result<RunResult> RunScenario(Workload& w, const Scenario& scenario, const Polic
     }
     const double time_s = pacer.NextSlotS();
     if (!first_training && time_s >= scenario.duration_s) break;
+    if (options.truth_version && options.truth_version() != *truth_version) {
+      truth_version = options.truth_version();
+      PARVIS_RETURN_IF_ERROR((*policy)->RefreshTruth());
+    }
     auto knobs = pacer.Begin(TargetAt(scenario.schedule, time_s));
     if (!knobs.ok()) return knobs.status();
     auto m = w.RunFrame(*knobs);

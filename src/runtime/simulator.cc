@@ -32,6 +32,10 @@ constexpr double kMaxGcycles = 1e6;
 constexpr double kMaxWatts = 1e6;
 constexpr size_t kMaxNameBytes = 64;
 constexpr size_t kMaxDescriptionBytes = 1024;
+constexpr int kMaxEvents = 64;
+constexpr double kMaxEventTimeS = 1e6;
+constexpr double kMinGcyclesScale = 0.01;
+constexpr double kMaxGcyclesScale = 100;
 
 std::string LevelsText(const std::vector<int>& khz) {
   std::string s = "{";
@@ -144,7 +148,7 @@ Status ReadModel(const Json& root, const Reader& r, PlatformModel* m) {
   PARVIS_RETURN_IF_ERROR(r.CheckKeys(
       root, "",
       {"name", "description", "core_count", "usable_cores", "freq_mhz", "voltage_coefficients",
-       "core_types", "latency", "power", "noise", "transition"}));
+       "core_types", "latency", "power", "noise", "transition", "events"}));
   PARVIS_RETURN_IF_ERROR(r.String(root, "", "name", &m->name, true));
   PARVIS_RETURN_IF_ERROR(r.String(root, "", "description", &m->description, false));
   // Checked here, not only in ValidatePlatformModel, so the value is echoed cut and quoted.
@@ -265,6 +269,48 @@ Status ReadModel(const Json& root, const Reader& r, PlatformModel* m) {
     PARVIS_RETURN_IF_ERROR(
         r.Number(**tr, "transition.", "cores_change_ms", &m->transition.cores_change_ms, false));
   }
+
+  Result<const Json*> events = r.Array(root, "events", false);
+  if (!events.ok()) return events.status();
+  m->events.clear();
+  if (*events != nullptr) {
+    // Counted before reading so a huge array is refused without building it.
+    if ((*events)->size() > static_cast<size_t>(kMaxEvents)) {
+      return InvalidArgumentError(r.source() + ": key 'events' must hold 0.." +
+                                  std::to_string(kMaxEvents) + " events, got " +
+                                  std::to_string((*events)->size()));
+    }
+    for (size_t i = 0; i < (*events)->size(); ++i) {
+      const Json& e = (**events)[i];
+      const std::string prefix = "events[" + std::to_string(i) + "].";
+      if (!e.is_object()) return r.TypeError(prefix.substr(0, prefix.size() - 1), "an object", e);
+      PARVIS_RETURN_IF_ERROR(
+          r.CheckKeys(e, prefix, {"time_s", "parallel_gcycles_scale", "max_freq_mhz"}));
+      PlatformEvent ev;
+      PARVIS_RETURN_IF_ERROR(r.Number(e, prefix, "time_s", &ev.time_s));
+      double scale = 0, mhz = 0;
+      if (e.contains("parallel_gcycles_scale")) {
+        PARVIS_RETURN_IF_ERROR(r.Number(e, prefix, "parallel_gcycles_scale", &scale));
+        ev.parallel_gcycles_scale = scale;
+      }
+      if (e.contains("max_freq_mhz")) {
+        PARVIS_RETURN_IF_ERROR(r.Number(e, prefix, "max_freq_mhz", &mhz));
+        // Range-checked before the conversion to kHz (a huge double would not fit an int).
+        if (!(mhz > 0 && mhz <= kMaxFreqMhz)) {
+          return InvalidArgumentError(r.source() + ": key '" + prefix + "max_freq_mhz' must be in (0, " +
+                                      NumText(kMaxFreqMhz, 10) + "] MHz, got " +
+                                      internal::JsonForMessage(e["max_freq_mhz"]));
+        }
+        ev.max_freq_khz = static_cast<int>(std::lround(mhz * 1000.0));
+      }
+      if (!ev.parallel_gcycles_scale && !ev.max_freq_khz) {
+        return InvalidArgumentError(r.source() + ": key '" + prefix.substr(0, prefix.size() - 1) +
+                                    "' must set parallel_gcycles_scale or max_freq_mhz (or both), "
+                                    "got only time_s");
+      }
+      m->events.push_back(ev);
+    }
+  }
   return Status::Ok();
 }
 
@@ -290,7 +336,8 @@ double SmoothMax(double a, double b, double p) {
 }
 
 // The model of docs/simulator.md. Preconditions: a valid model, 1 <= cores <= usable_cores.
-Truth Evaluate(const PlatformModel& m, int cores, int freq_khz) {
+// gcycles_scale: the events' parallel_gcycles_scale in force.
+Truth Evaluate(const PlatformModel& m, int cores, int freq_khz, double gcycles_scale = 1.0) {
   const double f = freq_khz * 1e-6;  // GHz
   const double v = Volt(m.voltage_coefficients, f);
   const double v2 = v * v;
@@ -306,7 +353,7 @@ Truth Evaluate(const PlatformModel& m, int cores, int freq_khz) {
   const CoreType& first = m.core_types.front();
   const LatencyParams& l = m.latency;
   const double t_serial = l.serial_gcycles / (f * first.speed);
-  const double t_compute = l.parallel_gcycles / (f * sum_speed);
+  const double t_compute = l.parallel_gcycles * gcycles_scale / (f * sum_speed);
   const double t_parallel = SmoothMax(t_compute, l.memory_floor_s, l.roofline_sharpness);
   const double t_contention =
       l.contention_mcycles_per_pair * 1e-3 * static_cast<double>(cores) * (cores - 1) / f;
@@ -351,6 +398,45 @@ std::pair<double, double> NormalPair(std::mt19937_64& rng) {
 }
 
 double Clamp(double z) { return std::clamp(z, -kNoiseClamp, kNoiseClamp); }
+
+// The state after the events with time_s <= t.
+struct EventState {
+  double gcycles_scale = 1.0;
+  int cap_level = 0;  // highest level allowed
+};
+
+// Index of the highest level <= khz; 0 if none (validation keeps caps >= the lowest level).
+int CapLevel(const PlatformModel& m, int khz) {
+  int level = 0;
+  for (size_t i = 0; i < m.freq_khz.size(); ++i) {
+    if (m.freq_khz[i] <= khz) level = static_cast<int>(i);
+  }
+  return level;
+}
+
+void ApplyEvent(const PlatformModel& m, const PlatformEvent& e, EventState* s) {
+  if (e.parallel_gcycles_scale) s->gcycles_scale = *e.parallel_gcycles_scale;
+  if (e.max_freq_khz) s->cap_level = CapLevel(m, *e.max_freq_khz);
+}
+
+EventState StateAt(const PlatformModel& m, double time_s) {
+  EventState s{1.0, static_cast<int>(m.freq_khz.size()) - 1};
+  for (const PlatformEvent& e : m.events) {
+    if (e.time_s > time_s) break;
+    ApplyEvent(m, e, &s);
+  }
+  return s;
+}
+
+double BestFps(const PlatformModel& m, const EventState& s) {
+  double best = 0;
+  for (int level = 0; level <= s.cap_level; ++level) {
+    for (int c = 1; c <= m.usable_cores; ++c) {
+      best = std::max(best, 1.0 / Evaluate(m, c, m.freq_khz[level], s.gcycles_scale).latency_s);
+    }
+  }
+  return best;
+}
 
 }  // namespace
 
@@ -526,6 +612,34 @@ Status ValidatePlatformModel(const PlatformModel& m, const std::string& source) 
       in_range("transition.freq_change_ms", m.transition.freq_change_ms, 0, kMaxSettleMs, false));
   PARVIS_RETURN_IF_ERROR(
       in_range("transition.cores_change_ms", m.transition.cores_change_ms, 0, kMaxSettleMs, false));
+
+  if (m.events.size() > static_cast<size_t>(kMaxEvents)) {
+    return fail("events", "0.." + std::to_string(kMaxEvents) + " events",
+                std::to_string(m.events.size()));
+  }
+  for (size_t i = 0; i < m.events.size(); ++i) {
+    const std::string prefix = "events[" + std::to_string(i) + "].";
+    const PlatformEvent& e = m.events[i];
+    PARVIS_RETURN_IF_ERROR(in_range(prefix + "time_s", e.time_s, 0, kMaxEventTimeS, false));
+    if (i > 0 && !(e.time_s > m.events[i - 1].time_s)) {
+      return fail(prefix + "time_s",
+                  "strictly greater than events[" + std::to_string(i - 1) +
+                      "].time_s = " + NumText(m.events[i - 1].time_s, 10),
+                  NumText(e.time_s, 10));
+    }
+    if (!e.parallel_gcycles_scale && !e.max_freq_khz) {
+      return fail(prefix.substr(0, prefix.size() - 1),
+                  "an event setting parallel_gcycles_scale or max_freq_mhz", "neither");
+    }
+    if (e.parallel_gcycles_scale) {
+      PARVIS_RETURN_IF_ERROR(in_range(prefix + "parallel_gcycles_scale", *e.parallel_gcycles_scale,
+                                      kMinGcyclesScale, kMaxGcyclesScale, false));
+    }
+    if (e.max_freq_khz) {
+      PARVIS_RETURN_IF_ERROR(in_range(prefix + "max_freq_mhz", *e.max_freq_khz / 1000.0,
+                                      m.freq_khz.front() / 1000.0, kMaxFreqMhz, false));
+    }
+  }
   return Status::Ok();
 }
 
@@ -543,13 +657,29 @@ double PlatformVolt(const PlatformModel& m, int freq_khz) {
   return Volt(m.voltage_coefficients, freq_khz * 1e-6);
 }
 
-Result<OperatingPoint> TruePoint(const PlatformModel& model, const Knobs& knobs) {
+Result<OperatingPoint> TruePoint(const PlatformModel& model, const Knobs& knobs, double time_s) {
   PARVIS_RETURN_IF_ERROR(ValidatePlatformModel(model));
+  if (!(std::isfinite(time_s) && time_s >= 0)) {
+    return InvalidArgumentError("TruePoint: time_s must be finite and >= 0, got " +
+                                NumText(time_s, 10));
+  }
   PARVIS_RETURN_IF_ERROR(CheckCores(model, knobs.cores, "TruePoint"));
-  if (LevelIndex(model, knobs.freq_khz) < 0) return LevelError(model, knobs.freq_khz, "TruePoint");
-  const Truth t = Evaluate(model, knobs.cores, knobs.freq_khz);
+  const int level = LevelIndex(model, knobs.freq_khz);
+  if (level < 0) return LevelError(model, knobs.freq_khz, "TruePoint");
+  const EventState s = StateAt(model, time_s);
+  const Truth t = Evaluate(model, knobs.cores, model.freq_khz[std::min(level, s.cap_level)],
+                           s.gcycles_scale);
   return OperatingPoint{
       .fps = 1.0 / t.latency_s, .power_w = t.power_w, .latency_ms = t.latency_s * 1000.0};
+}
+
+Result<double> WorstCaseBestFps(const PlatformModel& model) {
+  PARVIS_RETURN_IF_ERROR(ValidatePlatformModel(model));
+  double worst = BestFps(model, StateAt(model, 0));
+  for (const PlatformEvent& e : model.events) {
+    worst = std::min(worst, BestFps(model, StateAt(model, e.time_s)));
+  }
+  return worst;
 }
 
 std::vector<PaperPoint> PaperCalibrationPoints() {
@@ -568,7 +698,7 @@ class SimulatedPlatform::Knob final : public FrequencyKnob {
   explicit Knob(SimulatedPlatform& p) : p_(p) {}
   std::vector<int> AvailableKhz() const override { return p_.model_.freq_khz; }
   Status SetKhz(int freq_khz) override { return p_.SetLevel(freq_khz); }
-  Result<int> CurrentKhz() const override { return p_.model_.freq_khz[p_.level_]; }
+  Result<int> CurrentKhz() const override { return p_.model_.freq_khz[p_.RunningLevel()]; }
   Status Restore() override { return p_.SetLevel(p_.model_.freq_khz.back()); }
 
  private:
@@ -597,7 +727,31 @@ SimulatedPlatform::SimulatedPlatform(PlatformModel model, uint64_t seed)
       rng_(seed),
       knob_(std::make_unique<Knob>(*this)),
       sensor_(std::make_unique<Sensor>(*this)),
-      level_(static_cast<int>(model_.freq_khz.size()) - 1) {}
+      level_(static_cast<int>(model_.freq_khz.size()) - 1),
+      cap_level_(level_) {
+  ApplyEvents();  // events at time 0
+}
+
+void SimulatedPlatform::ApplyEvents() {
+  while (next_event_ < static_cast<int64_t>(model_.events.size()) &&
+         model_.events[next_event_].time_s <= now_s_) {
+    EventState s{gcycles_scale_, cap_level_};
+    ApplyEvent(model_, model_.events[next_event_], &s);
+    gcycles_scale_ = s.gcycles_scale;
+    cap_level_ = s.cap_level;
+    ++next_event_;
+  }
+}
+
+Result<OperatingPoint> SimulatedPlatform::TruePointNow(const Knobs& knobs) const {
+  PARVIS_RETURN_IF_ERROR(CheckCores(model_, knobs.cores, "TruePointNow"));
+  const int level = LevelIndex(model_, knobs.freq_khz);
+  if (level < 0) return LevelError(model_, knobs.freq_khz, "TruePointNow");
+  const Truth t = Evaluate(model_, knobs.cores, model_.freq_khz[std::min(level, cap_level_)],
+                           gcycles_scale_);
+  return OperatingPoint{
+      .fps = 1.0 / t.latency_s, .power_w = t.power_w, .latency_ms = t.latency_s * 1000.0};
+}
 
 SimulatedPlatform::~SimulatedPlatform() = default;
 
@@ -627,7 +781,8 @@ Result<FrameMeasurement> SimulatedPlatform::RunFrame(const Knobs& knobs) {
   }
   last_cores_ = knobs.cores;
 
-  const Truth truth = Evaluate(model_, knobs.cores, model_.freq_khz[level_]);
+  const Truth truth =
+      Evaluate(model_, knobs.cores, model_.freq_khz[RunningLevel()], gcycles_scale_);
   // Always two draws per frame, whatever the sigmas, so a seed gives the same stream.
   const auto [z_latency, z_power] = NormalPair(rng_);
   const double latency_s =
@@ -639,6 +794,7 @@ Result<FrameMeasurement> SimulatedPlatform::RunFrame(const Knobs& knobs) {
   now_s_ += latency_s;
   energy_j_ += energy_j;
   ++frames_;
+  ApplyEvents();
   FrameMeasurement m;
   m.latency_ms = latency_s * 1000.0;
   m.energy_j = energy_j;
@@ -651,13 +807,14 @@ Result<std::optional<double>> SimulatedPlatform::Idle(double seconds) {
     return InvalidArgumentError("SimulatedPlatform::Idle: seconds must be finite and >= 0, got " +
                                 std::to_string(seconds));
   }
-  const double f = model_.freq_khz[level_] / 1e6;
-  const double v = PlatformVolt(model_, model_.freq_khz[level_]);
+  const double f = model_.freq_khz[RunningLevel()] / 1e6;
+  const double v = PlatformVolt(model_, model_.freq_khz[RunningLevel()]);
   const PowerParams& p = model_.power;
   const double idle_w = p.static_w + p.leakage_w_per_v2 * v * v + p.uncore_w_per_ghz_v2 * v * v * f;
   const double energy_j = idle_w * seconds;
   now_s_ += seconds;
   energy_j_ += energy_j;
+  ApplyEvents();
   return std::optional<double>(energy_j);
 }
 

@@ -10,6 +10,7 @@
 #include "parvis/runtime/scenario.h"
 #include "parvis/runtime/simulator.h"
 #include "plot.h"
+#include "rtm_scenario.h"
 
 namespace parvis::cli {
 namespace {
@@ -75,34 +76,21 @@ int RunSimulate(const SimulateArgs& a) {
   rtm::ManagerOptions options;
   options.use_gradient = a.gradient;
   const rtm::PlatformModel& m = *model;
+  // Time 0's truth, for the held-out model error of the first training.
   rtm::TruthFn truth = [&m](const rtm::Knobs& k) -> Result<rtm::TruePerf> {
     auto p = rtm::TruePoint(m, k);
     if (!p.ok()) return p.status();
     return rtm::TruePerf{p->fps, p->power_w};
   };
-  // Figure 9's targets, 0.1 to 0.9 fps on a part whose best is 0.99 fps, scaled to this
-  // platform's best true fps, so every platform gets the same share of its range.
-  double best_fps = 0;
-  const rtm::KnobSpace space = rtm::PlatformSpace(m);
-  for (int f : space.freq_khz) {
-    for (int c = 1; c <= space.max_cores; ++c) {
-      auto t = truth({c, f});
-      if (!t.ok()) return Fail(t.status());
-      best_fps = std::max(best_fps, t->fps);
-    }
-  }
-  const double scale = best_fps / 0.99;
-  const rtm::Scenario scenario = rtm::PaperFig9Scenario(a.seed, 0.1 * scale, 0.9 * scale);
+  auto scaled = PlatformFig9Scenario(m, a.seed);
+  if (!scaled.ok()) return Fail(scaled.status());
+  const rtm::Scenario& scenario = scaled->scenario;
   std::vector<rtm::RunResult> runs;
   std::optional<rtm::ModelError> model_error;
   for (rtm::PolicyKind policy : {rtm::PolicyKind::kManager, rtm::PolicyKind::kDvfsOnly,
                                  rtm::PolicyKind::kPerformance, rtm::PolicyKind::kPowersave,
                                  rtm::PolicyKind::kOracle}) {
-    // Every policy gets its own platform with the same seed: the same noise sequence.
-    auto platform = rtm::SimulatedPlatform::Create(m, a.seed);
-    if (!platform.ok()) return Fail(platform.status());
-    auto r = rtm::RunScenario(**platform, scenario,
-                              {.kind = policy, .manager = options, .truth = truth});
+    auto r = RunOnPlatform(m, a.seed, scenario, policy, options);
     if (!r.ok()) return Fail(r.status());
     runs.push_back(std::move(*r));
   }
@@ -159,7 +147,7 @@ int RunSimulate(const SimulateArgs& a) {
       {"platform", m.name},
       {"seed", a.seed},
       {"optimiser", a.gradient ? "gradient (Algorithm 2)" : "exact grid search"},
-      {"target_fps_range", {0.1 * scale, 0.9 * scale}},
+      {"target_fps_range", {scaled->min_fps, scaled->max_fps}},
       {"power_saving_percent", saving(rtm_run.mean_power_w, dvfs.mean_power_w)},
       {"energy_saving_percent", saving(rtm_run.mean_energy_j, dvfs.mean_energy_j)},
       // The paper's "increase energy efficiency by 30.04 %": frames per joule, rtm over
@@ -208,6 +196,7 @@ void AddRtmCommands(CLI::App& app, std::vector<Command>& commands) {
   CLI::App* rtm = app.add_subcommand("rtm", "Run-time manager: simulated platforms and scenarios");
   rtm->require_subcommand(1);
   AddRtmPlatformCommand(*rtm, commands);
+  AddRtmEvaluateCommand(*rtm, commands);
 
   auto args = std::make_shared<SimulateArgs>();
   CLI::App* sim = rtm->add_subcommand(

@@ -15,6 +15,8 @@ void AddStereoCommand(CLI::App& app, std::vector<Command>& commands);
 // (cmd_rtm_platform.cc).
 void AddRtmCommands(CLI::App& app, std::vector<Command>& commands);
 void AddRtmPlatformCommand(CLI::App& rtm, std::vector<Command>& commands);
+// `parvis rtm evaluate` (cmd_rtm_evaluate.cc).
+void AddRtmEvaluateCommand(CLI::App& rtm, std::vector<Command>& commands);
 // `parvis run` (cmd_run.cc) and `parvis demo` (cmd_demo.cc): the real-time pipeline.
 void AddRunCommand(CLI::App& app, std::vector<Command>& commands);
 void AddDemoCommand(CLI::App& app, std::vector<Command>& commands);

@@ -59,6 +59,10 @@ struct PolicyOptions {
   // kFixed: the knobs; cores 0 = all, freq_khz 0 = the highest level (or none without a knob).
   Knobs fixed{0, 0};
   TruthFn truth;                       // kOracle
+  // kOracle, optional: a counter that changes whenever `truth` does (a simulated platform's
+  // events, SimulatedPlatform::events_applied). RunScenario calls RefreshTruth before a frame
+  // when it has changed, so the oracle follows the truth at the time of each frame.
+  std::function<int64_t()> truth_version;
 };
 
 class PARVIS_API Policy {
@@ -73,6 +77,9 @@ class PARVIS_API Policy {
   // Sets or changes the target (finite, > 0). The manager re-optimises; the oracle looks up
   // (and caches) its choice.
   Status SetTarget(double target_fps);
+  // The truth has changed: the oracle forgets its cached choices and re-chooses for the current
+  // target (if one is set). A no-op for the other kinds.
+  Status RefreshTruth();
   // The knobs of the next frame. Before the first SetTarget: the manager's first training
   // point, the baselines' knobs.
   Knobs Next() const;

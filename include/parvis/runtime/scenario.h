@@ -54,7 +54,8 @@ struct RunResult {
   ManagerStats manager;                              // kManager only
 };
 
-// Runs `scenario` on `workload` under the policy (PolicyOptions::truth for the oracle).
+// Runs `scenario` on `workload` under the policy (PolicyOptions::truth for the oracle; with
+// PolicyOptions::truth_version, the oracle re-chooses before the first frame after a change).
 // InvalidArgument for a bad scenario or policy options (Policy::Create); the workload's errors.
 PARVIS_API Result<RunResult> RunScenario(Workload& workload, const Scenario& scenario,
                                          const PolicyOptions& policy);

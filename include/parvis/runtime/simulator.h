@@ -16,6 +16,7 @@
 // Nothing here is thread-safe: a SimulatedPlatform has one owner (the manager's loop).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -78,6 +79,18 @@ struct TransitionParams {
   double cores_change_ms = 0.0;  // per change of the active core count, [0, 10000]
 };
 
+// A change of the platform at a simulated time (the file's "events" array). Each field left
+// empty keeps its current value. Values are relative to the file, not to the previous event:
+// two events of scale 1.4 make the workload 40 % harder, not 96 %.
+struct PlatformEvent {
+  double time_s = 0;  // simulated seconds since SimulatedPlatform::Create, [0, 1e6]
+  // From then on latency.parallel_gcycles is the file's value times this, [0.01, 100].
+  std::optional<double> parallel_gcycles_scale;
+  // A thermal cap: from then on a level above it runs at the highest level <= it (silently, as
+  // throttling hardware does). [lowest level, 100000 MHz]; the highest level lifts the cap.
+  std::optional<int> max_freq_khz;
+};
+
 // A parsed platform file (format: docs/simulator.md). freq_khz are the file's freq_mhz levels
 // rounded to whole kHz.
 struct PlatformModel {
@@ -92,6 +105,7 @@ struct PlatformModel {
   PowerParams power;
   NoiseParams noise;
   TransitionParams transition;
+  std::vector<PlatformEvent> events;  // time_s strictly ascending, 0..64 events
 };
 
 // Reads and validates a platform file: ReadFileBounded(path, kMaxJsonFileBytes), then
@@ -132,9 +146,18 @@ struct OperatingPoint {
   double latency_ms = 0;  // one frame
 };
 
-// The noise-free ground truth at `knobs`. InvalidArgument for an invalid model, cores outside
-// [1, usable_cores] or a freq_khz that is not one of the levels (the message lists them).
-PARVIS_API Result<OperatingPoint> TruePoint(const PlatformModel& model, const Knobs& knobs);
+// The noise-free ground truth at `knobs` at simulated time `time_s` (>= 0, finite): the events
+// with time_s <= it applied (a capped level gives the truth of the level that runs).
+// TruePoint(model, knobs) is the state at time 0. InvalidArgument for an invalid model, a bad
+// time, cores outside [1, usable_cores] or a freq_khz that is not one of the levels (the message
+// lists them).
+PARVIS_API Result<OperatingPoint> TruePoint(const PlatformModel& model, const Knobs& knobs,
+                                            double time_s = 0);
+
+// The best true fps over every knob setting, in the worst state of the run: the minimum over
+// time 0 and every event's time of the maximum over the knob space. A target at or under it can
+// be met by some setting throughout the run. InvalidArgument for an invalid model.
+PARVIS_API Result<double> WorstCaseBestFps(const PlatformModel& model);
 
 // A point the paper reports for the Xeon Phi (section 5.2 / Figure 8a and Table II).
 struct PaperPoint {
@@ -154,6 +177,12 @@ PARVIS_API std::vector<PaperPoint> PaperCalibrationPoints();
 // at the frequency_knob() setting; a non-zero freq_khz (one of the levels) sets the knob first,
 // as if the manager had called SetKhz. A change of frequency or of the active core count adds
 // the model's transition cost to the next frame (0 by default).
+//
+// Events (PlatformModel::events) are applied when the clock reaches their time_s: a frame that
+// starts before an event runs wholly in the old state. A thermal cap makes SetKhz of a level
+// above it run the highest level <= the cap (no error, no settling cost: hardware throttling);
+// frequency_knob().CurrentKhz() reports the level that runs. TruePointNow gives the ground
+// truth of the current state, for the oracle.
 //
 // Energy: each frame's energy is its noisy power times its latency (settling included);
 // power_sensor().EnergyJ() is the sum over all frames run so far.
@@ -179,6 +208,12 @@ class PARVIS_API SimulatedPlatform final : public Workload {
   FrequencyKnob& frequency_knob();
   PowerSensor& power_sensor();
 
+  // TruePoint(model(), knobs, NowS()): the ground truth in the current state (events applied).
+  Result<OperatingPoint> TruePointNow(const Knobs& knobs) const;
+  // Events applied so far (0 until the clock reaches the first event's time_s): changes exactly
+  // when the ground truth does, so an oracle can cache its choices between changes.
+  int64_t events_applied() const { return next_event_; }
+
   double NowS() const { return now_s_; }  // simulated seconds since Create
   int64_t frames() const { return frames_; }
   const PlatformModel& model() const { return model_; }
@@ -188,12 +223,17 @@ class PARVIS_API SimulatedPlatform final : public Workload {
   class Sensor;
   SimulatedPlatform(PlatformModel model, uint64_t seed);
   Status SetLevel(int freq_khz);  // InvalidArgument unless a level; settle cost on change
+  void ApplyEvents();             // the events with time_s <= now_s_ not yet applied
+  int RunningLevel() const { return std::min(level_, cap_level_); }
 
   PlatformModel model_;
   std::mt19937_64 rng_;
   std::unique_ptr<Knob> knob_;
   std::unique_ptr<Sensor> sensor_;
-  int level_ = 0;       // index into model_.freq_khz
+  int level_ = 0;       // index into model_.freq_khz: the level set
+  int cap_level_ = 0;   // the highest level the thermal cap allows
+  double gcycles_scale_ = 1;  // the applied events' parallel_gcycles_scale
+  int64_t next_event_ = 0;
   int last_cores_ = 0;  // 0 until the first frame
   double pending_settle_s_ = 0;
   double now_s_ = 0;
