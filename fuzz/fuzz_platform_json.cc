@@ -36,11 +36,22 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const parvis::Status valid = parvis::rtm::ValidatePlatformModel(m, kSource);
   FUZZ_CHECK(valid.ok(), "a parsed model fails validation: " + valid.message());
   const parvis::rtm::KnobSpace space = parvis::rtm::PlatformSpace(m);
-  FUZZ_CHECK(space.max_cores == m.usable_cores && !space.freq_khz.empty() &&
+  // One level is no knob (PlatformSpace); otherwise every level is in the space.
+  FUZZ_CHECK(space.max_cores == m.usable_cores &&
+                 space.freq_khz.size() == (m.freq_khz.size() == 1 ? 0 : m.freq_khz.size()) &&
                  space.volt.size() == space.freq_khz.size(),
              "PlatformSpace disagrees with the model");
-  CheckPoint(m, {.cores = 1, .freq_khz = space.freq_khz.front()});
-  CheckPoint(m, {.cores = space.max_cores, .freq_khz = space.freq_khz.back()});
+  CheckPoint(m, {.cores = 1, .freq_khz = m.freq_khz.front()});
+  CheckPoint(m, {.cores = space.max_cores, .freq_khz = m.freq_khz.back()});
+  // The events' states: the last event's time gives the final state.
+  if (!m.events.empty()) {
+    auto p = parvis::rtm::TruePoint(m, {.cores = space.max_cores, .freq_khz = m.freq_khz.back()},
+                                    m.events.back().time_s);
+    FUZZ_CHECK(p.ok() && std::isfinite(p->fps) && p->fps > 0,
+               "TruePoint after the events not finite/positive");
+    auto best = parvis::rtm::WorstCaseBestFps(m);
+    FUZZ_CHECK(best.ok() && std::isfinite(*best) && *best > 0, "WorstCaseBestFps not positive");
+  }
 
   auto sim = parvis::rtm::SimulatedPlatform::Create(m);
   FUZZ_CHECK(sim.ok(), "Create refused a valid model: " + sim.status().message());

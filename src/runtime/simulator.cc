@@ -367,7 +367,9 @@ Truth Evaluate(const PlatformModel& m, int cores, int freq_khz, double gcycles_s
   return {t, power};
 }
 
+// freq_khz 0 on a single-level model (PlatformSpace: no frequency knob) is its only level.
 int LevelIndex(const PlatformModel& m, int freq_khz) {
+  if (freq_khz == 0 && m.freq_khz.size() == 1) return 0;
   auto it = std::find(m.freq_khz.begin(), m.freq_khz.end(), freq_khz);
   return it == m.freq_khz.end() ? -1 : static_cast<int>(it - m.freq_khz.begin());
 }
@@ -648,6 +650,8 @@ Status ValidatePlatformModel(const PlatformModel& m, const std::string& source) 
 KnobSpace PlatformSpace(const PlatformModel& m) {
   KnobSpace s;
   s.max_cores = m.usable_cores;
+  // One level is no knob: the manager then models cores alone (as on a machine without cpufreq).
+  if (m.freq_khz.size() == 1) return s;
   s.freq_khz = m.freq_khz;
   for (int khz : m.freq_khz) s.volt.push_back(PlatformVolt(m, khz));
   return s;

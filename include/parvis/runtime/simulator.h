@@ -134,7 +134,9 @@ PARVIS_API std::vector<std::string> BuiltinPlatformNames();
 PARVIS_API Status ValidatePlatformModel(const PlatformModel& model,
                                         const std::string& source = "platform model");
 
-// The knobs of a model: max_cores = usable_cores, its frequency levels, volt per level.
+// The knobs of a model: max_cores = usable_cores, its frequency levels, volt per level. A model
+// with one level has no frequency knob (freq_khz and volt empty); TruePoint, TruePointNow and
+// RunFrame then take freq_khz 0 for that level.
 PARVIS_API KnobSpace PlatformSpace(const PlatformModel& model);
 
 // Voltage at a frequency (any positive kHz, not only a level).
