@@ -340,7 +340,8 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(dispatch_tests SOURCES tests/simd_dispatch_test.cc DEPS parvis::parvis hwy::hwy)
   parvis_test(runtime_tests
     SOURCES src/runtime/cpufreq_test.cc src/runtime/power_sensor_test.cc
-            src/runtime/simulator_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc
+            src/runtime/simulator_test.cc src/runtime/simulator_events_test.cc
+            src/runtime/simulator_platforms_test.cc src/runtime/model_test.cc src/runtime/manager_test.cc
             src/runtime/target_test.cc src/runtime/policy_test.cc src/runtime/pacer_test.cc
     DEPS parvis::runtime)
   if(PARVIS_BUILD_GST_PLUGIN)
