@@ -354,6 +354,8 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(cli_tests SOURCES tests/cli_test.cc tests/cli_stereo_test.cc tests/cli_ssd_test.cc
               tests/cli_calib_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_tests parvis_cli)
+  parvis_test(cli_rtm_tests SOURCES tests/cli_rtm_evaluate_test.cc DEPS nlohmann_json::nlohmann_json)
+  add_dependencies(cli_rtm_tests parvis_cli)
   target_compile_options(cli_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_harris_tests parvis_cli)
