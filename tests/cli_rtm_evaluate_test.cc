@@ -26,6 +26,7 @@ TEST(CliRtmEvaluate, JsonHasEveryFileSeedAndTheOverallSpread) {
     const auto& s = f["oracle_fraction"];
     EXPECT_LE(s["min"].get<double>(), s["median"].get<double>());
     EXPECT_LE(s["median"].get<double>(), s["max"].get<double>());
+    EXPECT_TRUE(f.contains("oracle_power_saving_percent"));
     for (const char* key : {"share_oracle_fraction_ge_0_9", "share_oracle_fraction_ge_0_8"}) {
       EXPECT_GE(f[key].get<double>(), 0);
       EXPECT_LE(f[key].get<double>(), 1);

@@ -71,6 +71,7 @@ struct Summary {
   int runs = 0;
   int undefined = 0;  // runs whose oracle saves nothing
   Spread fraction, tracking, miss;
+  Spread oracle_saving;  // % vs dvfs-only: a small one makes the fraction noisy
   double share_090 = 0, share_080 = 0;  // of all runs
 };
 
@@ -78,7 +79,7 @@ Summary Summarise(const std::string& name, const std::vector<SeedResult>& rs) {
   Summary s;
   s.name = name;
   s.runs = static_cast<int>(rs.size());
-  std::vector<double> fraction, tracking, miss;
+  std::vector<double> fraction, tracking, miss, oracle_saving;
   int at_090 = 0, at_080 = 0;
   for (const SeedResult& r : rs) {
     if (r.oracle_fraction) {
@@ -88,12 +89,14 @@ Summary Summarise(const std::string& name, const std::vector<SeedResult>& rs) {
     } else {
       ++s.undefined;
     }
+    oracle_saving.push_back(r.oracle_power_saving_percent);
     tracking.push_back(r.tracking_error_excl_overshoot_percent);
     miss.push_back(r.deadline_miss_percent);
   }
   s.fraction = SpreadOf(fraction);
   s.tracking = SpreadOf(tracking);
   s.miss = SpreadOf(miss);
+  s.oracle_saving = SpreadOf(oracle_saving);
   if (s.runs > 0) {
     s.share_090 = static_cast<double>(at_090) / s.runs;
     s.share_080 = static_cast<double>(at_080) / s.runs;
@@ -134,13 +137,16 @@ Json SummaryJson(const Summary& s) {
           {"oracle_fraction", SpreadJson(s.fraction)},
           {"share_oracle_fraction_ge_0_9", s.share_090},
           {"share_oracle_fraction_ge_0_8", s.share_080},
+          {"oracle_power_saving_percent", SpreadJson(s.oracle_saving)},
           {"tracking_error_excl_overshoot_percent", SpreadJson(s.tracking)},
           {"deadline_miss_percent", SpreadJson(s.miss)}};
 }
 
 void PrintRow(const Summary& s) {
-  std::printf("| %s | %d | %.3f / %.3f / %.3f | %.2f | %.2f | %.2f / %.2f / %.2f | %.1f / %.1f / %.1f |%s\n",
-              s.name.c_str(), s.runs, s.fraction.min, s.fraction.median, s.fraction.max,
+  std::printf("| %s | %d | %.1f / %.1f / %.1f | %.3f / %.3f / %.3f | %.2f | %.2f | %.2f / %.2f / "
+              "%.2f | %.1f / %.1f / %.1f |%s\n",
+              s.name.c_str(), s.runs, s.oracle_saving.min, s.oracle_saving.median,
+              s.oracle_saving.max, s.fraction.min, s.fraction.median, s.fraction.max,
               s.share_090, s.share_080, s.tracking.min, s.tracking.median, s.tracking.max,
               s.miss.min, s.miss.median, s.miss.max,
               s.undefined ? (" " + std::to_string(s.undefined) + " run(s) without oracle saving")
@@ -192,10 +198,11 @@ int RunEvaluate(const EvaluateArgs& a) {
                {"overall", SummaryJson(overall)}});
     return kExitOk;
   }
-  std::printf("| platform | runs | saving / oracle's: min / median / max | share >= 0.9 | "
-              "share >= 0.8 | tracking error excl. overshoot %%: min / median / max | "
-              "deadline miss %%: min / median / max |\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
+  std::printf("| platform | runs | oracle's saving vs dvfs-only %%: min / median / max | "
+              "manager's saving / oracle's: min / median / max | share >= 0.9 | share >= 0.8 | "
+              "tracking error excl. overshoot %%: min / median / max | deadline miss %%: min / "
+              "median / max |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const Summary& s : summaries) PrintRow(s);
   PrintRow(overall);
   return kExitOk;
