@@ -144,14 +144,11 @@ Json SummaryJson(const Summary& s) {
 
 void PrintRow(const Summary& s) {
   std::printf("| %s | %d | %.1f / %.1f / %.1f | %.3f / %.3f / %.3f | %.2f | %.2f | %.2f / %.2f / "
-              "%.2f | %.1f / %.1f / %.1f |%s\n",
+              "%.2f | %.1f / %.1f / %.1f | %d |\n",
               s.name.c_str(), s.runs, s.oracle_saving.min, s.oracle_saving.median,
               s.oracle_saving.max, s.fraction.min, s.fraction.median, s.fraction.max,
               s.share_090, s.share_080, s.tracking.min, s.tracking.median, s.tracking.max,
-              s.miss.min, s.miss.median, s.miss.max,
-              s.undefined ? (" " + std::to_string(s.undefined) + " run(s) without oracle saving")
-                                .c_str()
-                          : "");
+              s.miss.min, s.miss.median, s.miss.max, s.undefined);
 }
 
 int RunEvaluate(const EvaluateArgs& a) {
@@ -201,8 +198,8 @@ int RunEvaluate(const EvaluateArgs& a) {
   std::printf("| platform | runs | oracle's saving vs dvfs-only %%: min / median / max | "
               "manager's saving / oracle's: min / median / max | share >= 0.9 | share >= 0.8 | "
               "tracking error excl. overshoot %%: min / median / max | deadline miss %%: min / "
-              "median / max |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+              "median / max | runs without oracle saving |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const Summary& s : summaries) PrintRow(s);
   PrintRow(overall);
   return kExitOk;
