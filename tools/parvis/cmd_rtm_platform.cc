@@ -59,7 +59,10 @@ Json PointJson(const rtm::PlatformModel& m, int cores, int freq_khz, const rtm::
 }
 
 int RunList(const rtm::PlatformModel& m, bool json) {
-  const rtm::KnobSpace s = rtm::PlatformSpace(m);
+  // The file's levels, not PlatformSpace's knob: a single level is no knob there but still runs.
+  rtm::KnobSpace s;
+  s.freq_khz = m.freq_khz;
+  for (int khz : m.freq_khz) s.volt.push_back(rtm::PlatformVolt(m, khz));
   if (json) {
     Json levels = Json::array();
     for (size_t i = 0; i < s.freq_khz.size(); ++i) {
