@@ -1,12 +1,12 @@
 #include "parvis/runtime/manager.h"
 
-#include <sstream>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
 #include <string>
+
+#include "quantile.h"
 
 namespace parvis::rtm {
 namespace {
@@ -14,6 +14,16 @@ namespace {
 // Pooled degrees of freedom below which the frame-to-frame spread is too uncertain to lean on
 // (noise allowance, probes).
 constexpr int kMinPooledDof = 10;
+
+// Deadline mode: steady frames a point needs in its window before its own latency quantile is
+// used instead of the pooled one. With fewer, the empirical Q-quantile (Q >= 0.5) of a point
+// is its largest frame or two, whose spread is as wide as the noise itself; the pooled
+// residuals rest on many more frames.
+constexpr int kMinPointResidualFrames = 8;
+// Deadline mode: how many of the last steady frames' residuals the pooled quantile is taken
+// over. Enough that a 0.99 quantile rests on a few frames beyond it; bounded so that the
+// residuals of models refitted long ago fade and each refit sorts a fixed amount.
+constexpr size_t kPooledResidualFrames = 256;
 
 double MicrosSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
@@ -54,6 +64,9 @@ Status CheckManagerOptions(const ManagerOptions& o) {
   if (!(o.fps_tolerance_z >= 0 && o.fps_tolerance_z <= 10)) {
     return out("fps_tolerance_z", "[0, 10]", o.fps_tolerance_z);
   }
+  if (!(o.deadline_quantile == 0 || (o.deadline_quantile >= 0.5 && o.deadline_quantile <= 0.999))) {
+    return out("deadline_quantile", "{0} (mean mode) or [0.5, 0.999]", o.deadline_quantile);
+  }
   return Status::Ok();
 }
 
@@ -71,6 +84,7 @@ void Manager::StartTraining() {
   samples_.clear();
   observed_.clear();
   pooled_rel_var_ = 0, pooled_dof_ = 0, pooled_power_rel_var_ = 0;
+  residuals_.clear(), residual_next_ = 0, pooled_margin_ = 0;
   probe_frames_left_ = 0, settled_frames_ = 0;
   training_ = true;
   bad_frames_ = 0;
@@ -130,6 +144,7 @@ Status Manager::Observe(const Knobs& ran, const FrameMeasurement& m) {
   if (steady && perf_) {
     const double predicted = perf_->LatencyMs(ran) * corr_.LatencyFactor(ran);
     const double err = std::fabs(m.latency_ms - predicted) / predicted;
+    if (deadline_mode()) AddResidual(m.latency_ms / predicted - 1);
     bad_frames_ = err > opt_.relearn_error ? bad_frames_ + 1 : 0;
     if (bad_frames_ >= opt_.relearn_frames) {
       StartTraining();  // the workload changed
@@ -150,9 +165,15 @@ Status Manager::Observe(const Knobs& ran, const FrameMeasurement& m) {
         return Adapt();
       }
       settled_frames_ = choice_ && choice_->knobs == ran ? settled_frames_ + 1 : 0;
-      // Measured short of the target on average: choose again with the sharper models.
-      const double mean_fps = 1000.0 / it->MeanLatencyMs();
-      if (constraint_ && mean_fps * (1 + FpsTolerance(it->frames())) < constraint_->target_fps) {
+      // Measured short of the target on average (deadline mode: its latency quantile past the
+      // slot): choose again with the sharper models.
+      const bool short_of_target =
+          constraint_ &&
+          (deadline_mode()
+               ? QuantileLatencyMs(*it) * constraint_->target_fps > 1000.0
+               : 1000.0 / it->MeanLatencyMs() * (1 + FpsTolerance(it->frames())) <
+                     constraint_->target_fps);
+      if (short_of_target) {
         choice_.reset();  // no hysteresis: the current point is known to be too slow
         return Adapt();
       }
@@ -191,16 +212,28 @@ Status Manager::Refit() {
     // Only the point being run gets the benefit of the doubt: staying needs evidence that it
     // is short, moving to a point needs its mean to meet the target.
     const bool current = choice_ && choice_->knobs == p.knobs;
-    tolerance.push_back(current ? FpsTolerance(p.frames()) : 0.0);
+    tolerance.push_back(current && !deadline_mode() ? FpsTolerance(p.frames()) : 0.0);
   }
   auto perf = PerformanceModel::Fit(all, space_);
   if (!perf.ok()) return Status::Ok();  // keep the current models
   perf_ = *perf;
+  std::vector<double> factors(all.size(), 1.0);
+  if (deadline_mode()) {
+    // The optimiser asks every point for target x (1 + pooled margin); a point with its own
+    // quantile is asked for target x (1 + its own margin) instead, through its fps factor.
+    const size_t first = all.size() - observed_.size();
+    for (size_t i = 0; i < observed_.size(); ++i) {
+      const PointSums& p = observed_[i];
+      if (p.frames() < kMinPointResidualFrames) continue;
+      const double own = QuantileLatencyMs(p) / PredictedLatencyMs(p);  // 1 + its margin
+      factors[first + i] = (1 + pooled_margin_) / own;
+    }
+  }
   if (power_) {
     auto pw = PowerModel::Fit(all, space_);
     if (pw.ok()) power_ = *pw;
   }
-  Correct(all, frames, tolerance);
+  Correct(all, frames, tolerance, factors);
   return Status::Ok();
 }
 
@@ -244,6 +277,36 @@ std::optional<double> Manager::PointSums::RelSsPower() const {
   return ss / (*mean * *mean);
 }
 
+void Manager::AddResidual(double residual) {
+  if (!std::isfinite(residual)) return;
+  if (residuals_.size() < kPooledResidualFrames) {
+    residuals_.push_back(residual);
+  } else {
+    residuals_[residual_next_] = residual;
+  }
+  residual_next_ = (residual_next_ + 1) % kPooledResidualFrames;
+  std::vector<double> sorted = residuals_;
+  pooled_margin_ = internal::EmpiricalQuantile(sorted, opt_.deadline_quantile);
+}
+
+double Manager::PredictedLatencyMs(const PointSums& p) const {
+  // With the local corrections the prediction at a measured point is its window mean (the
+  // correction there is exact); without, the model's.
+  return opt_.local_correction || !perf_ ? p.MeanLatencyMs() : perf_->LatencyMs(p.knobs);
+}
+
+double Manager::QuantileLatencyMs(const PointSums& p) const {
+  const double predicted = PredictedLatencyMs(p);
+  if (p.frames() < kMinPointResidualFrames) return predicted * (1 + pooled_margin_);
+  std::vector<double> latencies = p.latency_ms;
+  return internal::EmpiricalQuantile(latencies, opt_.deadline_quantile);
+}
+
+double Manager::OptimiserTargetFps() const {
+  if (!deadline_mode()) return constraint_->target_fps;
+  return constraint_->target_fps * (1 + pooled_margin_);
+}
+
 double Manager::FpsTolerance(int frames) const {
   if (frames < 1 || opt_.fps_tolerance_z <= 0) return 0;
   // Until then a point being run is held unless it is short by more than the models' error
@@ -253,7 +316,7 @@ double Manager::FpsTolerance(int frames) const {
 }
 
 void Manager::Correct(std::span<const TrainingSample> points, std::span<const int> frames,
-                      std::span<const double> tolerance) {
+                      std::span<const double> tolerance, std::span<const double> factors) {
   corr_ = ResidualCorrection(space_);
   if (!opt_.local_correction || !perf_) return;
   for (size_t i = 0; i < points.size(); ++i) {
@@ -261,7 +324,8 @@ void Manager::Correct(std::span<const TrainingSample> points, std::span<const in
     std::optional<double> power_ratio;
     if (power_ && p.power_w) power_ratio = *p.power_w / power_->PowerW(p.knobs, p.volt);
     corr_.Set(p.knobs, p.latency_ms / perf_->LatencyMs(p.knobs), power_ratio,
-              i < frames.size() ? frames[i] : 1, i < tolerance.size() ? tolerance[i] : 0.0);
+              i < frames.size() ? frames[i] : 1, i < tolerance.size() ? tolerance[i] : 0.0,
+              i < factors.size() ? factors[i] : 1.0);
   }
   // The grid last: one refresh of the surface and residuals instead of one per point.
   std::vector<int> grid_cores, grid_freqs;
@@ -284,7 +348,7 @@ Status Manager::Learn() {
   stats_.learn_us = MicrosSince(t0);
   perf_ = *perf;
   power_ = power;
-  Correct(samples_, {}, {});
+  Correct(samples_, {}, {}, {});
   stats_.has_power_model = power_.has_value();
   ++stats_.learnings;
   training_ = false;
@@ -296,8 +360,10 @@ Status Manager::Adapt() {
   const auto t0 = std::chrono::steady_clock::now();
   const PowerModel* power = power_ ? &*power_ : nullptr;
   const ResidualCorrection* corr = corr_.size() > 0 ? &corr_ : nullptr;
-  auto next = opt_.use_gradient ? OptimizeGradient(space_, *perf_, power, *constraint_, corr)
-                                : OptimizeExact(space_, *perf_, power, *constraint_, corr);
+  Constraint asked = *constraint_;
+  asked.target_fps = OptimiserTargetFps();
+  auto next = opt_.use_gradient ? OptimizeGradient(space_, *perf_, power, asked, corr)
+                                : OptimizeExact(space_, *perf_, power, asked, corr);
   if (!next.ok()) return next.status();
   // Hysteresis: stay where we are when that still meets the target at about the same cost.
   if (choice_ && next->feasible) {
@@ -306,7 +372,7 @@ Status Manager::Adapt() {
     const double fps = perf_->Fps(cur) / corr_.LatencyFactor(cur) * corr_.FpsToleranceFactor(cur);
     const double cur_w = power ? power->PowerW(cur, v) * corr_.PowerFactor(cur) : 0.0;
     const bool cap_ok = !constraint_->power_cap_w || !power || cur_w <= *constraint_->power_cap_w;
-    if (fps >= constraint_->target_fps && cap_ok && power && next->power_w &&
+    if (fps >= asked.target_fps && cap_ok && power && next->power_w &&
         cur_w <= *next->power_w * (1.0 + opt_.hysteresis)) {
       next = Choice{cur, fps, cur_w, true};
     }
@@ -335,6 +401,7 @@ std::optional<Choice> Manager::ProbeCandidate() const {
     return std::nullopt;
   }
   const double sd_fps = std::sqrt(pooled_rel_var_), sd_w = std::sqrt(pooled_power_rel_var_);
+  const double target_fps = OptimiserTargetFps();
   const Knobs cur = choice_->knobs;
   const double cur_w = power_->PowerW(cur, VoltAt(space_, cur.freq_khz)) * corr_.PowerFactor(cur);
   const double limit_w = cur_w * (1 - opt_.hysteresis) / (1 - std::min(0.5, sd_w));
@@ -349,7 +416,7 @@ std::optional<Choice> Manager::ProbeCandidate() const {
       // Cheap bounds first (the plain predictions with the smallest factors), as in
       // OptimizeExact: most of the grid is too slow or too dear to interpolate at all.
       if (k == cur || power_->PowerW(k, v) * pow_lo >= limit_w) continue;
-      if (perf_->Fps(k) / lat_lo * (1 + sd_fps) < constraint_->target_fps) continue;
+      if (perf_->Fps(k) / lat_lo * (1 + sd_fps) < target_fps) continue;
       if (std::any_of(observed_.begin(), observed_.end(),
                       [&](const PointSums& p) { return p.knobs == k; })) {
         continue;  // run already: its corrections hold its measured means
@@ -357,7 +424,7 @@ std::optional<Choice> Manager::ProbeCandidate() const {
       const double w = power_->PowerW(k, v) * corr_.PowerFactor(k);
       if (w >= limit_w || (constraint_->power_cap_w && w > *constraint_->power_cap_w)) continue;
       const double fps = perf_->Fps(k) / corr_.LatencyFactor(k);
-      if (fps * (1 + sd_fps) < constraint_->target_fps) continue;
+      if (fps * (1 + sd_fps) < target_fps) continue;
       if (!best || w < *best->power_w) best = Choice{k, fps, w, true};
     }
   }

@@ -210,9 +210,10 @@ std::pair<double, double> ResidualCorrection::Coordinates(const Knobs& k) const 
 
 void ResidualCorrection::Set(const Knobs& k, double latency_ratio,
                              std::optional<double> power_ratio, int frames,
-                             double fps_tolerance) {
+                             double fps_tolerance, double fps_factor) {
   if (!(std::isfinite(latency_ratio) && latency_ratio > 0)) return;
   if (!(std::isfinite(fps_tolerance) && fps_tolerance > 0)) fps_tolerance = 0;
+  if (!(std::isfinite(fps_factor) && fps_factor > 0)) fps_factor = 1;
   if (power_ratio && !(std::isfinite(*power_ratio) && *power_ratio > 0)) power_ratio.reset();
   auto it = std::find_if(points_.begin(), points_.end(),
                          [&](const Point& p) { return p.knobs == k; });
@@ -223,13 +224,16 @@ void ResidualCorrection::Set(const Knobs& k, double latency_ratio,
   it->log_power = power_ratio ? std::optional<double>(std::log(*power_ratio)) : std::nullopt;
   it->weight = std::max(1, frames);
   it->fps_tolerance = fps_tolerance;
+  it->fps_factor = fps_factor;
   if (added && grid_cores_.empty()) {
     // A new point without a grid changes nothing else: its residual is its ratio and the bounds
     // take it in (the power bound may stay looser than a full Refresh's, which is still a bound).
     // So setting n points costs O(n), not O(n^2); SetGrid afterwards refreshes everything once.
     it->res_latency = it->log_latency;
     it->res_power = it->log_power;
-    tolerance_max_ = std::max(tolerance_max_, fps_tolerance);
+    const double factor = (1 + fps_tolerance) * fps_factor;
+    factor_max_ = std::max(factor_max_, factor);
+    any_factor_ = any_factor_ || factor != 1;
     lat_log_lo_ = points_.size() == 1 ? it->log_latency : std::min(lat_log_lo_, it->log_latency);
     if (it->log_power) pow_log_lo_ = std::min(pow_log_lo_, *it->log_power);
     return;
@@ -248,8 +252,12 @@ void ResidualCorrection::SetGrid(std::vector<int> cores, std::vector<int> freq_k
 }
 
 void ResidualCorrection::Refresh() {
-  tolerance_max_ = 0;
-  for (const Point& p : points_) tolerance_max_ = std::max(tolerance_max_, p.fps_tolerance);
+  factor_max_ = 1, any_factor_ = false;
+  for (const Point& p : points_) {
+    const double factor = (1 + p.fps_tolerance) * p.fps_factor;
+    factor_max_ = std::max(factor_max_, factor);
+    any_factor_ = any_factor_ || factor != 1;
+  }
   const size_t nc = grid_cores_.size(), nf = grid_freq_khz_.size();
   node_.assign(nc * nf, -1);
   for (size_t n = 0; n < points_.size(); ++n) {
@@ -315,9 +323,9 @@ double ResidualCorrection::Base(const Knobs& k, bool power) const {
 }
 
 double ResidualCorrection::FpsToleranceFactor(const Knobs& k) const {
-  if (tolerance_max_ <= 0) return 1;  // the common case: no point has one
+  if (!any_factor_) return 1;  // the common case: no point has one
   for (const Point& p : points_) {
-    if (p.knobs == k) return 1 + p.fps_tolerance;
+    if (p.knobs == k) return (1 + p.fps_tolerance) * p.fps_factor;
   }
   return 1;
 }

@@ -13,7 +13,8 @@ namespace {
 
 constexpr PolicyKind kAllKinds[] = {PolicyKind::kManager,     PolicyKind::kDvfsOnly,
                                     PolicyKind::kPerformance, PolicyKind::kPowersave,
-                                    PolicyKind::kFixed,       PolicyKind::kOracle};
+                                    PolicyKind::kFixed,       PolicyKind::kOracle,
+                                    PolicyKind::kDvfsIdeal};
 
 // The cheapest true point meeting the target (the fastest if none does). Cost: the true power,
 // or c f where the platform has no sensor.
@@ -34,6 +35,19 @@ Result<Knobs> OracleChoice(const KnobSpace& space, const std::vector<int>& level
   return best ? *best : *fastest;
 }
 
+// All cores at the lowest level whose true frame rate meets the target (the highest if none
+// does). Only the frequency moves, as under any DVFS governor, but chosen with hindsight.
+Result<Knobs> DvfsIdealChoice(const KnobSpace& space, const std::vector<int>& levels,
+                              const TruthFn& truth, double target) {
+  for (int f : levels) {
+    const Knobs k{space.max_cores, f};
+    auto t = truth(k);
+    if (!t.ok()) return t.status();
+    if (t->fps >= target) return k;
+  }
+  return Knobs{space.max_cores, levels.back()};
+}
+
 }  // namespace
 
 const char* PolicyKindName(PolicyKind kind) {
@@ -44,6 +58,7 @@ const char* PolicyKindName(PolicyKind kind) {
     case PolicyKind::kPowersave: return "powersave";
     case PolicyKind::kFixed: return "fixed";
     case PolicyKind::kOracle: return "oracle";
+    case PolicyKind::kDvfsIdeal: return "dvfs-ideal";
   }
   return "?";
 }
@@ -103,9 +118,9 @@ Result<std::unique_ptr<Policy>> Policy::Create(const KnobSpace& space, PolicyOpt
       }
     }
   }
-  if (o.kind == PolicyKind::kOracle && !o.truth) {
-    return InvalidArgumentError("policy: the oracle needs the platform's truth (a simulated "
-                                "platform)");
+  if ((o.kind == PolicyKind::kOracle || o.kind == PolicyKind::kDvfsIdeal) && !o.truth) {
+    return InvalidArgumentError(std::string("policy: --policy ") + PolicyKindName(o.kind) +
+                                " needs the platform's truth (a simulated platform)");
   }
   return std::unique_ptr<Policy>(new Policy(space, std::move(o)));
 }
@@ -133,10 +148,12 @@ Status Policy::SetTarget(double fps) {
     return manager_->SetConstraint({.target_fps = fps * (1 + options_.headroom_percent / 100),
                                     .power_cap_w = options_.power_cap_w});
   }
-  if (options_.kind == PolicyKind::kOracle) {
+  if (options_.kind == PolicyKind::kOracle || options_.kind == PolicyKind::kDvfsIdeal) {
     auto it = oracle_cache_.find(fps);
     if (it == oracle_cache_.end()) {
-      auto c = OracleChoice(space_, levels_, options_.truth, fps);
+      auto c = options_.kind == PolicyKind::kOracle
+                   ? OracleChoice(space_, levels_, options_.truth, fps)
+                   : DvfsIdealChoice(space_, levels_, options_.truth, fps);
       if (!c.ok()) return c.status();
       it = oracle_cache_.emplace(fps, *c).first;
     }
@@ -153,6 +170,7 @@ Knobs Policy::Next() const {
     case PolicyKind::kPowersave: return {space_.max_cores, levels_.front()};
     case PolicyKind::kFixed: return options_.fixed;
     case PolicyKind::kOracle: return oracle_;
+    case PolicyKind::kDvfsIdeal: return oracle_;
   }
   return options_.fixed;
 }

@@ -22,7 +22,8 @@ std::string CreateError(const KnobSpace& space, PolicyOptions o) {
 
 TEST(Policy, NamesRoundTripAndUnknownNamesListTheKnownOnes) {
   for (PolicyKind k : {PolicyKind::kManager, PolicyKind::kDvfsOnly, PolicyKind::kPerformance,
-                       PolicyKind::kPowersave, PolicyKind::kFixed, PolicyKind::kOracle}) {
+                       PolicyKind::kPowersave, PolicyKind::kFixed, PolicyKind::kOracle,
+                       PolicyKind::kDvfsIdeal}) {
     auto back = ParsePolicyKind(PolicyKindName(k));
     ASSERT_TRUE(back.ok());
     EXPECT_EQ(*back, k);
@@ -31,6 +32,8 @@ TEST(Policy, NamesRoundTripAndUnknownNamesListTheKnownOnes) {
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("\"ondemand\""), std::string::npos);
   EXPECT_NE(bad.status().message().find("dvfs-only"), std::string::npos);
+  EXPECT_NE(bad.status().message().find("dvfs-ideal"), std::string::npos);
+  EXPECT_STREQ(PolicyKindName(PolicyKind::kDvfsIdeal), "dvfs-ideal");
 }
 
 TEST(Policy, BadOptionsAreErrorsNamingTheOptionNotClamped) {
@@ -56,6 +59,9 @@ TEST(Policy, BadOptionsAreErrorsNamingTheOptionNotClamped) {
                 .find("only for --policy fixed"),
             std::string::npos);
   EXPECT_NE(CreateError(kSpace, {.kind = PolicyKind::kOracle}).find("truth"), std::string::npos);
+  const std::string ideal = CreateError(kSpace, {.kind = PolicyKind::kDvfsIdeal});
+  EXPECT_NE(ideal.find("dvfs-ideal"), std::string::npos) << ideal;
+  EXPECT_NE(ideal.find("truth"), std::string::npos) << ideal;
 }
 
 TEST(Policy, BaselinesGiveTheirKnobs) {
@@ -104,6 +110,38 @@ TEST(Policy, OracleTakesTheCheapestTruePointMeetingTheTarget) {
   EXPECT_EQ((*p)->Next(), (Knobs{8, 2400000}));
   EXPECT_FALSE((*p)->SetTarget(0).ok());
   EXPECT_FALSE((*p)->SetTarget(NAN).ok());
+}
+
+TEST(Policy, DvfsIdealTakesAllCoresAtTheLowestTrueLevelMeetingTheTarget) {
+  // fps = c * f_GHz as above; power favours few cores, but dvfs-ideal moves the frequency only.
+  TruthFn truth = [](const Knobs& k) -> Result<TruePerf> {
+    const double f = k.freq_khz / 1e6;
+    return TruePerf{k.cores * f, k.cores * f * f};
+  };
+  auto p = Policy::Create(kSpace, {.kind = PolicyKind::kDvfsIdeal, .truth = truth});
+  ASSERT_TRUE(p.ok());
+  EXPECT_FALSE((*p)->training());
+  ASSERT_TRUE((*p)->SetTarget(4).ok());          // 8 cores at 0.8 GHz: 6.4 fps >= 4
+  EXPECT_EQ((*p)->Next(), (Knobs{8, 800000}));
+  ASSERT_TRUE((*p)->SetTarget(12.8).ok());       // exactly 8 x 1.6: met, not the top
+  EXPECT_EQ((*p)->Next(), (Knobs{8, 1600000}));
+  ASSERT_TRUE((*p)->SetTarget(13).ok());
+  EXPECT_EQ((*p)->Next(), (Knobs{8, 2400000}));
+  ASSERT_TRUE((*p)->SetTarget(1000).ok());       // unreachable: the highest level
+  EXPECT_EQ((*p)->Next(), (Knobs{8, 2400000}));
+  ASSERT_TRUE((*p)->SetTarget(4).ok());          // back again (cached)
+  EXPECT_EQ((*p)->Next(), (Knobs{8, 800000}));
+  // What a frame measured changes nothing: the choice is the truth's.
+  ASSERT_TRUE((*p)->Observe((*p)->Next(), {.latency_ms = 1000.0}).ok());
+  EXPECT_EQ((*p)->Next(), (Knobs{8, 800000}));
+  EXPECT_FALSE((*p)->SetTarget(0).ok());
+  // A truth that fails fails SetTarget.
+  auto broken = Policy::Create(kSpace, {.kind = PolicyKind::kDvfsIdeal,
+                                        .truth = [](const Knobs&) -> Result<TruePerf> {
+                                          return InvalidArgumentError("no truth here");
+                                        }});
+  ASSERT_TRUE(broken.ok());
+  EXPECT_NE((*broken)->SetTarget(1).message().find("no truth here"), std::string::npos);
 }
 
 TEST(Policy, ManagerTrainsFirstOnItsPlan) {

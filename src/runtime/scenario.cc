@@ -6,6 +6,7 @@
 #include <set>
 
 #include "parvis/runtime/clock.h"
+#include "quantile.h"
 
 namespace parvis::rtm {
 namespace {
@@ -46,6 +47,7 @@ Result<RunResult> RunScenario(Workload& w, const Scenario& scenario, const Polic
   r.policy = options.kind;
   double sum_power = 0, sum_energy = 0, sum_err = 0, sum_err_under = 0;
   int power_frames = 0, misses = 0;
+  std::vector<double> latencies_ms;
   bool first_training = (*policy)->training();
   for (;;) {
     if (first_training && !(*policy)->training()) {
@@ -68,6 +70,7 @@ Result<RunResult> RunScenario(Workload& w, const Scenario& scenario, const Polic
     r.trace.push_back(*row);
     if (first_training) continue;
     ++r.frames;
+    latencies_ms.push_back(row->latency_ms);
     const double fps = 1000.0 / row->latency_ms;
     const double err = std::fabs(fps - row->target_fps) / row->target_fps;
     sum_err += err;
@@ -83,6 +86,9 @@ Result<RunResult> RunScenario(Workload& w, const Scenario& scenario, const Polic
     r.tracking_error_percent = 100.0 * sum_err / r.frames;
     r.tracking_error_excl_overshoot_percent = 100.0 * sum_err_under / r.frames;
     r.deadline_miss_percent = 100.0 * misses / r.frames;
+    r.latency_p50_ms = internal::EmpiricalQuantile(latencies_ms, 0.50);
+    r.latency_p95_ms = internal::EmpiricalQuantile(latencies_ms, 0.95);
+    r.latency_p99_ms = internal::EmpiricalQuantile(latencies_ms, 0.99);
   }
   if (r.has_power) {
     r.mean_power_w = sum_power / power_frames;

@@ -1,5 +1,6 @@
 // parvis rtm simulate --scenario paper-fig9 [--seed N] [--simulated NAME | --platform FILE]
-//                      [--trace F.csv] [--plot F.png] [--gradient] [--json]
+//                      [--trace F.csv] [--plot F.png] [--gradient] [--deadline-quantile Q]
+//                      [--json]
 // (and `parvis rtm platform`, in cmd_rtm_platform.cc)
 #include <algorithm>
 #include <cstdio>
@@ -7,6 +8,7 @@
 
 #include "commands.h"
 #include "parvis/core/file_write.h"
+#include "parvis/core/message_text.h"
 #include "parvis/runtime/scenario.h"
 #include "parvis/runtime/simulator.h"
 #include "plot.h"
@@ -21,6 +23,7 @@ struct SimulateArgs {
   std::string platform_file;
   std::string trace_csv, plot_png;
   bool gradient = false;
+  double deadline_quantile = 0;  // 0: the manager's mean mode
   bool json = false;
 };
 
@@ -72,8 +75,13 @@ int RunSimulate(const SimulateArgs& a) {
   }
   auto model = LoadModel(a);
   if (!model.ok()) return Fail(model.status());
+  if (!(a.deadline_quantile == 0 || (a.deadline_quantile >= 0.5 && a.deadline_quantile <= 0.999))) {
+    return Fail(InvalidArgumentError("--deadline-quantile must be 0 (mean mode) or in [0.5, "
+                                     "0.999], got " + NumText(a.deadline_quantile, 6)));
+  }
   rtm::ManagerOptions options;
   options.use_gradient = a.gradient;
+  options.deadline_quantile = a.deadline_quantile;
   const rtm::PlatformModel& m = *model;
   rtm::TruthFn truth = [&m](const rtm::Knobs& k) -> Result<rtm::TruePerf> {
     auto p = rtm::TruePoint(m, k);
@@ -93,18 +101,31 @@ int RunSimulate(const SimulateArgs& a) {
   }
   const double scale = best_fps / 0.99;
   const rtm::Scenario scenario = rtm::PaperFig9Scenario(a.seed, 0.1 * scale, 0.9 * scale);
+  // Every policy gets its own platform with the same seed: the same noise sequence.
+  auto run = [&](rtm::PolicyKind policy,
+                 const rtm::ManagerOptions& manager) -> Result<rtm::RunResult> {
+    auto platform = rtm::SimulatedPlatform::Create(m, a.seed);
+    if (!platform.ok()) return platform.status();
+    return rtm::RunScenario(**platform, scenario,
+                            {.kind = policy, .manager = manager, .truth = truth});
+  };
   std::vector<rtm::RunResult> runs;
   std::optional<rtm::ModelError> model_error;
   for (rtm::PolicyKind policy : {rtm::PolicyKind::kManager, rtm::PolicyKind::kDvfsOnly,
                                  rtm::PolicyKind::kPerformance, rtm::PolicyKind::kPowersave,
-                                 rtm::PolicyKind::kOracle}) {
-    // Every policy gets its own platform with the same seed: the same noise sequence.
-    auto platform = rtm::SimulatedPlatform::Create(m, a.seed);
-    if (!platform.ok()) return Fail(platform.status());
-    auto r = rtm::RunScenario(**platform, scenario,
-                              {.kind = policy, .manager = options, .truth = truth});
+                                 rtm::PolicyKind::kOracle, rtm::PolicyKind::kDvfsIdeal}) {
+    auto r = run(policy, options);
     if (!r.ok()) return Fail(r.status());
     runs.push_back(std::move(*r));
+  }
+  // Deadline mode: the manager in mean mode too, for what meeting the deadlines costs.
+  std::optional<rtm::RunResult> mean_mode;
+  if (a.deadline_quantile > 0) {
+    rtm::ManagerOptions mean_options = options;
+    mean_options.deadline_quantile = 0;
+    auto r = run(rtm::PolicyKind::kManager, mean_options);
+    if (!r.ok()) return Fail(r.status());
+    mean_mode = std::move(*r);
   }
   {
     // Held-out model error of a manager trained exactly as in the run above.
@@ -127,6 +148,9 @@ int RunSimulate(const SimulateArgs& a) {
   const rtm::RunResult& rtm_run = runs[0];
   const rtm::RunResult& dvfs = runs[1];
   const rtm::RunResult& oracle = runs[4];
+  const rtm::RunResult& ideal = runs[5];
+  // Savings: 1 - ours / base, in percent. Against the oracle it is <= 0 unless the manager
+  // ran points under the target within the noise (docs/runtime-manager.md).
   auto saving = [](double ours, double base) { return base > 0 ? 100.0 * (1 - ours / base) : 0.0; };
   auto gain = [](double ours, double base) { return ours > 0 ? 100.0 * (base / ours - 1) : 0.0; };
 
@@ -152,7 +176,10 @@ int RunSimulate(const SimulateArgs& a) {
                         {"mean_power_w", r.has_power ? Json(r.mean_power_w) : Json()},
                         {"energy_per_frame_j", r.has_power ? Json(r.mean_energy_j) : Json()},
                         {"tracking_error_percent", r.tracking_error_percent},
-                        {"deadline_miss_percent", r.deadline_miss_percent}});
+                        {"deadline_miss_percent", r.deadline_miss_percent},
+                        {"latency_p50_ms", r.latency_p50_ms},
+                        {"latency_p95_ms", r.latency_p95_ms},
+                        {"latency_p99_ms", r.latency_p99_ms}});
   }
   const Json j = {
       {"scenario", a.scenario},
@@ -167,6 +194,20 @@ int RunSimulate(const SimulateArgs& a) {
       {"energy_efficiency_gain_percent", gain(rtm_run.mean_energy_j, dvfs.mean_energy_j)},
       {"oracle_power_saving_percent", saving(oracle.mean_power_w, dvfs.mean_power_w)},
       {"oracle_energy_saving_percent", saving(oracle.mean_energy_j, dvfs.mean_energy_j)},
+      // Against dvfs-ideal (all cores at the lowest level that truly meets each target): a
+      // baseline that delivers the target, unlike dvfs-only where it misses.
+      {"dvfs_ideal_power_saving_percent", saving(rtm_run.mean_power_w, ideal.mean_power_w)},
+      {"dvfs_ideal_energy_saving_percent", saving(rtm_run.mean_energy_j, ideal.mean_energy_j)},
+      {"oracle_dvfs_ideal_power_saving_percent", saving(oracle.mean_power_w, ideal.mean_power_w)},
+      {"oracle_dvfs_ideal_energy_saving_percent",
+       saving(oracle.mean_energy_j, ideal.mean_energy_j)},
+      {"vs_oracle_power_saving_percent", saving(rtm_run.mean_power_w, oracle.mean_power_w)},
+      {"vs_oracle_energy_saving_percent", saving(rtm_run.mean_energy_j, oracle.mean_energy_j)},
+      {"deadline_quantile", a.deadline_quantile},
+      {"deadline_miss_percent", rtm_run.deadline_miss_percent},
+      {"latency_p50_ms", rtm_run.latency_p50_ms},
+      {"latency_p95_ms", rtm_run.latency_p95_ms},
+      {"latency_p99_ms", rtm_run.latency_p99_ms},
       {"tracking_error_percent", rtm_run.tracking_error_percent},
       {"tracking_error_excl_overshoot_percent", rtm_run.tracking_error_excl_overshoot_percent},
       {"train_frames", rtm_run.train_frames},
@@ -182,8 +223,21 @@ int RunSimulate(const SimulateArgs& a) {
       {"learnings", st.learnings},
       {"probes", st.probes},
       {"policies", policies}};
+  Json out = j;
+  if (mean_mode) {
+    out["mean_mode"] = {{"mean_power_w", mean_mode->mean_power_w},
+                        {"energy_per_frame_j", mean_mode->mean_energy_j},
+                        {"deadline_miss_percent", mean_mode->deadline_miss_percent},
+                        {"latency_p50_ms", mean_mode->latency_p50_ms},
+                        {"latency_p95_ms", mean_mode->latency_p95_ms},
+                        {"latency_p99_ms", mean_mode->latency_p99_ms}};
+    // What the deadlines cost: the deadline mode's mean power over the mean mode's, minus 1.
+    out["deadline_power_cost_percent"] =
+        mean_mode->mean_power_w > 0 ? 100.0 * (rtm_run.mean_power_w / mean_mode->mean_power_w - 1)
+                                    : 0.0;
+  }
   if (a.json) {
-    PrintJson(j);
+    PrintJson(out);
     return kExitOk;
   }
   std::printf("%s on %s, seed %llu: power saving %.1f %% (oracle %.1f %%), energy saving %.1f %% "
@@ -199,6 +253,19 @@ int RunSimulate(const SimulateArgs& a) {
               model_error->power_percent
                   ? (std::to_string(*model_error->power_percent).substr(0, 5) + " %").c_str()
                   : "n/a");
+  std::printf("  power saving vs dvfs-ideal %.1f %% (oracle %.1f %%), vs the oracle %.1f %%; "
+              "%.1f %% deadlines missed, latency p50/p95/p99 %.0f/%.0f/%.0f ms\n",
+              saving(rtm_run.mean_power_w, ideal.mean_power_w),
+              saving(oracle.mean_power_w, ideal.mean_power_w),
+              saving(rtm_run.mean_power_w, oracle.mean_power_w), rtm_run.deadline_miss_percent,
+              rtm_run.latency_p50_ms, rtm_run.latency_p95_ms, rtm_run.latency_p99_ms);
+  if (mean_mode) {
+    std::printf("  deadline mode (quantile %.3g) against the mean mode: %.1f %% vs %.1f %% "
+                "deadlines missed, power %+.1f %%\n",
+                a.deadline_quantile, rtm_run.deadline_miss_percent,
+                mean_mode->deadline_miss_percent,
+                100.0 * (rtm_run.mean_power_w / mean_mode->mean_power_w - 1));
+  }
   return kExitOk;
 }
 
@@ -225,6 +292,11 @@ void AddRtmCommands(CLI::App& app, std::vector<Command>& commands) {
   sim->add_option("--trace", args->trace_csv, "Write every frame of every policy (CSV)");
   sim->add_option("--plot", args->plot_png, "Write a Figure-9-style PNG (needs gnuplot)");
   sim->add_flag("--gradient", args->gradient, "Use the paper's Algorithm 2 instead of the exact search");
+  sim->add_option("--deadline-quantile", args->deadline_quantile,
+                  "The manager's deadline mode: the cheapest point whose Q-quantile frame "
+                  "latency meets the slot, Q in [0.5, 0.999] (0 = mean mode); the mean mode "
+                  "runs too, for the cost")
+      ->default_val(0);
   sim->add_flag("--json", args->json, "Print JSON");
   commands.push_back({sim, [args] { return RunSimulate(*args); }});
 }

@@ -1,5 +1,6 @@
 // parvis run PIPELINE --input PATH [--loop] [--frames N] (--target-fps F | --target-schedule FILE)
 //            [--target-from-depth ...] [--power-cap W] [--policy P] [--threads T] [--freq-mhz F]
+//            [--headroom PCT] [--deadline-quantile Q]
 //            [--trace F.csv] [--plot F.png] [--out DIR] [--json]
 // A stream of frames through a kernel at a target frame rate, with the run-time manager (or a
 // baseline policy) choosing the knobs. Contract: docs/run.md.
@@ -136,6 +137,17 @@ Status CheckArgs(const RunArgs& a) {
     PARVIS_RETURN_IF_ERROR(CheckOutputFile(option, path));
     if (!seen.insert(fs::absolute(path).lexically_normal().string()).second) {
       return InvalidArgumentError(option + " " + path + ": the same file is given twice");
+    }
+  }
+  if (a.deadline_quantile) {
+    const double q = *a.deadline_quantile;
+    if (!(q >= 0.5 && q <= 0.999)) {
+      return InvalidArgumentError("--deadline-quantile must be in [0.5, 0.999], got " +
+                                  NumText(q, 6));
+    }
+    if (a.policy != rtm::PolicyKindName(rtm::PolicyKind::kManager)) {
+      return InvalidArgumentError("--deadline-quantile is a mode of the manager (--policy rtm); "
+                                  "--policy " + a.policy.substr(0, 64) + " does not use it");
     }
   }
   if (!a.out_dir.empty()) PARVIS_RETURN_IF_ERROR(CheckOutputFolder("--out", a.out_dir));
@@ -347,6 +359,7 @@ Result<RunSetup> SetUp(const RunArgs& a) {
   }
   s.loop.policy = {
       .kind = *policy,
+      .manager = {.deadline_quantile = a.deadline_quantile.value_or(0)},
       .headroom_percent = a.headroom_percent,
       .power_cap_w = a.power_cap_w,
       .fixed = {0, a.freq_mhz ? static_cast<int>(std::lround(*a.freq_mhz * 1000)) : 0}};
@@ -501,6 +514,7 @@ Json RunJson(const RunArgs& a, const RunSetup& s, const StreamOutcome& o,
           {"policy", a.policy},
           {"target_fps", r.mean_target_fps},
           {"headroom_percent", a.headroom_percent},
+          {"deadline_quantile", OptJson(a.deadline_quantile)},
           {"train_frames", r.train_frames},
           {"stream_frames", r.stream_frames},
           {"late_frames", r.late_frames},
@@ -628,9 +642,14 @@ void AddRunCommand(CLI::App& app, std::vector<Command>& commands) {
                   "count")
       ->default_val(0);
   cmd->add_option("--freq-mhz", a->freq_mhz, "--policy fixed: pin this cpufreq level (MHz)");
-  cmd->add_option("--headroom", a->headroom_percent,
-                  "The manager aims this many percent above the target (0..100)")
-      ->default_val(10);
+  CLI::Option* headroom =
+      cmd->add_option("--headroom", a->headroom_percent,
+                      "The manager aims this many percent above the target (0..100; default "
+                      "10, 0 with --deadline-quantile)")
+          ->default_val(10);
+  cmd->add_option("--deadline-quantile", a->deadline_quantile,
+                  "Deadline mode: the manager picks the cheapest point whose Q-quantile frame "
+                  "latency meets the slot, Q in [0.5, 0.999] (e.g. 0.95: at most 5 % late)");
   cmd->add_option("--max-disp", a->max_disp,
                   "Stereo: disparities searched, 0..N-1 (default: max_disp of meta.json)");
   cmd->add_option("--calib", a->calib,
@@ -646,7 +665,16 @@ void AddRunCommand(CLI::App& app, std::vector<Command>& commands) {
                   "Where cpufreq and power sensors are looked for (default /sys)")
       ->default_val("/sys");
   cmd->add_flag("--json", a->json, "Print JSON instead of the summary line");
-  commands.push_back({cmd, [a] { return ExecuteRun(*a); }});
+  commands.push_back({cmd, [a, headroom] {
+    // In deadline mode the learned quantile is the margin over frame-to-frame jitter that the
+    // default headroom stands in for; an explicit --headroom still adds to it.
+    if (a->deadline_quantile && headroom->count() == 0) {
+      RunArgs args = *a;
+      args.headroom_percent = 0;
+      return ExecuteRun(args);
+    }
+    return ExecuteRun(*a);
+  }});
 }
 
 }  // namespace parvis::cli

@@ -70,6 +70,16 @@ struct ManagerOptions {
   // that drifts by less than the re-learning threshold (relearn_error), and the noise allowance
   // above never falls below z sigma / sqrt(window_frames).
   int window_frames = 32;
+  // Deadline mode. 0: the mean mode above (a point meets the target when its predicted mean
+  // frame rate does). Q in [0.5, 0.999]: a point meets the target when its predicted Q-quantile
+  // frame latency is at most 1 / target, i.e. at most a share 1 - Q of its frames is late. The
+  // quantile is the predicted mean latency times 1 + q, q the Q-quantile of the relative
+  // residuals (measured / predicted - 1) of the latency model: those of the point itself once
+  // it has run kMinPointResidualFrames (manager.cc) steady frames in its window, else those of
+  // every steady frame the manager has measured (its last kPooledResidualFrames), else 0 (the
+  // predicted mean). The fps_tolerance_z allowance does not apply in this mode. Re-learning
+  // starts the residuals afresh.
+  double deadline_quantile = 0;
 };
 
 struct ManagerStats {
@@ -90,7 +100,8 @@ struct ManagerStats {
 // InvalidArgument naming the field, its range and the value for options out of range:
 // core/freq_train_points [1, 64], relearn_error (0, 10], relearn_frames, settle_frames,
 // probe_frames, window_frames [1, 1e6] (settle_frames from 0), hysteresis [0, 1],
-// fps_tolerance_z [0, 10], probes_per_target [0, 1000]. Policy::Create (policy.h) runs it.
+// fps_tolerance_z [0, 10], probes_per_target [0, 1000], deadline_quantile 0 or [0.5, 0.999].
+// Policy::Create (policy.h) runs it.
 PARVIS_API Status CheckManagerOptions(const ManagerOptions& options);
 
 class PARVIS_API Manager {
@@ -115,6 +126,9 @@ class PARVIS_API Manager {
   const ResidualCorrection& correction() const { return corr_; }
   const std::optional<Choice>& choice() const { return choice_; }
   const ManagerStats& stats() const { return stats_; }
+  // Deadline mode: the pooled q (the Q-quantile of the relative latency residuals of every
+  // steady frame in the pooled window); 0 in mean mode or before any residual.
+  double pooled_deadline_margin() const { return pooled_margin_; }
   const KnobSpace& space() const { return space_; }
 
  private:
@@ -148,10 +162,24 @@ class PARVIS_API Manager {
   double FpsTolerance(int frames) const;
   Status Refit();
   void Correct(std::span<const TrainingSample> points, std::span<const int> frames,
-               std::span<const double> tolerance);
+               std::span<const double> tolerance, std::span<const double> factors);
   double pooled_rel_var_ = 0;  // frame latency variance / mean^2, pooled over observed_
   int pooled_dof_ = 0;
   double pooled_power_rel_var_ = 0;
+  // Deadline mode: the relative latency residuals of the last steady frames (a ring), and
+  // their Q-quantile.
+  std::vector<double> residuals_;
+  size_t residual_next_ = 0;
+  double pooled_margin_ = 0;
+  bool deadline_mode() const { return opt_.deadline_quantile > 0; }
+  void AddResidual(double residual);
+  // The latency the optimiser predicts at a measured point (its window mean where the local
+  // corrections apply), and, in deadline mode, its Q-quantile.
+  double PredictedLatencyMs(const PointSums& p) const;
+  double QuantileLatencyMs(const PointSums& p) const;
+  // The frame rate the optimiser must predict: the target, raised by the pooled margin in
+  // deadline mode (a measured point's own margin enters as its fps tolerance).
+  double OptimiserTargetFps() const;
   int probes_left_ = 0, probe_frames_left_ = 0, settled_frames_ = 0;
   std::optional<Choice> ProbeCandidate() const;
   bool training_ = true;

@@ -85,7 +85,7 @@ class PARVIS_API ResidualCorrection {
  public:
   ResidualCorrection() = default;
   explicit ResidualCorrection(const KnobSpace& space) : space_(space) {}
-  void Clear() { points_.clear(), tolerance_max_ = 0, Refresh(); }
+  void Clear() { points_.clear(), Refresh(); }
   // The training plan's grid (ascending core counts x ascending frequencies; a frequency of 0
   // where there is no knob). Once every node holds a ratio, the correction between the nodes
   // is their bilinear interpolation (linear in cores and in frequency), and the Shepard
@@ -101,13 +101,17 @@ class PARVIS_API ResidualCorrection {
   // `fps_tolerance` (>= 0, relative): how far the measured frame rate at `k` may fall short of
   // a target and still count as meeting it, because the shortfall is within the measurement
   // noise of its mean (the manager sets z sigma / sqrt(frames)); applies at `k` only.
+  // `fps_factor` (finite, > 0; others are taken as 1): a further factor on the frame rate that
+  // counts at `k` only, below 1 where k must beat a target by a margin (the manager's deadline
+  // mode: its own latency quantile is above the pooled one the target was raised by).
   void Set(const Knobs& k, double latency_ratio, std::optional<double> power_ratio,
-           int frames = 1, double fps_tolerance = 0);
+           int frames = 1, double fps_tolerance = 0, double fps_factor = 1);
   double LatencyFactor(const Knobs& k) const;  // 1 with no points
-  // 1 + the fps tolerance set at `k` (1 elsewhere): the optimiser counts k as meeting a target
-  // when corrected fps x this >= target.
+  // (1 + the fps tolerance) x the fps factor set at `k` (1 elsewhere): the optimiser counts k as
+  // meeting a target when corrected fps x this >= target.
   double FpsToleranceFactor(const Knobs& k) const;
-  double FpsToleranceFactorMax() const { return 1 + tolerance_max_; }
+  // An upper bound of FpsToleranceFactor anywhere (>= 1).
+  double FpsToleranceFactorMax() const { return factor_max_; }
   double PowerFactor(const Knobs& k) const;    // 1 with no power points
   // Lower bounds of the factors anywhere (the smallest measured ratio; 1 with no points).
   double LatencyFactorMin() const;
@@ -122,6 +126,7 @@ class PARVIS_API ResidualCorrection {
     std::optional<double> log_power;
     double weight = 1;
     double fps_tolerance = 0;
+    double fps_factor = 1;
     // Residuals from the grid surface (the log ratios themselves without one).
     double res_latency = 0;
     std::optional<double> res_power;
@@ -133,7 +138,8 @@ class PARVIS_API ResidualCorrection {
   void Refresh();  // node lookup, residuals and bounds after any change
   KnobSpace space_;
   std::vector<Point> points_;
-  double tolerance_max_ = 0;
+  double factor_max_ = 1;     // the largest (1 + fps_tolerance) x fps_factor, at least 1
+  bool any_factor_ = false;   // some point's factor is not 1
   std::vector<int> grid_cores_, grid_freq_khz_;
   std::vector<int> node_;  // points_ index of node (i, j) at i * freqs + j, -1 if unset
   bool base_latency_ = false, base_power_ = false;

@@ -18,6 +18,9 @@
 //   fixed        the knobs given (PolicyOptions::fixed)
 //   oracle       the cheapest true point meeting each target (needs PolicyOptions::truth: only
 //                a simulated platform knows it); the fastest point where none meets it
+//   dvfs-ideal   all cores at the lowest frequency level whose true frame rate meets each target
+//                (needs PolicyOptions::truth, like the oracle); the highest level where none
+//                does: the best that DVFS alone can do, a baseline no governor can beat
 // Thread-safety: none; one owner (the frame loop).
 #pragma once
 
@@ -34,8 +37,16 @@
 
 namespace parvis::rtm {
 
-enum class PolicyKind { kManager, kDvfsOnly, kPerformance, kPowersave, kFixed, kOracle };
-// "rtm", "dvfs-only", "performance", "powersave", "fixed", "oracle".
+enum class PolicyKind {
+  kManager,
+  kDvfsOnly,
+  kPerformance,
+  kPowersave,
+  kFixed,
+  kOracle,
+  kDvfsIdeal
+};
+// "rtm", "dvfs-only", "performance", "powersave", "fixed", "oracle", "dvfs-ideal".
 PARVIS_API const char* PolicyKindName(PolicyKind kind);
 // The name back; InvalidArgument "--policy: unknown policy ..." listing the known names.
 PARVIS_API Result<PolicyKind> ParsePolicyKind(const std::string& name);
@@ -58,7 +69,7 @@ struct PolicyOptions {
   std::optional<double> power_cap_w;   // kManager only: > 0, finite
   // kFixed: the knobs; cores 0 = all, freq_khz 0 = the highest level (or none without a knob).
   Knobs fixed{0, 0};
-  TruthFn truth;                       // kOracle
+  TruthFn truth;                       // kOracle, kDvfsIdeal
 };
 
 class PARVIS_API Policy {
@@ -66,12 +77,12 @@ class PARVIS_API Policy {
   // InvalidArgument naming the option for: an empty space (max_cores < 1), manager options
   // out of range (CheckManagerOptions), headroom outside [0, 100], a power cap with another kind
   // or not finite > 0, fixed knobs outside the space (cores > max_cores, a frequency that is
-  // not a level, a frequency without a knob), fixed knobs given to another kind, an oracle
-  // without truth. Nothing is clamped.
+  // not a level, a frequency without a knob), fixed knobs given to another kind, an oracle or
+  // dvfs-ideal without truth. Nothing is clamped.
   static Result<std::unique_ptr<Policy>> Create(const KnobSpace& space, PolicyOptions options);
 
-  // Sets or changes the target (finite, > 0). The manager re-optimises; the oracle looks up
-  // (and caches) its choice.
+  // Sets or changes the target (finite, > 0). The manager re-optimises; the oracle and
+  // dvfs-ideal look up (and cache) their choice.
   Status SetTarget(double target_fps);
   // The knobs of the next frame. Before the first SetTarget: the manager's first training
   // point, the baselines' knobs.
@@ -95,8 +106,8 @@ class PARVIS_API Policy {
   std::vector<int> levels_;  // the frequency levels, or {0} without a knob
   int dvfs_level_ = 0;
   double target_fps_ = 0;
-  Knobs oracle_{1, 0};
-  std::map<double, Knobs> oracle_cache_;
+  Knobs oracle_{1, 0};                    // kOracle, kDvfsIdeal: the choice for the target
+  std::map<double, Knobs> oracle_cache_;  // their choices by target
   std::optional<Manager> manager_;
   bool feed_power_ = true;
 };

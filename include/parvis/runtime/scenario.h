@@ -51,6 +51,9 @@ struct RunResult {
   double tracking_error_percent = 0;                 // mean |fps - target| / target
   double tracking_error_excl_overshoot_percent = 0;  // overshoot counted as 0
   double deadline_miss_percent = 0;                  // frames with fps < target
+  // Frame latency percentiles (linear interpolation between order statistics, numpy's
+  // default), settling costs included.
+  double latency_p50_ms = 0, latency_p95_ms = 0, latency_p99_ms = 0;
   ManagerStats manager;                              // kManager only
 };
 

@@ -36,6 +36,8 @@ struct RunArgs {
   int threads = 0;
   std::optional<double> freq_mhz;
   double headroom_percent = 10;
+  // The manager's deadline mode (rtm::ManagerOptions::deadline_quantile); empty = mean mode.
+  std::optional<double> deadline_quantile;
   std::optional<int> max_disp;
   std::vector<std::string> calib;  // --calib: one OpenCV file or two ROS camera_info files
   std::string trace_csv, plot_png, out_dir;
