@@ -126,6 +126,12 @@ TEST(CliRun, BadInputExitsTwoWithAClearMessage) {
        "--target-from-depth"},
       {"run stereo-cvf --input " + scene + " --target-fps 5 --target-from-depth --depth-min-fps 9",
        "--depth-min-fps"},
+      {"run stereo-cvf --input " + scene + " --target-fps 5 --deadline-quantile 0.3",
+       "--deadline-quantile must be in [0.5, 0.999], got 0.3"},
+      {"run stereo-cvf --input " + scene + " --target-fps 5 --deadline-quantile 1",
+       "--deadline-quantile must be in [0.5, 0.999], got 1"},
+      {"run stereo-cvf --input " + scene + " --target-fps 5 --deadline-quantile 0.95 --policy "
+       "dvfs-only", "--policy dvfs-only does not use it"},
   };
   for (const Case& c : cases) {
     auto r = RunParvis(c.args + sys);
@@ -344,7 +350,14 @@ TEST(CliRun, PoliciesChooseSensibleThreadCounts) {
     EXPECT_EQ(r.rc, 0) << extra << "\n" << r.err;
     return r.rc == 0 ? nlohmann::json::parse(r.out) : nlohmann::json();
   };
-  auto j = run("--frames 3 --target-fps 50 --policy fixed --threads 1");
+  // Deadline mode runs, says so, and drops the default headroom (the quantile is its margin).
+  auto j = run("--frames 14 --target-fps 4 --deadline-quantile 0.95");
+  EXPECT_EQ(j["deadline_quantile"], 0.95);
+  EXPECT_EQ(j["headroom_percent"], 0.0);
+  j = run("--frames 3 --target-fps 4 --deadline-quantile 0.9 --headroom 5");
+  EXPECT_EQ(j["headroom_percent"], 5.0);
+  EXPECT_TRUE(run("--frames 3 --target-fps 4")["deadline_quantile"].is_null());
+  j = run("--frames 3 --target-fps 50 --policy fixed --threads 1");
   EXPECT_EQ(j["mean_threads"], 1.0);
   j = run("--frames 3 --target-fps 50 --policy performance --threads 2");
   EXPECT_EQ(j["mean_threads"], 2.0);

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -90,9 +91,14 @@ TEST(Cli, RtmSimulateJsonHasEveryKeyAndMeetsThePaperOnSeedOne) {
         "oracle_power_saving_percent", "oracle_energy_saving_percent", "tracking_error_percent",
         "tracking_error_excl_overshoot_percent", "train_frames", "model_error_perf_percent",
         "model_error_power_percent", "held_out_points", "learn_us", "adapt_us", "adapt_us_median",
-        "adapt_us_max", "adaptations", "learnings", "probes", "policies"}) {
+        "adapt_us_max", "adaptations", "learnings", "probes", "policies",
+        "dvfs_ideal_power_saving_percent", "dvfs_ideal_energy_saving_percent",
+        "oracle_dvfs_ideal_power_saving_percent", "oracle_dvfs_ideal_energy_saving_percent",
+        "vs_oracle_power_saving_percent", "vs_oracle_energy_saving_percent", "deadline_quantile",
+        "deadline_miss_percent", "latency_p50_ms", "latency_p95_ms", "latency_p99_ms"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
+  EXPECT_FALSE(j.contains("mean_mode"));  // only in deadline mode
   EXPECT_GE(j["power_saving_percent"].get<double>(), 27.8);
   EXPECT_GE(j["power_saving_percent"].get<double>(),
             0.9 * j["oracle_power_saving_percent"].get<double>());
@@ -100,7 +106,52 @@ TEST(Cli, RtmSimulateJsonHasEveryKeyAndMeetsThePaperOnSeedOne) {
   EXPECT_EQ(j["train_frames"].get<int>(), 12);
   EXPECT_LE(j["model_error_perf_percent"].get<double>(), 5.95);
   EXPECT_LE(j["model_error_power_percent"].get<double>(), 4.25);
-  EXPECT_EQ(j["policies"].size(), 5u);
+  ASSERT_EQ(j["policies"].size(), 6u);
+  std::map<std::string, nlohmann::json> by_name;
+  for (const auto& p : j["policies"]) {
+    for (const char* key : {"latency_p50_ms", "latency_p95_ms", "latency_p99_ms"}) {
+      EXPECT_TRUE(p[key].is_number()) << p["policy"] << " " << key;
+    }
+    EXPECT_LE(p["latency_p50_ms"].get<double>(), p["latency_p95_ms"].get<double>());
+    EXPECT_LE(p["latency_p95_ms"].get<double>(), p["latency_p99_ms"].get<double>());
+    by_name[p["policy"].get<std::string>()] = p;
+  }
+  ASSERT_TRUE(by_name.count("dvfs-ideal"));
+  // dvfs-ideal is the best DVFS alone can do: never dearer than dvfs-only, never cheaper than
+  // the oracle; the manager beats it too.
+  const double ideal_w = by_name["dvfs-ideal"]["mean_power_w"].get<double>();
+  EXPECT_LE(ideal_w, by_name["dvfs-only"]["mean_power_w"].get<double>());
+  EXPECT_GE(ideal_w, by_name["oracle"]["mean_power_w"].get<double>());
+  EXPECT_GT(j["dvfs_ideal_power_saving_percent"].get<double>(), 0.0);
+  EXPECT_GE(j["oracle_dvfs_ideal_power_saving_percent"].get<double>(),
+            j["dvfs_ideal_power_saving_percent"].get<double>() - 2.0);
+  // The text report states the same comparisons.
+  r = RunCli("rtm simulate --scenario paper-fig9 --seed 1");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("vs dvfs-ideal"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("vs the oracle"), std::string::npos) << r.out;
+}
+
+// Deadline mode on seed 1: far fewer late frames than the mean mode, at a power cost the JSON
+// states against a mean-mode run of the same scenario.
+TEST(Cli, RtmSimulateDeadlineModeMissesFewDeadlinesAndQuotesTheCost) {
+  RunResult r = RunCli("rtm simulate --scenario paper-fig9 --seed 1 --deadline-quantile 0.95 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["deadline_quantile"], 0.95);
+  ASSERT_TRUE(j.contains("mean_mode"));
+  EXPECT_LE(j["deadline_miss_percent"].get<double>(), 10.0);
+  EXPECT_LT(j["deadline_miss_percent"].get<double>(),
+            j["mean_mode"]["deadline_miss_percent"].get<double>());
+  EXPECT_GT(j["deadline_power_cost_percent"].get<double>(), 0.0);
+  r = RunCli("rtm simulate --scenario paper-fig9 --seed 1 --deadline-quantile 0.95");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("against the mean mode"), std::string::npos) << r.out;
+  r = RunCli("rtm simulate --scenario paper-fig9 --deadline-quantile 0.2");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--deadline-quantile must be 0 (mean mode) or in [0.5, 0.999], got 0.2"),
+            std::string::npos)
+      << r.err;
 }
 
 TEST(Cli, EvalStereoJsonOnBundledScene) {

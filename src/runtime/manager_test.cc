@@ -6,6 +6,8 @@
 #include <cmath>
 #include <random>
 
+#include "quantile.h"
+
 namespace parvis::rtm {
 namespace {
 
@@ -270,6 +272,55 @@ TEST(RtmManager, BadArguments) {
   EXPECT_NE(s.message().find("latency_ms"), std::string::npos);
   Manager empty(KnobSpace{.max_cores = 0});
   EXPECT_NE(empty.SetConstraint({.target_fps = 1}).message().find("max_cores"), std::string::npos);
+}
+
+TEST(RtmManager, DeadlineQuantileIsZeroOrInItsRange) {
+  EXPECT_TRUE(CheckManagerOptions({}).ok());
+  for (double q : {0.5, 0.95, 0.999}) {
+    EXPECT_TRUE(CheckManagerOptions({.deadline_quantile = q}).ok()) << q;
+  }
+  for (double q : {-0.1, 0.3, 0.9995, 1.0, std::nan("")}) {
+    const Status s = CheckManagerOptions({.deadline_quantile = q});
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << q;
+    EXPECT_NE(s.message().find("deadline_quantile"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find("[0.5, 0.999]"), std::string::npos) << s.message();
+  }
+}
+
+TEST(RtmQuantile, LinearBetweenOrderStatisticsAsNumpy) {
+  std::vector<double> v = {5, 1, 4, 2, 3};
+  EXPECT_DOUBLE_EQ(internal::EmpiricalQuantile(v, 0.5), 3.0);
+  EXPECT_DOUBLE_EQ(internal::EmpiricalQuantile(v, 0.95), 4.8);  // numpy.percentile(v, 95)
+  EXPECT_DOUBLE_EQ(internal::EmpiricalQuantile(v, 0.0), 1.0);
+  EXPECT_DOUBLE_EQ(internal::EmpiricalQuantile(v, 1.0), 5.0);
+  std::vector<double> one = {7};
+  EXPECT_DOUBLE_EQ(internal::EmpiricalQuantile(one, 0.95), 7.0);
+  std::vector<double> none;
+  EXPECT_EQ(internal::EmpiricalQuantile(none, 0.5), 0.0);
+}
+
+// One target held for 600 frames on the Table III workload with 3 % frame noise: the mean mode
+// settles near the point that just meets the target and misses close to half the deadlines;
+// deadline mode (Q = 0.95) learns a margin from the residuals and misses few, at a higher power.
+TEST(RtmManager, DeadlineModeMissesFewDeadlinesOnANoisyWorkload) {
+  auto run = [](double q) {
+    ModelWorkload w(true, 0.03, 7);
+    auto r = RunScenario(w, {{{0.0, 5.0}}, 120.0},
+                         {.kind = PolicyKind::kManager, .manager = {.deadline_quantile = q}});
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return std::move(*r);
+  };
+  const RunResult mean = run(0), deadline = run(0.95);
+  std::printf("one target, 3 %% noise: mean mode %.1f %% missed at %.3f W, deadline mode "
+              "(0.95) %.1f %% at %.3f W; p95 %.1f vs %.1f ms (slot 200 ms)\n",
+              mean.deadline_miss_percent, mean.mean_power_w, deadline.deadline_miss_percent,
+              deadline.mean_power_w, mean.latency_p95_ms, deadline.latency_p95_ms);
+  EXPECT_LE(deadline.deadline_miss_percent, 10.0);
+  EXPECT_LT(deadline.deadline_miss_percent, mean.deadline_miss_percent);
+  EXPECT_GT(deadline.mean_power_w, mean.mean_power_w);
+  EXPECT_LE(deadline.latency_p95_ms, 200.0 * 1.02);
+  EXPECT_LE(deadline.latency_p50_ms, deadline.latency_p95_ms);
+  EXPECT_LE(deadline.latency_p95_ms, deadline.latency_p99_ms);
 }
 
 }  // namespace

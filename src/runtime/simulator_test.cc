@@ -762,7 +762,7 @@ RunResult RunFig9(const PlatformModel& pm, uint64_t seed, PolicyKind policy,
   auto sim = SimulatedPlatform::Create(pm, seed);
   EXPECT_TRUE(sim.ok());
   PolicyOptions po{.kind = policy, .manager = options};
-  if (policy == PolicyKind::kOracle) po.truth = truth;
+  if (policy == PolicyKind::kOracle || policy == PolicyKind::kDvfsIdeal) po.truth = truth;
   auto r = RunScenario(**sim, scenario, po);
   EXPECT_TRUE(r.ok()) << r.status().ToString();
   return std::move(*r);
@@ -802,6 +802,32 @@ TEST(SimManager, ProbesHelpWhereTheModelsAreMostWrong) {
   std::printf("biglittle-8 seeds 1-5: %.3f of the oracle's saving with probes, %.3f without\n",
               with, without);
   EXPECT_GT(with, without + 0.05);
+}
+
+// Deadline mode on the built-in Xeon Phi (3 % latency noise), Figure 9 scenario seed 1: the
+// mean mode aims at the mean frame rate and misses about half the deadlines; with Q = 0.95 the
+// manager misses few, at a power cost quoted in docs/runtime-manager.md.
+TEST(SimManager, DeadlineModeMissesFewDeadlinesOnXeonPhiAtAPowerCost) {
+  auto pm = BuiltinPlatform("xeon-phi");
+  ASSERT_TRUE(pm.ok());
+  const RunResult mean = RunFig9(*pm, 1, PolicyKind::kManager, {});
+  const RunResult deadline = RunFig9(*pm, 1, PolicyKind::kManager, {.deadline_quantile = 0.95});
+  const RunResult ideal = RunFig9(*pm, 1, PolicyKind::kDvfsIdeal, {});
+  std::printf("xeon-phi seed 1: mean mode %.1f %% deadlines missed at %.2f W, deadline mode "
+              "(0.95) %.1f %% at %.2f W (%+.1f %%); dvfs-ideal %.1f %% at %.2f W\n",
+              mean.deadline_miss_percent, mean.mean_power_w, deadline.deadline_miss_percent,
+              deadline.mean_power_w, 100 * (deadline.mean_power_w / mean.mean_power_w - 1),
+              ideal.deadline_miss_percent, ideal.mean_power_w);
+  EXPECT_LE(deadline.deadline_miss_percent, 10.0);
+  EXPECT_GE(mean.deadline_miss_percent, 3 * deadline.deadline_miss_percent);
+  EXPECT_GT(deadline.mean_power_w, mean.mean_power_w);
+  EXPECT_LE(deadline.latency_p50_ms, deadline.latency_p95_ms);
+  EXPECT_LE(deadline.latency_p95_ms, deadline.latency_p99_ms);
+  // dvfs-ideal moves the frequency only: it never beats the oracle, and the manager in mean
+  // mode, which may also move the cores, spends less.
+  const RunResult oracle = RunFig9(*pm, 1, PolicyKind::kOracle, {});
+  EXPECT_LE(oracle.mean_power_w, ideal.mean_power_w);
+  EXPECT_LT(mean.mean_power_w, ideal.mean_power_w);
 }
 
 }  // namespace

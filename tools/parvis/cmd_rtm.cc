@@ -181,7 +181,7 @@ int RunSimulate(const SimulateArgs& a) {
                         {"latency_p95_ms", r.latency_p95_ms},
                         {"latency_p99_ms", r.latency_p99_ms}});
   }
-  const Json j = {
+  Json j = {
       {"scenario", a.scenario},
       {"platform", m.name},
       {"seed", a.seed},
@@ -223,21 +223,20 @@ int RunSimulate(const SimulateArgs& a) {
       {"learnings", st.learnings},
       {"probes", st.probes},
       {"policies", policies}};
-  Json out = j;
   if (mean_mode) {
-    out["mean_mode"] = {{"mean_power_w", mean_mode->mean_power_w},
+    j["mean_mode"] = {{"mean_power_w", mean_mode->mean_power_w},
                         {"energy_per_frame_j", mean_mode->mean_energy_j},
                         {"deadline_miss_percent", mean_mode->deadline_miss_percent},
                         {"latency_p50_ms", mean_mode->latency_p50_ms},
                         {"latency_p95_ms", mean_mode->latency_p95_ms},
                         {"latency_p99_ms", mean_mode->latency_p99_ms}};
     // What the deadlines cost: the deadline mode's mean power over the mean mode's, minus 1.
-    out["deadline_power_cost_percent"] =
+    j["deadline_power_cost_percent"] =
         mean_mode->mean_power_w > 0 ? 100.0 * (rtm_run.mean_power_w / mean_mode->mean_power_w - 1)
                                     : 0.0;
   }
   if (a.json) {
-    PrintJson(out);
+    PrintJson(j);
     return kExitOk;
   }
   std::printf("%s on %s, seed %llu: power saving %.1f %% (oracle %.1f %%), energy saving %.1f %% "
