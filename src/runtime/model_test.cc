@@ -397,6 +397,46 @@ TEST(RtmCorrection, FpsToleranceCountsAtItsPointOnly) {
   }
 }
 
+// The deadline mode's fps factor multiplies the tolerance at its point only: a point kept with
+// a 5 % tolerance is abandoned once a factor of 0.97 (its own latency quantile 3 % above the
+// pooled one) applies too.
+TEST(RtmCorrection, FpsFactorMultipliesTheToleranceAtItsPointOnly) {
+  const PlanModels m;
+  ASSERT_TRUE(m.perf.ok() && m.power.ok());
+  const auto& [s, perf, power] = m.Refs();
+  const Constraint target{.target_fps = 0.5};
+  auto plain = OptimizeExact(s, *perf, &*power, target);
+  ASSERT_TRUE(plain.ok() && plain->feasible);
+  const double ratio = 1.03 * perf->Fps(plain->knobs) / target.target_fps;
+  const Knobs other{plain->knobs.cores + 1, plain->knobs.freq_khz};
+  for (double factor : {1.0, 0.97}) {
+    ResidualCorrection corr(s);
+    corr.Set(plain->knobs, ratio, 1.0, 20, 0.05, factor);
+    EXPECT_NEAR(corr.FpsToleranceFactor(plain->knobs), 1.05 * factor, 1e-15);
+    EXPECT_EQ(corr.FpsToleranceFactor(other), 1.0);
+    EXPECT_NEAR(corr.FpsToleranceFactorMax(), std::max(1.0, 1.05 * factor), 1e-15);
+    auto r = OptimizeExact(s, *perf, &*power, target, &corr);
+    ASSERT_TRUE(r.ok());
+    if (factor == 1.0) {
+      EXPECT_EQ(r->knobs, plain->knobs);
+    } else {
+      EXPECT_NE(r->knobs, plain->knobs);
+      EXPECT_GE(r->fps, target.target_fps);
+    }
+  }
+  // A factor below 1 alone (no tolerance) is still seen: the shortcut for "no factors" is not
+  // taken.
+  ResidualCorrection strict(s);
+  strict.Set(plain->knobs, 1.0, 1.0, 20, 0.0, 0.9);
+  EXPECT_NEAR(strict.FpsToleranceFactor(plain->knobs), 0.9, 1e-15);
+  EXPECT_EQ(strict.FpsToleranceFactorMax(), 1.0);
+  ResidualCorrection bad(s);
+  for (double factor : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    bad.Set({5, s.freq_khz[0]}, 1.0, 1.0, 1, 0.0, factor);
+    EXPECT_EQ(bad.FpsToleranceFactor({5, s.freq_khz[0]}), 1.0) << factor;
+  }
+}
+
 TEST(RtmCorrection, BoundsDoNotChangeTheChoice) {
   // The pruned search must choose exactly what evaluating every corrected point chooses, with
   // and without a grid surface.

@@ -178,7 +178,7 @@ class PARVIS_API Manager {
   double PredictedLatencyMs(const PointSums& p) const;
   double QuantileLatencyMs(const PointSums& p) const;
   // The frame rate the optimiser must predict: the target, raised by the pooled margin in
-  // deadline mode (a measured point's own margin enters as its fps tolerance).
+  // deadline mode (a measured point's own margin enters as its ResidualCorrection fps factor).
   double OptimiserTargetFps() const;
   int probes_left_ = 0, probe_frames_left_ = 0, settled_frames_ = 0;
   std::optional<Choice> ProbeCandidate() const;

@@ -102,8 +102,9 @@ class PARVIS_API ResidualCorrection {
   // a target and still count as meeting it, because the shortfall is within the measurement
   // noise of its mean (the manager sets z sigma / sqrt(frames)); applies at `k` only.
   // `fps_factor` (finite, > 0; others are taken as 1): a further factor on the frame rate that
-  // counts at `k` only, below 1 where k must beat a target by a margin (the manager's deadline
-  // mode: its own latency quantile is above the pooled one the target was raised by).
+  // counts at `k` only (the manager's deadline mode: (1 + pooled margin) / (1 + the point's own
+  // margin), below 1 where k's own latency quantile is above the pooled one the target was
+  // raised by, above 1 where it is below).
   void Set(const Knobs& k, double latency_ratio, std::optional<double> power_ratio,
            int frames = 1, double fps_tolerance = 0, double fps_factor = 1);
   double LatencyFactor(const Knobs& k) const;  // 1 with no points
