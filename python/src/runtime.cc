@@ -163,6 +163,9 @@ py::dict RunScenarioPy(py::object workload, const rtm::Scenario& scenario,
   d["tracking_error_percent"] = res.tracking_error_percent;
   d["tracking_error_excl_overshoot_percent"] = res.tracking_error_excl_overshoot_percent;
   d["deadline_miss_percent"] = res.deadline_miss_percent;
+  d["latency_p50_ms"] = res.latency_p50_ms;
+  d["latency_p95_ms"] = res.latency_p95_ms;
+  d["latency_p99_ms"] = res.latency_p99_ms;
   d["manager"] = ManagerStatsDict(res.manager);
   py::list trace;
   for (const rtm::SlotRecord& s : res.trace) trace.append(SlotDict(s));
@@ -211,12 +214,13 @@ rtm::ManagerOptions ManagerOptionsFrom(const py::dict& kw) {
     else if (key == "settle_frames") o.settle_frames = value.cast<int>();
     else if (key == "probe_frames") o.probe_frames = value.cast<int>();
     else if (key == "window_frames") o.window_frames = value.cast<int>();
+    else if (key == "deadline_quantile") o.deadline_quantile = value.cast<double>();
     else {
       throw py::value_error(
           "unknown manager option \"" + key.substr(0, 64) +
           "\" (known: core_train_points, freq_train_points, use_gradient, relearn_error, "
           "relearn_frames, hysteresis, refine_online, local_correction, fps_tolerance_z, "
-          "probes_per_target, settle_frames, probe_frames, window_frames)");
+          "probes_per_target, settle_frames, probe_frames, window_frames, deadline_quantile)");
     }
   }
   ThrowIfError(rtm::CheckManagerOptions(o));
@@ -352,12 +356,12 @@ the file's noise seed.)doc")
         py::arg("min_fps") = 0.1, py::arg("max_fps") = 0.9, py::arg("total_s") = 300.0,
         "The reference paper's Figure 9 kind of scenario: targets held 20-40 s, drawn from seed.");
   m.def("run_scenario", &RunScenarioPy, R"doc(
-Runs `scenario` on `workload` under a policy ("rtm", "dvfs-only", "performance", "powersave",
-"fixed", "oracle") on simulated time (RunScenario, runtime/scenario.h). workload: a
+Runs `scenario` on `workload` under a policy ("rtm", "dvfs-only", "dvfs-ideal", "performance",
+"powersave", "fixed", "oracle") on simulated time (RunScenario, runtime/scenario.h). workload: a
 SimulatedPlatform, or a Python object with space() -> KnobSpace and run_frame(knobs) ->
 latency_ms or {"latency_ms", "energy_j", "power_w"} (and optionally idle(seconds) -> joules);
-its exceptions stop the run and propagate. "oracle" needs a SimulatedPlatform. `manager`: the
-manager's options by name. Returns a dict of the figures and the per-frame trace.)doc",
+its exceptions stop the run and propagate. "oracle" and "dvfs-ideal" need a SimulatedPlatform.
+`manager`: the manager's options by name (deadline_quantile=0.95 for the deadline mode). Returns a dict of the figures and the per-frame trace.)doc",
         py::arg("workload"), py::arg("scenario"), py::kw_only(), py::arg("policy") = "rtm",
         py::arg("headroom_percent") = 0.0, py::arg("power_cap_w") = py::none(),
         py::arg("fixed") = py::none(), py::arg("manager") = py::dict());

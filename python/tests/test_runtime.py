@@ -21,7 +21,7 @@ def fig9_scenario(sim, seed):
 def test_simulated_scenario_equals_cli(seed):
     cli = run_cli_json("rtm", "simulate", "--seed", seed)
     by_policy = {p["policy"]: p for p in cli["policies"]}
-    for policy in ("rtm", "dvfs-only", "performance", "powersave", "oracle"):
+    for policy in ("rtm", "dvfs-only", "dvfs-ideal", "performance", "powersave", "oracle"):
         sim = parvis.SimulatedPlatform.builtin("xeon-phi", seed=seed)
         r = parvis.run_scenario(sim, fig9_scenario(sim, seed), policy=policy)
         c = by_policy[policy]
@@ -29,6 +29,7 @@ def test_simulated_scenario_equals_cli(seed):
         assert r["mean_power_w"] == c["mean_power_w"]
         assert r["tracking_error_percent"] == c["tracking_error_percent"]
         assert r["deadline_miss_percent"] == c["deadline_miss_percent"]
+        assert r["latency_p95_ms"] == c["latency_p95_ms"]
         assert len(r["trace"]) == r["frames"] + r["train_frames"]
 
 
@@ -121,3 +122,13 @@ def test_simulator_run_frame():
     assert sim.frames == 1 and math.isclose(sim.now_s, m["latency_ms"] / 1000)
     truth = sim.true_point(parvis.Knobs(cores=41, freq_khz=1238000))
     assert 0.5 < truth["fps"] < 1.5
+
+
+def test_deadline_mode_equals_cli():
+    cli = run_cli_json("rtm", "simulate", "--seed", 1, "--deadline-quantile", 0.95)
+    c = {p["policy"]: p for p in cli["policies"]}["rtm"]
+    sim = parvis.SimulatedPlatform.builtin("xeon-phi", seed=1)
+    r = parvis.run_scenario(sim, fig9_scenario(sim, 1), policy="rtm",
+                            manager={"deadline_quantile": 0.95})
+    assert r["deadline_miss_percent"] == c["deadline_miss_percent"]
+    assert r["mean_power_w"] == c["mean_power_w"]
