@@ -137,12 +137,13 @@ py::dict RunScenarioPy(py::object workload, const rtm::Scenario& scenario,
   if (py::isinstance<rtm::SimulatedPlatform>(workload)) {
     auto* sim = workload.cast<rtm::SimulatedPlatform*>();
     w = sim;
-    const rtm::PlatformModel model = sim->model();
-    po.truth = [model](const Knobs& k) -> Result<rtm::TruePerf> {
-      auto p = rtm::TruePoint(model, k);
+    // The truth of the platform's current state, refreshed when one of its events applies.
+    po.truth = [sim](const Knobs& k) -> Result<rtm::TruePerf> {
+      auto p = sim->TruePointNow(k);
       if (!p.ok()) return p.status();
       return rtm::TruePerf{p->fps, p->power_w};
     };
+    po.truth_version = [sim] { return sim->events_applied(); };
   } else {
     py_workload = std::make_unique<PyWorkload>(workload);
     w = py_workload.get();
@@ -328,14 +329,16 @@ the file's noise seed.)doc")
       .def(
           "true_point",
           [](const rtm::SimulatedPlatform& p, const Knobs& k) {
-            const rtm::OperatingPoint t = ValueOrThrow(rtm::TruePoint(p.model(), k));
+            const rtm::OperatingPoint t = ValueOrThrow(p.TruePointNow(k));
             py::dict d;
             d["fps"] = t.fps;
             d["power_w"] = t.power_w;
             d["latency_ms"] = t.latency_ms;
             return d;
           },
-          py::arg("knobs"), "The noise-free ground truth at `knobs`.")
+          py::arg("knobs"),
+          "The noise-free ground truth at `knobs` in the current state (the platform file's "
+          "events up to now_s applied).")
       .def_property_readonly("now_s", &rtm::SimulatedPlatform::NowS)
       .def_property_readonly("frames", &rtm::SimulatedPlatform::frames)
       .def_property_readonly("name", [](const rtm::SimulatedPlatform& p) { return p.model().name; });

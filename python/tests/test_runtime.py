@@ -5,7 +5,7 @@ import math
 import pytest
 
 import parvis
-from conftest import run_cli_json
+from conftest import SOURCE_DIR, run_cli_json
 
 
 def fig9_scenario(sim, seed):
@@ -31,6 +31,24 @@ def test_simulated_scenario_equals_cli(seed):
         assert r["deadline_miss_percent"] == c["deadline_miss_percent"]
         assert r["latency_p95_ms"] == c["latency_p95_ms"]
         assert len(r["trace"]) == r["frames"] + r["train_frames"]
+
+
+def test_platform_events_equal_cli():
+    # thermal-cap-8 caps its clock at 120 s: the truth-based policies follow the platform's
+    # current state (TruePointNow, refreshed per event) as in `parvis rtm simulate`.
+    path = str(SOURCE_DIR / "data" / "platforms" / "thermal-cap-8.json")
+    cli = run_cli_json("rtm", "simulate", "--platform", path, "--seed", 1)
+    lo, hi = cli["target_fps_range"]
+    by_policy = {p["policy"]: p for p in cli["policies"]}
+    for policy in ("rtm", "dvfs-ideal", "oracle"):
+        sim = parvis.SimulatedPlatform.load(path, seed=1)
+        r = parvis.run_scenario(sim, parvis.paper_fig9_scenario(1, lo, hi), policy=policy)
+        assert r["mean_power_w"] == by_policy[policy]["mean_power_w"]
+        assert r["deadline_miss_percent"] == by_policy[policy]["deadline_miss_percent"]
+        # Past the cap, the top level's truth is the 1800 MHz level's.
+        assert sim.now_s > 120
+        top = sim.true_point(parvis.Knobs(8, sim.space().freq_khz[-1]))
+        assert top == sim.true_point(parvis.Knobs(8, 1800000))
 
 
 def test_manager_driven_by_a_python_loop():
