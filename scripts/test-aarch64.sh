@@ -103,7 +103,7 @@ bin=build/aarch64
 # Longest first (measured under emulation), so the two slots finish together.
 executables=(stereo_tests detect_tests cli_run_tests geometry_tests io_tests runtime_tests
              cli_tests cli_harris_tests cli_homography_tests cli_detect_tests run_unit_tests
-             features_tests pipeline_tests core_tests dispatch_tests)
+             features_tests pipeline_tests core_tests dispatch_tests cli_rtm_tests)
 # Every test executable the build made must be in the list: none is left out silently.
 for f in "$bin"/*_tests; do
   name=$(basename "$f")

@@ -13,8 +13,8 @@ namespace {
 const std::string kPlatforms = std::string(PARVIS_SOURCE_DIR) + "/data/platforms/";
 
 TEST(CliRtmEvaluate, JsonHasEveryFileSeedAndTheOverallSpread) {
-  auto r = parvis::testing::RunParvis("rtm evaluate " + kPlatforms + "xeon-phi.json " +
-                                      kPlatforms + "harder-scene-16.json --seeds 1-2 --json");
+  auto r = parvis::testing::RunParvis("rtm evaluate " + kPlatforms + "xeon-phi.json " + kPlatforms +
+                                      "harder-scene-16.json --seeds 1-2 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["files"].size(), 2u);

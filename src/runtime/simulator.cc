@@ -297,9 +297,9 @@ Status ReadModel(const Json& root, const Reader& r, PlatformModel* m) {
         PARVIS_RETURN_IF_ERROR(r.Number(e, prefix, "max_freq_mhz", &mhz));
         // Range-checked before the conversion to kHz (a huge double would not fit an int).
         if (!(mhz > 0 && mhz <= kMaxFreqMhz)) {
-          return InvalidArgumentError(r.source() + ": key '" + prefix + "max_freq_mhz' must be in (0, " +
-                                      NumText(kMaxFreqMhz, 10) + "] MHz, got " +
-                                      internal::JsonForMessage(e["max_freq_mhz"]));
+          return InvalidArgumentError(r.source() + ": key '" + prefix +
+                                      "max_freq_mhz' must be in (0, " + NumText(kMaxFreqMhz, 10) +
+                                      "] MHz, got " + internal::JsonForMessage(e["max_freq_mhz"]));
         }
         ev.max_freq_khz = static_cast<int>(std::lround(mhz * 1000.0));
       }
@@ -671,8 +671,8 @@ Result<OperatingPoint> TruePoint(const PlatformModel& model, const Knobs& knobs,
   const int level = LevelIndex(model, knobs.freq_khz);
   if (level < 0) return LevelError(model, knobs.freq_khz, "TruePoint");
   const EventState s = StateAt(model, time_s);
-  const Truth t = Evaluate(model, knobs.cores, model.freq_khz[std::min(level, s.cap_level)],
-                           s.gcycles_scale);
+  const Truth t =
+      Evaluate(model, knobs.cores, model.freq_khz[std::min(level, s.cap_level)], s.gcycles_scale);
   return OperatingPoint{
       .fps = 1.0 / t.latency_s, .power_w = t.power_w, .latency_ms = t.latency_s * 1000.0};
 }
@@ -751,8 +751,8 @@ Result<OperatingPoint> SimulatedPlatform::TruePointNow(const Knobs& knobs) const
   PARVIS_RETURN_IF_ERROR(CheckCores(model_, knobs.cores, "TruePointNow"));
   const int level = LevelIndex(model_, knobs.freq_khz);
   if (level < 0) return LevelError(model_, knobs.freq_khz, "TruePointNow");
-  const Truth t = Evaluate(model_, knobs.cores, model_.freq_khz[std::min(level, cap_level_)],
-                           gcycles_scale_);
+  const Truth t =
+      Evaluate(model_, knobs.cores, model_.freq_khz[std::min(level, cap_level_)], gcycles_scale_);
   return OperatingPoint{
       .fps = 1.0 / t.latency_s, .power_w = t.power_w, .latency_ms = t.latency_s * 1000.0};
 }

@@ -154,8 +154,9 @@ TEST(SimEvents, OracleFollowsTheTruthAtTheTimeOfTheFrame) {
   EXPECT_EQ(r->deadline_miss_percent, 0);  // noise-free, and the cap-free truth is followed
   bool changed = false;
   for (const SlotRecord& s : r->trace) {
-    if (s.time_s > 21) changed = changed || !(s.knobs.cores == r->trace.front().knobs.cores &&
-                                              s.knobs.freq_khz == r->trace.front().knobs.freq_khz);
+    if (s.time_s > 21)
+      changed = changed || !(s.knobs.cores == r->trace.front().knobs.cores &&
+                             s.knobs.freq_khz == r->trace.front().knobs.freq_khz);
   }
   EXPECT_TRUE(changed);
   // Without the version the cached choice goes stale and misses after 20 s.

@@ -42,7 +42,8 @@ Result<std::pair<uint64_t, uint64_t>> ParseSeeds(const std::string& text) {
     return bad("a seed N or a range A-B of unsigned integers");
   }
   if (last < first) return bad("a range A-B with A <= B");
-  if (last - first >= kMaxSeeds) return bad("a range of at most " + std::to_string(kMaxSeeds) + " seeds");
+  if (last - first >= kMaxSeeds)
+    return bad("a range of at most " + std::to_string(kMaxSeeds) + " seeds");
   return std::pair{first, last};
 }
 
@@ -71,7 +72,7 @@ struct Summary {
   int runs = 0;
   int undefined = 0;  // runs whose oracle saves nothing
   Spread fraction, tracking, miss;
-  Spread oracle_saving;  // % vs dvfs-only: a small one makes the fraction noisy
+  Spread oracle_saving;                 // % vs dvfs-only: a small one makes the fraction noisy
   double share_090 = 0, share_080 = 0;  // of all runs
 };
 
@@ -143,12 +144,12 @@ Json SummaryJson(const Summary& s) {
 }
 
 void PrintRow(const Summary& s) {
-  std::printf("| %s | %d | %.1f / %.1f / %.1f | %.3f / %.3f / %.3f | %.2f | %.2f | %.2f / %.2f / "
-              "%.2f | %.1f / %.1f / %.1f | %d |\n",
-              s.name.c_str(), s.runs, s.oracle_saving.min, s.oracle_saving.median,
-              s.oracle_saving.max, s.fraction.min, s.fraction.median, s.fraction.max,
-              s.share_090, s.share_080, s.tracking.min, s.tracking.median, s.tracking.max,
-              s.miss.min, s.miss.median, s.miss.max, s.undefined);
+  std::printf(
+      "| %s | %d | %.1f / %.1f / %.1f | %.3f / %.3f / %.3f | %.2f | %.2f | %.2f / %.2f / "
+      "%.2f | %.1f / %.1f / %.1f | %d |\n",
+      s.name.c_str(), s.runs, s.oracle_saving.min, s.oracle_saving.median, s.oracle_saving.max,
+      s.fraction.min, s.fraction.median, s.fraction.max, s.share_090, s.share_080, s.tracking.min,
+      s.tracking.median, s.tracking.max, s.miss.min, s.miss.median, s.miss.max, s.undefined);
 }
 
 int RunEvaluate(const EvaluateArgs& a) {
@@ -195,10 +196,11 @@ int RunEvaluate(const EvaluateArgs& a) {
                {"overall", SummaryJson(overall)}});
     return kExitOk;
   }
-  std::printf("| platform | runs | oracle's saving vs dvfs-only %%: min / median / max | "
-              "manager's saving / oracle's: min / median / max | share >= 0.9 | share >= 0.8 | "
-              "tracking error excl. overshoot %%: min / median / max | deadline miss %%: min / "
-              "median / max | runs without oracle saving |\n");
+  std::printf(
+      "| platform | runs | oracle's saving vs dvfs-only %%: min / median / max | "
+      "manager's saving / oracle's: min / median / max | share >= 0.9 | share >= 0.8 | "
+      "tracking error excl. overshoot %%: min / median / max | deadline miss %%: min / "
+      "median / max | runs without oracle saving |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const Summary& s : summaries) PrintRow(s);
   PrintRow(overall);

@@ -24,11 +24,10 @@ Result<rtm::RunResult> RunOnPlatform(const rtm::PlatformModel& model, uint64_t s
     if (!t.ok()) return t.status();
     return rtm::TruePerf{t->fps, t->power_w};
   };
-  return rtm::RunScenario(*p, scenario,
-                          {.kind = policy,
-                           .manager = manager,
-                           .truth = truth,
-                           .truth_version = [p] { return p->events_applied(); }});
+  return rtm::RunScenario(
+      *p, scenario, {.kind = policy, .manager = manager, .truth = truth, .truth_version = [p] {
+                       return p->events_applied();
+                     }});
 }
 
 }  // namespace parvis::cli

@@ -232,8 +232,8 @@ class PARVIS_API SimulatedPlatform final : public Workload {
   std::mt19937_64 rng_;
   std::unique_ptr<Knob> knob_;
   std::unique_ptr<Sensor> sensor_;
-  int level_ = 0;       // index into model_.freq_khz: the level set
-  int cap_level_ = 0;   // the highest level the thermal cap allows
+  int level_ = 0;             // index into model_.freq_khz: the level set
+  int cap_level_ = 0;         // the highest level the thermal cap allows
   double gcycles_scale_ = 1;  // the applied events' parallel_gcycles_scale
   int64_t next_event_ = 0;
   int last_cores_ = 0;  // 0 until the first frame
