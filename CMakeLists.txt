@@ -155,7 +155,7 @@ add_custom_command(OUTPUT ${PARVIS_PLATFORM_HEADER}
 
 parvis_module(runtime
   SOURCES src/runtime/cpufreq.cc src/runtime/power_sensor.cc src/runtime/simulator.cc
-          src/runtime/model.cc src/runtime/manager.cc src/runtime/scenario.cc
+          src/runtime/platform_file.cc src/runtime/model.cc src/runtime/manager.cc src/runtime/scenario.cc
           src/runtime/policy.cc src/runtime/clock.cc src/runtime/pacer.cc src/runtime/target.cc
           ${PARVIS_PLATFORM_HEADER}
   DEPS parvis::core

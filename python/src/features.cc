@@ -86,12 +86,16 @@ py::dict EstimateDict(const HomographyEstimate& e) {
   return d;
 }
 
-py::object MatrixOrNone(const HomographyEstimate& e) {
+}  // namespace
+
+py::object HomographyOrNone(const HomographyEstimate& e) {
   if (!e.found) return py::none();
   py::array_t<double> h({py::ssize_t{3}, py::ssize_t{3}});
   std::copy(e.H.begin(), e.H.end(), h.mutable_data());
   return h;
 }
+
+namespace {
 
 py::array MaskArray(const std::vector<uint8_t>& mask, size_t n) {
   py::array_t<bool> out(static_cast<py::ssize_t>(n));
@@ -123,7 +127,7 @@ py::tuple HomographyPy(const py::handle& pts1, const py::handle& pts2, double th
   ThrowIfError(RunLocked(executor, [&](PyExecutor& ex) {
     return EstimateHomography(m, opt, *ex.executor, est, ex.homography);
   }));
-  return py::make_tuple(MatrixOrNone(est), MaskArray(est.inlier_mask, m.size()), EstimateDict(est));
+  return py::make_tuple(HomographyOrNone(est), MaskArray(est.inlier_mask, m.size()), EstimateDict(est));
 }
 
 py::tuple RegisterPy(const py::handle& image1, const py::handle& image2, int max_features,
@@ -158,7 +162,7 @@ py::tuple RegisterPy(const py::handle& image1, const py::handle& image2, int max
   d["detect_ms"] = r.detect_ms;
   d["match_ms"] = r.match_ms;
   d["ransac_ms"] = r.ransac_ms;
-  return py::make_tuple(MatrixOrNone(r.estimate),
+  return py::make_tuple(HomographyOrNone(r.estimate),
                         MaskArray(r.estimate.inlier_mask, static_cast<size_t>(r.matches)), d);
 }
 

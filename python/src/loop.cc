@@ -390,13 +390,8 @@ disparity() is the last frame's disparity (a copy), or None before the first fra
       .def(py::init([](const py::kwargs& kw) {
         return std::make_shared<RegistrationKernel>(RegistrationOptionsFrom(kw));
       }))
-      .def("homography", [](const RegistrationKernel& k) -> py::object {
-        const HomographyEstimate& e = k.estimate();
-        if (!e.found) return py::none();
-        py::array_t<double> h({py::ssize_t{3}, py::ssize_t{3}});
-        std::copy(e.H.begin(), e.H.end(), h.mutable_data());
-        return h;
-      }, "The last frame's homography from the previous frame, or None.");
+      .def("homography", [](const RegistrationKernel& k) { return HomographyOrNone(k.estimate()); },
+           "The last frame's homography from the previous frame, or None.");
   py::class_<PythonKernel, Kernel, std::shared_ptr<PythonKernel>>(m, "PythonKernel", R"doc(
 A loop kernel whose frame is fn(left, right): the Python program's own work, paced and managed
 by the loop. left/right are copies of the frame's images (right None unless stereo=True) that

@@ -3,6 +3,7 @@
 
 #include <pybind11/pybind11.h>
 
+#include "parvis/geometry/homography.h"
 #include "parvis/runtime/manager.h"
 #include "parvis/runtime/pacer.h"
 
@@ -19,6 +20,9 @@ void RegisterLoop(pybind11::module_& m);      // loop.cc: the managed loop and i
 // ManagerOptions from keyword arguments named as its fields (runtime.cc): ValueError for an
 // unknown name or a value CheckManagerOptions refuses. Manager(), run_scenario and Loop use it.
 rtm::ManagerOptions ManagerOptionsFrom(const pybind11::dict& options);
+
+// H of a found estimate as a 3x3 float64 array, else None (features.cc).
+pybind11::object HomographyOrNone(const HomographyEstimate& estimate);
 
 // One paced frame as a dict (runtime.cc): the keys of `parvis run --trace`'s columns.
 pybind11::dict SlotDict(const rtm::SlotRecord& record);
