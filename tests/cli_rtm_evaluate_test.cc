@@ -23,29 +23,67 @@ TEST(CliRtmEvaluate, JsonHasEveryFileSeedAndTheOverallSpread) {
   for (const auto& f : j["files"]) {
     EXPECT_EQ(f["runs"], 2);
     ASSERT_EQ(f["seeds"].size(), 2u);
-    const auto& s = f["oracle_fraction"];
-    EXPECT_LE(s["min"].get<double>(), s["median"].get<double>());
-    EXPECT_LE(s["median"].get<double>(), s["max"].get<double>());
-    EXPECT_TRUE(f.contains("oracle_power_saving_percent"));
-    for (const char* key : {"share_oracle_fraction_ge_0_9", "share_oracle_fraction_ge_0_8"}) {
-      EXPECT_GE(f[key].get<double>(), 0);
-      EXPECT_LE(f[key].get<double>(), 1);
+    for (const char* baseline : {"vs_dvfs_ideal", "vs_dvfs_only"}) {
+      const auto& b = f[baseline];
+      const auto& s = b["oracle_fraction"];
+      EXPECT_LE(s["min"].get<double>(), s["median"].get<double>()) << baseline;
+      EXPECT_LE(s["median"].get<double>(), s["max"].get<double>()) << baseline;
+      EXPECT_TRUE(b.contains("oracle_power_saving_percent"));
+      for (const char* key : {"share_oracle_fraction_ge_0_9", "share_oracle_fraction_ge_0_8"}) {
+        EXPECT_GE(b[key].get<double>(), 0);
+        EXPECT_LE(b[key].get<double>(), 1);
+      }
+      EXPECT_GE(b["share_oracle_fraction_ge_0_8"].get<double>(),
+                b["share_oracle_fraction_ge_0_9"].get<double>());
     }
-    EXPECT_GE(f["share_oracle_fraction_ge_0_8"].get<double>(),
-              f["share_oracle_fraction_ge_0_9"].get<double>());
     EXPECT_GE(f["deadline_miss_percent"]["min"].get<double>(), 0);
     EXPECT_GE(f["tracking_error_excl_overshoot_percent"]["min"].get<double>(), 0);
+    EXPECT_TRUE(f["deadline_power_cost_percent"].is_null());  // mean mode: no second run
   }
+  // xeon-phi has no events, harder-scene-16 one (the scene 40 % harder at 150 s).
+  EXPECT_TRUE(j["files"][0]["recovery_s"].is_null());
+  EXPECT_EQ(j["files"][0]["seeds"][0]["recoveries"].size(), 0u);
+  ASSERT_EQ(j["files"][1]["seeds"][0]["recoveries"].size(), 1u);
+  const auto& rec = j["files"][1]["seeds"][0]["recoveries"][0];
+  EXPECT_GE(rec["seconds"].get<double>(), 0);
+  EXPECT_LE(rec["seconds"].get<double>(), 150);
   EXPECT_EQ(j["overall"]["runs"], 4);
   // Seed 1 on xeon-phi is `rtm simulate`'s run: the same saving.
   auto sim = parvis::testing::RunParvis("rtm simulate --platform " + kPlatforms +
                                         "xeon-phi.json --seed 1 --json");
   ASSERT_EQ(sim.rc, 0) << sim.err;
   auto js = nlohmann::json::parse(sim.out);
-  EXPECT_DOUBLE_EQ(j["files"][0]["seeds"][0]["power_saving_percent"].get<double>(),
+  const auto& seed1 = j["files"][0]["seeds"][0];
+  EXPECT_DOUBLE_EQ(seed1["power_saving_vs_dvfs_only_percent"].get<double>(),
                    js["power_saving_percent"].get<double>());
-  EXPECT_DOUBLE_EQ(j["files"][0]["seeds"][0]["oracle_power_saving_percent"].get<double>(),
+  EXPECT_DOUBLE_EQ(seed1["oracle_power_saving_vs_dvfs_only_percent"].get<double>(),
                    js["oracle_power_saving_percent"].get<double>());
+}
+
+TEST(CliRtmEvaluate, DeadlineModeReportsTheMeanModeAndThePowerCost) {
+  auto r = parvis::testing::RunParvis("rtm evaluate " + kPlatforms +
+                                      "desktop-16.json --seeds 4 --deadline-quantile 0.95 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_DOUBLE_EQ(j["deadline_quantile"].get<double>(), 0.95);
+  const auto& seed = j["files"][0]["seeds"][0];
+  // The same seed in `rtm simulate`: the deadline mode's misses and its cost over the mean mode.
+  auto sim = parvis::testing::RunParvis("rtm simulate --platform " + kPlatforms +
+                                        "desktop-16.json --seed 4 --deadline-quantile 0.95 --json");
+  ASSERT_EQ(sim.rc, 0) << sim.err;
+  auto js = nlohmann::json::parse(sim.out);
+  EXPECT_DOUBLE_EQ(seed["deadline_miss_percent"].get<double>(),
+                   js["deadline_miss_percent"].get<double>());
+  EXPECT_DOUBLE_EQ(seed["deadline_power_cost_percent"].get<double>(),
+                   js["deadline_power_cost_percent"].get<double>());
+  EXPECT_LT(seed["deadline_miss_percent"].get<double>(),
+            seed["mean_mode_deadline_miss_percent"].get<double>());
+  auto bad = parvis::testing::RunParvis("rtm evaluate " + kPlatforms +
+                                        "desktop-16.json --deadline-quantile 0.3");
+  EXPECT_EQ(bad.rc, 2);
+  EXPECT_NE(bad.err.find("--deadline-quantile must be 0 (mean mode) or in [0.5, 0.999], got 0.3"),
+            std::string::npos)
+      << bad.err;
 }
 
 TEST(CliRtmEvaluate, TablePrintsOneRowPerFileAndAnOverallRow) {

@@ -76,6 +76,22 @@ Manager::Manager(KnobSpace space, ManagerOptions options)
   opt_.freq_train_points = std::max(1, opt_.freq_train_points);
   opt_.relearn_frames = std::max(1, opt_.relearn_frames);
   StartTraining();
+  WarmFits();
+}
+
+void Manager::WarmFits() const {
+  // The first fit of a process pays for cold code, first-touch pages and the solvers' first
+  // allocations (26-160 us measured, against 2 us warm: docs/runtime-manager.md). Paying it
+  // here, on made-up samples of the plan's points, keeps it out of the frame loop. The fits
+  // are discarded; a failure here means nothing (the real samples decide).
+  std::vector<TrainingSample> samples;
+  for (const Knobs& k : plan_) {
+    const double ghz = k.freq_khz > 0 ? k.freq_khz / 1e6 : 1.0;
+    const double volt = VoltAt(space_, k.freq_khz);
+    samples.push_back({k, volt, 1000.0 / (k.cores * ghz), k.cores * ghz * volt * volt + 1.0});
+  }
+  (void)PerformanceModel::Fit(samples, space_);
+  (void)PowerModel::Fit(samples, space_);
 }
 
 void Manager::StartTraining() {
@@ -345,10 +361,18 @@ Status Manager::Learn() {
     if (!p.ok()) return p.status();
     power = *p;
   }
-  stats_.learn_us = MicrosSince(t0);
   perf_ = *perf;
   power_ = power;
+  if (deadline_mode()) {
+    // Until steady frames bring their own residuals, the training frames' residuals against the
+    // fit (noise plus the model's misfit: one frame each, the fit not yet corrected) stand for
+    // them; without them the first choice would aim at the mean and miss half its deadlines.
+    for (const TrainingSample& t : samples_) {
+      AddResidual(t.latency_ms / perf_->LatencyMs(t.knobs) - 1);
+    }
+  }
   Correct(samples_, {}, {}, {});
+  stats_.learn_us = MicrosSince(t0);  // the fits and their corrections
   stats_.has_power_model = power_.has_value();
   ++stats_.learnings;
   training_ = false;
@@ -400,7 +424,10 @@ std::optional<Choice> Manager::ProbeCandidate() const {
   if (!power_ || !constraint_ || !choice_ || !choice_->power_w || pooled_dof_ < kMinPooledDof) {
     return std::nullopt;
   }
-  const double sd_fps = std::sqrt(pooled_rel_var_), sd_w = std::sqrt(pooled_power_rel_var_);
+  // In deadline mode a probe must meet the target by its predicted quantile like any other
+  // choice: the one-sigma optimism of the mean mode would spend the miss budget on probes.
+  const double sd_fps = deadline_mode() ? 0.0 : std::sqrt(pooled_rel_var_);
+  const double sd_w = std::sqrt(pooled_power_rel_var_);
   const double target_fps = OptimiserTargetFps();
   const Knobs cur = choice_->knobs;
   const double cur_w = power_->PowerW(cur, VoltAt(space_, cur.freq_khz)) * corr_.PowerFactor(cur);

@@ -323,5 +323,51 @@ TEST(RtmManager, DeadlineModeMissesFewDeadlinesOnANoisyWorkload) {
   EXPECT_LE(deadline.latency_p95_ms, deadline.latency_p99_ms);
 }
 
+// Deadline mode starts from the training frames' residuals: right after training the margin is
+// already their Q-quantile, so the first choice does not aim at the mean. Mean mode keeps none.
+TEST(RtmManager, DeadlineMarginStartsFromTheTrainingResiduals) {
+  for (double q : {0.0, 0.95}) {
+    ModelWorkload w(true, 0.05, 3);
+    Manager rtm(w.Space(), {.deadline_quantile = q});
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = 5.0}).ok());
+    RunFrames(rtm, w, 12);
+    ASSERT_FALSE(rtm.training());
+    if (q == 0) {
+      EXPECT_EQ(rtm.pooled_deadline_margin(), 0.0);
+      continue;
+    }
+    EXPECT_GT(rtm.pooled_deadline_margin(), 0.0);
+    EXPECT_LT(rtm.pooled_deadline_margin(), 0.5);
+    // The first choice is asked for target x (1 + margin).
+    ASSERT_TRUE(rtm.choice().has_value());
+    EXPECT_GE(rtm.choice()->fps, 5.0 * (1 + rtm.pooled_deadline_margin()) * (1 - 1e-9));
+  }
+}
+
+// In deadline mode a probe is held to the same rule as a choice: no one-sigma optimism, so
+// every point the manager runs after training is one it predicts to meet target x (1 + the
+// pooled margin) (measured points: their own quantile, through the corrections).
+TEST(RtmManager, DeadlineModeProbesAreHeldToTheDeadlineRule) {
+  ModelWorkload w(true, 0.03, 11);
+  Manager rtm(w.Space(), {.deadline_quantile = 0.95});
+  int probes_checked = 0;
+  for (double target : {5.0, 7.0, 4.0, 6.0}) {
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = target}).ok());
+    for (int i = 0; i < 60; ++i) {
+      const Knobs k = rtm.NextKnobs();
+      auto m = w.RunFrame(k);
+      ASSERT_TRUE(m.ok());
+      const int probes_before = rtm.stats().probes;
+      ASSERT_TRUE(rtm.Observe(k, *m).ok());
+      if (rtm.stats().probes > probes_before) {
+        ++probes_checked;
+        EXPECT_GE(rtm.choice()->fps, target * (1 + rtm.pooled_deadline_margin()) * (1 - 1e-9))
+            << "probe at " << rtm.choice()->knobs.cores << " cores, target " << target;
+      }
+    }
+  }
+  EXPECT_GT(probes_checked, 0);
+}
+
 }  // namespace
 }  // namespace parvis::rtm

@@ -1,8 +1,8 @@
-// parvis rtm evaluate FILE... [--seeds A-B] [--json]
+// parvis rtm evaluate FILE... [--seeds A-B] [--deadline-quantile Q] [--json]
 // The manager against the oracle on many platform files and seeds: for each file and seed the
-// scaled Figure-9 scenario of `rtm simulate` (rtm_scenario.h) under rtm, dvfs-only and oracle,
-// then per file and overall the distribution over seeds (docs/runtime-manager.md,
-// "Generalisation").
+// scaled Figure-9 scenario of `rtm simulate` (rtm_scenario.h) under rtm, dvfs-only, dvfs-ideal
+// and oracle (and, in deadline mode, rtm in mean mode too), then per file and overall the
+// distribution over seeds (docs/runtime-manager.md, "Generalisation").
 #include <algorithm>
 #include <charconv>
 #include <cstdio>
@@ -20,6 +20,7 @@ constexpr uint64_t kMaxSeeds = 1000;
 struct EvaluateArgs {
   std::vector<std::string> files;
   std::string seeds = "1-20";
+  double deadline_quantile = 0;  // 0: the manager's mean mode
   bool json = false;
 };
 
@@ -47,15 +48,63 @@ Result<std::pair<uint64_t, uint64_t>> ParseSeeds(const std::string& text) {
   return std::pair{first, last};
 }
 
+// What one run says of the manager against a baseline B and the oracle: the fraction of the
+// oracle's saving the manager achieves, (P_B - P_rtm) / (P_B - P_oracle); empty where the oracle
+// saves nothing against B (P_oracle >= P_B): there it has no meaning and the run counts as below
+// every bar.
+std::optional<double> OracleFraction(double p_base, double p_rtm, double p_oracle) {
+  if (!(p_base - p_oracle > 0)) return std::nullopt;
+  return (p_base - p_rtm) / (p_base - p_oracle);
+}
+
+double SavingPercent(double p_base, double p) { return p_base > 0 ? 100.0 * (1 - p / p_base) : 0; }
+
+// Recovery after a platform event: the time from the event to the start of the first window of
+// kRecoveryFrames scenario frames, none of them training, whose mean of fps / target is at
+// least kRecoveredShare; the rest of the run when no window qualifies (not recovered).
+constexpr int kRecoveryFrames = 8;
+constexpr double kRecoveredShare = 0.98;
+
+struct Recovery {
+  double seconds = 0;
+  bool recovered = true;
+};
+
+Recovery RecoveryAfter(const std::vector<rtm::SlotRecord>& trace, int first_scenario_frame,
+                       double event_s) {
+  const size_t n = trace.size();
+  size_t i = static_cast<size_t>(std::max(0, first_scenario_frame));
+  while (i < n && trace[i].time_s < event_s) ++i;
+  for (; i + kRecoveryFrames <= n; ++i) {
+    double share = 0;
+    bool training = false;
+    for (size_t k = i; k < i + kRecoveryFrames; ++k) {
+      training = training || trace[k].training;
+      share += (1000.0 / trace[k].latency_ms) / trace[k].target_fps;
+    }
+    if (!training && share / kRecoveryFrames >= kRecoveredShare) {
+      return {std::max(0.0, trace[i].time_s - event_s), true};
+    }
+  }
+  return {n > 0 ? std::max(0.0, trace.back().time_s - event_s) : 0.0, false};
+}
+
 struct SeedResult {
   uint64_t seed = 0;
-  // (P_dvfs - P_rtm) / (P_dvfs - P_oracle); empty where the oracle saves nothing (<= 0): there
-  // the fraction has no meaning, and such a run counts as below every bar.
-  std::optional<double> oracle_fraction;
-  double power_saving_percent = 0;         // rtm vs dvfs-only
-  double oracle_power_saving_percent = 0;  // oracle vs dvfs-only
+  // Against dvfs-ideal (the equal-performance baseline: it meets every target) and against
+  // dvfs-only (an ondemand-like governor, which may miss targets).
+  std::optional<double> ideal_fraction, dvfs_fraction;
+  double saving_vs_ideal_percent = 0, saving_vs_dvfs_percent = 0;
+  double oracle_saving_vs_ideal_percent = 0, oracle_saving_vs_dvfs_percent = 0;
+  // P_rtm / P_oracle - 1: what the manager spends over the noise-free optimum. Unlike the
+  // fractions it stays well defined where the oracle saves little against a baseline.
+  double over_oracle_percent = 0;
   double tracking_error_excl_overshoot_percent = 0;
   double deadline_miss_percent = 0;
+  double latency_p95_ms = 0;
+  // Deadline mode: the mean mode's misses and what the deadline mode's power costs over it.
+  std::optional<double> mean_mode_miss_percent, deadline_power_cost_percent;
+  std::vector<Recovery> recoveries;  // one per platform event
 };
 
 struct Spread {
@@ -67,94 +116,211 @@ Spread SpreadOf(const std::vector<double>& v) {
   return {*std::min_element(v.begin(), v.end()), Median(v), *std::max_element(v.begin(), v.end())};
 }
 
+struct FractionSummary {
+  Spread fraction;
+  int undefined = 0;                    // runs whose oracle saves nothing against the baseline
+  double share_090 = 0, share_080 = 0;  // of all runs
+  Spread oracle_saving;                 // % vs the baseline: a small one makes the fraction noisy
+};
+
 struct Summary {
   std::string name;
   int runs = 0;
-  int undefined = 0;  // runs whose oracle saves nothing
-  Spread fraction, tracking, miss;
-  Spread oracle_saving;                 // % vs dvfs-only: a small one makes the fraction noisy
-  double share_090 = 0, share_080 = 0;  // of all runs
+  FractionSummary ideal, dvfs;
+  Spread over_oracle, tracking, miss;
+  std::optional<Spread> mean_mode_miss, deadline_power_cost;
+  std::optional<Spread> recovery_s;  // the slowest recovery of each run with events
+  int not_recovered = 0;             // events after which no window qualified
 };
+
+FractionSummary SummariseFraction(const std::vector<std::optional<double>>& fractions,
+                                  const std::vector<double>& oracle_saving) {
+  FractionSummary f;
+  std::vector<double> defined;
+  int at_090 = 0, at_080 = 0;
+  for (const std::optional<double>& x : fractions) {
+    if (!x) {
+      ++f.undefined;
+      continue;
+    }
+    defined.push_back(*x);
+    at_090 += *x >= 0.9;
+    at_080 += *x >= 0.8;
+  }
+  f.fraction = SpreadOf(defined);
+  f.oracle_saving = SpreadOf(oracle_saving);
+  if (!fractions.empty()) {
+    f.share_090 = static_cast<double>(at_090) / static_cast<double>(fractions.size());
+    f.share_080 = static_cast<double>(at_080) / static_cast<double>(fractions.size());
+  }
+  return f;
+}
 
 Summary Summarise(const std::string& name, const std::vector<SeedResult>& rs) {
   Summary s;
   s.name = name;
   s.runs = static_cast<int>(rs.size());
-  std::vector<double> fraction, tracking, miss, oracle_saving;
-  int at_090 = 0, at_080 = 0;
+  std::vector<std::optional<double>> ideal, dvfs;
+  std::vector<double> ideal_saving, dvfs_saving, over_oracle, tracking, miss, mean_miss, cost,
+      recovery;
   for (const SeedResult& r : rs) {
-    if (r.oracle_fraction) {
-      fraction.push_back(*r.oracle_fraction);
-      at_090 += *r.oracle_fraction >= 0.9;
-      at_080 += *r.oracle_fraction >= 0.8;
-    } else {
-      ++s.undefined;
-    }
-    oracle_saving.push_back(r.oracle_power_saving_percent);
+    ideal.push_back(r.ideal_fraction), dvfs.push_back(r.dvfs_fraction);
+    ideal_saving.push_back(r.oracle_saving_vs_ideal_percent);
+    dvfs_saving.push_back(r.oracle_saving_vs_dvfs_percent);
+    over_oracle.push_back(r.over_oracle_percent);
     tracking.push_back(r.tracking_error_excl_overshoot_percent);
     miss.push_back(r.deadline_miss_percent);
+    if (r.mean_mode_miss_percent) mean_miss.push_back(*r.mean_mode_miss_percent);
+    if (r.deadline_power_cost_percent) cost.push_back(*r.deadline_power_cost_percent);
+    if (!r.recoveries.empty()) {
+      double slowest = 0;
+      for (const Recovery& e : r.recoveries) {
+        slowest = std::max(slowest, e.seconds);
+        s.not_recovered += !e.recovered;
+      }
+      recovery.push_back(slowest);
+    }
   }
-  s.fraction = SpreadOf(fraction);
+  s.ideal = SummariseFraction(ideal, ideal_saving);
+  s.dvfs = SummariseFraction(dvfs, dvfs_saving);
+  s.over_oracle = SpreadOf(over_oracle);
   s.tracking = SpreadOf(tracking);
   s.miss = SpreadOf(miss);
-  s.oracle_saving = SpreadOf(oracle_saving);
-  if (s.runs > 0) {
-    s.share_090 = static_cast<double>(at_090) / s.runs;
-    s.share_080 = static_cast<double>(at_080) / s.runs;
-  }
+  if (!mean_miss.empty()) s.mean_mode_miss = SpreadOf(mean_miss);
+  if (!cost.empty()) s.deadline_power_cost = SpreadOf(cost);
+  if (!recovery.empty()) s.recovery_s = SpreadOf(recovery);
   return s;
 }
 
-Result<SeedResult> EvaluateSeed(const rtm::PlatformModel& m, uint64_t seed) {
+Result<SeedResult> EvaluateSeed(const rtm::PlatformModel& m, uint64_t seed,
+                                double deadline_quantile) {
   auto scaled = PlatformFig9Scenario(m, seed);
   if (!scaled.ok()) return scaled.status();
+  rtm::ManagerOptions options;
+  options.deadline_quantile = deadline_quantile;
   std::vector<rtm::RunResult> runs;
-  for (rtm::PolicyKind policy :
-       {rtm::PolicyKind::kManager, rtm::PolicyKind::kDvfsOnly, rtm::PolicyKind::kOracle}) {
-    auto r = RunOnPlatform(m, seed, scaled->scenario, policy, rtm::ManagerOptions{});
+  for (rtm::PolicyKind policy : {rtm::PolicyKind::kManager, rtm::PolicyKind::kDvfsOnly,
+                                 rtm::PolicyKind::kDvfsIdeal, rtm::PolicyKind::kOracle}) {
+    auto r = RunOnPlatform(m, seed, scaled->scenario, policy, options);
     if (!r.ok()) return r.status();
     runs.push_back(std::move(*r));
   }
-  const double p_rtm = runs[0].mean_power_w, p_dvfs = runs[1].mean_power_w,
-               p_oracle = runs[2].mean_power_w;
+  const rtm::RunResult& rtm_run = runs[0];
+  const double p_rtm = rtm_run.mean_power_w, p_dvfs = runs[1].mean_power_w,
+               p_ideal = runs[2].mean_power_w, p_oracle = runs[3].mean_power_w;
   SeedResult s;
   s.seed = seed;
-  if (p_dvfs > 0) {
-    s.power_saving_percent = 100.0 * (1 - p_rtm / p_dvfs);
-    s.oracle_power_saving_percent = 100.0 * (1 - p_oracle / p_dvfs);
+  s.ideal_fraction = OracleFraction(p_ideal, p_rtm, p_oracle);
+  s.dvfs_fraction = OracleFraction(p_dvfs, p_rtm, p_oracle);
+  s.saving_vs_ideal_percent = SavingPercent(p_ideal, p_rtm);
+  s.saving_vs_dvfs_percent = SavingPercent(p_dvfs, p_rtm);
+  s.oracle_saving_vs_ideal_percent = SavingPercent(p_ideal, p_oracle);
+  s.oracle_saving_vs_dvfs_percent = SavingPercent(p_dvfs, p_oracle);
+  if (p_oracle > 0) s.over_oracle_percent = 100.0 * (p_rtm / p_oracle - 1);
+  s.tracking_error_excl_overshoot_percent = rtm_run.tracking_error_excl_overshoot_percent;
+  s.deadline_miss_percent = rtm_run.deadline_miss_percent;
+  s.latency_p95_ms = rtm_run.latency_p95_ms;
+  if (deadline_quantile > 0) {
+    auto mean_mode =
+        RunOnPlatform(m, seed, scaled->scenario, rtm::PolicyKind::kManager, rtm::ManagerOptions{});
+    if (!mean_mode.ok()) return mean_mode.status();
+    s.mean_mode_miss_percent = mean_mode->deadline_miss_percent;
+    if (mean_mode->mean_power_w > 0) {
+      s.deadline_power_cost_percent = 100.0 * (p_rtm / mean_mode->mean_power_w - 1);
+    }
   }
-  if (p_dvfs - p_oracle > 0) s.oracle_fraction = (p_dvfs - p_rtm) / (p_dvfs - p_oracle);
-  s.tracking_error_excl_overshoot_percent = runs[0].tracking_error_excl_overshoot_percent;
-  s.deadline_miss_percent = runs[0].deadline_miss_percent;
+  for (const rtm::PlatformEvent& e : m.events) {
+    s.recoveries.push_back(RecoveryAfter(rtm_run.trace, rtm_run.train_frames, e.time_s));
+  }
   return s;
 }
 
 Json SpreadJson(const Spread& s) { return {{"min", s.min}, {"median", s.median}, {"max", s.max}}; }
+Json SpreadJson(const std::optional<Spread>& s) { return s ? SpreadJson(*s) : Json(); }
+Json OptionalJson(const std::optional<double>& v) { return v ? Json(*v) : Json(); }
+
+Json FractionJson(const FractionSummary& f) {
+  return {{"oracle_fraction", SpreadJson(f.fraction)},
+          {"share_oracle_fraction_ge_0_9", f.share_090},
+          {"share_oracle_fraction_ge_0_8", f.share_080},
+          {"runs_without_oracle_saving", f.undefined},
+          {"oracle_power_saving_percent", SpreadJson(f.oracle_saving)}};
+}
 
 Json SummaryJson(const Summary& s) {
   return {{"platform", s.name},
           {"runs", s.runs},
-          {"runs_without_oracle_saving", s.undefined},
-          {"oracle_fraction", SpreadJson(s.fraction)},
-          {"share_oracle_fraction_ge_0_9", s.share_090},
-          {"share_oracle_fraction_ge_0_8", s.share_080},
-          {"oracle_power_saving_percent", SpreadJson(s.oracle_saving)},
+          {"vs_dvfs_ideal", FractionJson(s.ideal)},
+          {"vs_dvfs_only", FractionJson(s.dvfs)},
+          {"power_over_oracle_percent", SpreadJson(s.over_oracle)},
           {"tracking_error_excl_overshoot_percent", SpreadJson(s.tracking)},
-          {"deadline_miss_percent", SpreadJson(s.miss)}};
+          {"deadline_miss_percent", SpreadJson(s.miss)},
+          {"mean_mode_deadline_miss_percent", SpreadJson(s.mean_mode_miss)},
+          {"deadline_power_cost_percent", SpreadJson(s.deadline_power_cost)},
+          {"recovery_s", SpreadJson(s.recovery_s)},
+          {"events_not_recovered", s.not_recovered}};
 }
 
-void PrintRow(const Summary& s) {
-  std::printf(
-      "| %s | %d | %.1f / %.1f / %.1f | %.3f / %.3f / %.3f | %.2f | %.2f | %.2f / %.2f / "
-      "%.2f | %.1f / %.1f / %.1f | %d |\n",
-      s.name.c_str(), s.runs, s.oracle_saving.min, s.oracle_saving.median, s.oracle_saving.max,
-      s.fraction.min, s.fraction.median, s.fraction.max, s.share_090, s.share_080, s.tracking.min,
-      s.tracking.median, s.tracking.max, s.miss.min, s.miss.median, s.miss.max, s.undefined);
+Json SeedJson(const SeedResult& r) {
+  Json recoveries = Json::array();
+  for (const Recovery& e : r.recoveries) {
+    recoveries.push_back({{"seconds", e.seconds}, {"recovered", e.recovered}});
+  }
+  return {{"seed", r.seed},
+          {"oracle_fraction_vs_dvfs_ideal", OptionalJson(r.ideal_fraction)},
+          {"oracle_fraction_vs_dvfs_only", OptionalJson(r.dvfs_fraction)},
+          {"power_saving_vs_dvfs_ideal_percent", r.saving_vs_ideal_percent},
+          {"power_saving_vs_dvfs_only_percent", r.saving_vs_dvfs_percent},
+          {"oracle_power_saving_vs_dvfs_ideal_percent", r.oracle_saving_vs_ideal_percent},
+          {"oracle_power_saving_vs_dvfs_only_percent", r.oracle_saving_vs_dvfs_percent},
+          {"power_over_oracle_percent", r.over_oracle_percent},
+          {"tracking_error_excl_overshoot_percent", r.tracking_error_excl_overshoot_percent},
+          {"deadline_miss_percent", r.deadline_miss_percent},
+          {"latency_p95_ms", r.latency_p95_ms},
+          {"mean_mode_deadline_miss_percent", OptionalJson(r.mean_mode_miss_percent)},
+          {"deadline_power_cost_percent", OptionalJson(r.deadline_power_cost_percent)},
+          {"recoveries", recoveries}};
+}
+
+std::string SpreadText(const Spread& s, int digits) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%.*f / %.*f / %.*f", digits, s.min, digits, s.median, digits,
+                s.max);
+  return buf;
+}
+std::string SpreadText(const std::optional<Spread>& s, int digits) {
+  return s ? SpreadText(*s, digits) : std::string("-");
+}
+
+void PrintRow(const Summary& s, bool deadline_mode) {
+  std::printf("| %s | %d | %s | %s | %.2f | %.2f | %d | %s | %.2f | %.2f | %s | %s | %s |",
+              s.name.c_str(), s.runs, SpreadText(s.ideal.oracle_saving, 1).c_str(),
+              SpreadText(s.ideal.fraction, 3).c_str(), s.ideal.share_090, s.ideal.share_080,
+              s.ideal.undefined, SpreadText(s.dvfs.fraction, 3).c_str(), s.dvfs.share_090,
+              s.dvfs.share_080, SpreadText(s.over_oracle, 1).c_str(),
+              SpreadText(s.tracking, 2).c_str(), SpreadText(s.miss, 1).c_str());
+  if (deadline_mode) {
+    std::printf(" %s | %s |", SpreadText(s.mean_mode_miss, 1).c_str(),
+                SpreadText(s.deadline_power_cost, 1).c_str());
+  }
+  std::printf(" %s |\n", s.recovery_s
+                             ? (SpreadText(s.recovery_s, 1) +
+                                (s.not_recovered > 0
+                                     ? " (" + std::to_string(s.not_recovered) + " not recovered)"
+                                     : ""))
+                                   .c_str()
+                             : "-");
 }
 
 int RunEvaluate(const EvaluateArgs& a) {
   auto seeds = ParseSeeds(a.seeds);
   if (!seeds.ok()) return Fail(seeds.status());
+  if (!(a.deadline_quantile == 0 || (a.deadline_quantile >= 0.5 && a.deadline_quantile <= 0.999))) {
+    return Fail(
+        InvalidArgumentError("--deadline-quantile must be 0 (mean mode) or in [0.5, "
+                             "0.999], got " +
+                             NumText(a.deadline_quantile, 6)));
+  }
   std::vector<rtm::PlatformModel> models;
   for (const std::string& f : a.files) {
     auto m = rtm::LoadPlatformModel(f);
@@ -167,43 +333,47 @@ int RunEvaluate(const EvaluateArgs& a) {
   for (const rtm::PlatformModel& m : models) {
     std::vector<SeedResult> rs;
     for (uint64_t seed = seeds->first;; ++seed) {
-      auto r = EvaluateSeed(m, seed);
+      auto r = EvaluateSeed(m, seed, a.deadline_quantile);
       if (!r.ok()) return Fail(r.status());
-      rs.push_back(*r);
+      rs.push_back(std::move(*r));
       if (seed == seeds->second) break;
     }
     all.insert(all.end(), rs.begin(), rs.end());
     summaries.push_back(Summarise(m.name, rs));
     Json j = SummaryJson(summaries.back());
     Json per_seed = Json::array();
-    for (const SeedResult& r : rs) {
-      per_seed.push_back(
-          {{"seed", r.seed},
-           {"oracle_fraction", r.oracle_fraction ? Json(*r.oracle_fraction) : Json()},
-           {"power_saving_percent", r.power_saving_percent},
-           {"oracle_power_saving_percent", r.oracle_power_saving_percent},
-           {"tracking_error_excl_overshoot_percent", r.tracking_error_excl_overshoot_percent},
-           {"deadline_miss_percent", r.deadline_miss_percent}});
-    }
+    for (const SeedResult& r : rs) per_seed.push_back(SeedJson(r));
     j["seeds"] = per_seed;
     files.push_back(j);
   }
   const Summary overall = Summarise("all", all);
+  const bool deadline_mode = a.deadline_quantile > 0;
   if (a.json) {
     PrintJson({{"seeds", {seeds->first, seeds->second}},
-               {"policies", {"rtm", "dvfs-only", "oracle"}},
+               {"deadline_quantile", a.deadline_quantile},
+               {"policies", {"rtm", "dvfs-only", "dvfs-ideal", "oracle"}},
+               {"recovery", {{"frames", kRecoveryFrames}, {"share_of_target", kRecoveredShare}}},
                {"files", files},
                {"overall", SummaryJson(overall)}});
     return kExitOk;
   }
   std::printf(
-      "| platform | runs | oracle's saving vs dvfs-only %%: min / median / max | "
-      "manager's saving / oracle's: min / median / max | share >= 0.9 | share >= 0.8 | "
-      "tracking error excl. overshoot %%: min / median / max | deadline miss %%: min / "
-      "median / max | runs without oracle saving |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|\n");
-  for (const Summary& s : summaries) PrintRow(s);
-  PrintRow(overall);
+      "| platform | runs | oracle's saving vs dvfs-ideal %%: min / median / max | manager's "
+      "saving / oracle's, vs dvfs-ideal: min / median / max | share >= 0.9 | share >= 0.8 | "
+      "runs without oracle saving | manager's / oracle's, vs dvfs-only: min / median / max | "
+      "share >= 0.9 | share >= 0.8 | power over the oracle's %%: min / median / max | "
+      "tracking error excl. overshoot %%: min / median / max | "
+      "deadline miss %%: min / median / max |");
+  if (deadline_mode) {
+    std::printf(
+        " mean mode's deadline miss %%: min / median / max | deadline mode's power cost "
+        "over mean mode %%: min / median / max |");
+  }
+  std::printf(" recovery after events s: min / median / max |\n|");
+  for (int c = 0; c < (deadline_mode ? 16 : 14); ++c) std::printf("---|");
+  std::printf("\n");
+  for (const Summary& s : summaries) PrintRow(s, deadline_mode);
+  PrintRow(overall, deadline_mode);
   return kExitOk;
 }
 
@@ -216,6 +386,9 @@ void AddRtmEvaluateCommand(CLI::App& rtm, std::vector<Command>& commands) {
   cmd->add_option("FILE", args->files, "Platform JSON files")->required();
   cmd->add_option("--seeds", args->seeds, "Seed N or range A-B (at most 1000 seeds)")
       ->default_val("1-20");
+  cmd->add_option("--deadline-quantile", args->deadline_quantile,
+                  "Deadline mode: Q-quantile frame latency within 1/target (0: mean mode)")
+      ->default_val(0);
   cmd->add_flag("--json", args->json, "Print JSON (with every seed's figures)");
   commands.push_back({cmd, [args] { return RunEvaluate(*args); }});
 }

@@ -76,16 +76,18 @@ struct ManagerOptions {
   // quantile is the predicted mean latency times 1 + q, q the Q-quantile of the relative
   // residuals (measured / predicted - 1) of the latency model: those of the point itself once
   // it has run kMinPointResidualFrames (manager.cc) steady frames in its window, else those of
-  // every steady frame the manager has measured (its last kPooledResidualFrames), else 0 (the
-  // predicted mean). The fps_tolerance_z allowance does not apply in this mode. Re-learning
-  // starts the residuals afresh.
+  // every steady frame the manager has measured (its last kPooledResidualFrames); each learning
+  // seeds those with its training frames' residuals against the new fit, so the first choice
+  // already carries a margin. Probes must meet the same rule (no one-sigma optimism). The
+  // fps_tolerance_z allowance does not apply in this mode. Re-learning starts the residuals
+  // afresh.
   double deadline_quantile = 0;
 };
 
 struct ManagerStats {
   int train_frames = 0;     // frames spent in the training plan(s), all learnings
   int learnings = 0;        // model fits (1 + re-learnings)
-  double learn_us = 0;      // duration of the last fit
+  double learn_us = 0;      // duration of the last learning: the fits and their corrections
   double adapt_us = 0;      // duration of the last optimisation
   double adapt_us_max = 0;
   double adapt_us_total = 0;
@@ -133,6 +135,7 @@ class PARVIS_API Manager {
 
  private:
   void StartTraining();
+  void WarmFits() const;
   Status Learn();
   Status Adapt();
 
