@@ -25,6 +25,26 @@ constexpr int kMinPointResidualFrames = 8;
 // residuals of models refitted long ago fade and each refit sorts a fixed amount.
 constexpr size_t kPooledResidualFrames = 256;
 
+// Settling: a first frame after a knob change is compared with the mean of the next
+// kSettleSteadyFrames steady frames at the same point; the differences (the last
+// kSettleSamples per kind of change) estimate what a change costs. An estimate (the median
+// difference, ms) is used once it rests on kMinSettleSamples differences and the median of the
+// relative differences exceeds kSettleZ standard errors of frame noise alone (the pooled
+// frame-to-frame spread, x sqrt(1 + 1/kSettleSteadyFrames) for the steady mean, x 1.25 for a
+// median, over sqrt(n)). The manager checks it at every refit, hence z = 3, not 2: a rule
+// tested hundreds of times a run must rarely pass on noise.
+constexpr int kSettleSteadyFrames = 4;
+constexpr size_t kSettleSamples = 32;
+constexpr size_t kMinSettleSamples = 4;
+constexpr double kSettleZ = 3;
+
+// The kind of a knob change, as the settling estimates are kept: 0 the core count only, 1 the
+// frequency only, 2 both; -1 no change.
+int ChangeKind(const Knobs& from, const Knobs& to) {
+  const bool cores = from.cores != to.cores, freq = from.freq_khz != to.freq_khz;
+  return cores && freq ? 2 : cores ? 0 : freq ? 1 : -1;
+}
+
 double MicrosSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -98,6 +118,8 @@ void Manager::StartTraining() {
   plan_ = TrainingPlan(space_, opt_.core_train_points, opt_.freq_train_points);
   plan_index_ = 0;
   samples_.clear();
+  sample_change_.clear();
+  pending_settle_.reset();
   observed_.clear();
   pooled_rel_var_ = 0, pooled_dof_ = 0, pooled_power_rel_var_ = 0;
   residuals_.clear(), residual_next_ = 0, pooled_margin_ = 0;
@@ -140,10 +162,12 @@ Status Manager::Observe(const Knobs& ran, const FrameMeasurement& m) {
                                 std::to_string(m.latency_ms));
   }
   const bool steady = last_ran_ && *last_ran_ == ran;
+  const int change = last_ran_ ? ChangeKind(*last_ran_, ran) : -1;
   last_ran_ = ran;
   if (training_) {
     if (plan_index_ < plan_.size() && ran == plan_[plan_index_]) {
       samples_.push_back({ran, VoltAt(space_, ran.freq_khz), m.latency_ms, FramePowerW(m)});
+      sample_change_.push_back(change);
       ++plan_index_;
       ++stats_.train_frames;
     }
@@ -156,6 +180,7 @@ Status Manager::Observe(const Knobs& ran, const FrameMeasurement& m) {
     }
     return Status::Ok();
   }
+  ObserveSettling(ran, steady, change, m.latency_ms);
   // Judge the latency model (with its local correction) on steady frames only.
   if (steady && perf_) {
     const double predicted = perf_->LatencyMs(ran) * corr_.LatencyFactor(ran);
@@ -203,7 +228,9 @@ Status Manager::Observe(const Knobs& ran, const FrameMeasurement& m) {
 
 Status Manager::Refit() {
   std::vector<TrainingSample> all;
-  for (const TrainingSample& t : samples_) {
+  const std::vector<TrainingSample> trained = SettledSamples();
+  stats_.settle_ms = SettleMs(2);
+  for (const TrainingSample& t : trained) {
     const bool seen = std::any_of(observed_.begin(), observed_.end(),
                                   [&](const PointSums& p) { return p.knobs == t.knobs; });
     if (!seen) all.push_back(t);
@@ -251,6 +278,54 @@ Status Manager::Refit() {
   }
   Correct(all, frames, tolerance, factors);
   return Status::Ok();
+}
+
+void Manager::ObserveSettling(const Knobs& ran, bool steady, int change, double latency_ms) {
+  if (!steady) {
+    pending_settle_.reset();
+    if (change >= 0) pending_settle_ = PendingSettle{ran, change, latency_ms, 0, 0};
+    return;
+  }
+  if (!pending_settle_ || !(pending_settle_->knobs == ran)) return;
+  PendingSettle& p = *pending_settle_;
+  p.steady_sum_ms += latency_ms;
+  if (++p.steady_frames < kSettleSteadyFrames) return;
+  std::vector<std::pair<double, double>>& d = settle_ms_[p.kind];
+  const double steady_ms = p.steady_sum_ms / p.steady_frames;
+  const std::pair<double, double> delta{p.first_ms - steady_ms, p.first_ms / steady_ms - 1};
+  if (d.size() < kSettleSamples) {
+    d.push_back(delta);
+  } else {
+    d[settle_next_[p.kind]] = delta;
+  }
+  settle_next_[p.kind] = (settle_next_[p.kind] + 1) % kSettleSamples;
+  pending_settle_.reset();
+}
+
+double Manager::SettleMs(int kind) const {
+  if (kind < 0 || pooled_dof_ < kMinPooledDof) return 0;
+  std::vector<std::pair<double, double>> d = settle_ms_[kind];
+  if (d.size() < kMinSettleSamples) {  // too few of this kind: every kind together
+    d.clear();
+    for (const auto& k : settle_ms_) d.insert(d.end(), k.begin(), k.end());
+  }
+  if (d.size() < kMinSettleSamples) return 0;
+  std::vector<double> ms, rel;
+  for (const auto& [a, b] : d) ms.push_back(a), rel.push_back(b);
+  const double n = static_cast<double>(d.size());
+  const double se_rel = 1.25 * std::sqrt(pooled_rel_var_ * (1 + 1.0 / kSettleSteadyFrames) / n);
+  if (!(internal::EmpiricalQuantile(rel, 0.5) > kSettleZ * se_rel)) return 0;
+  return std::max(0.0, internal::EmpiricalQuantile(ms, 0.5));
+}
+
+std::vector<TrainingSample> Manager::SettledSamples() const {
+  std::vector<TrainingSample> out = samples_;
+  for (size_t i = 0; i < out.size() && i < sample_change_.size(); ++i) {
+    // Never more than half a frame: a settling estimate is a median of differences, and a frame
+    // is at least its own work.
+    out[i].latency_ms -= std::min(SettleMs(sample_change_[i]), 0.5 * out[i].latency_ms);
+  }
+  return out;
 }
 
 void Manager::PointSums::Add(double latency, std::optional<double> power, int window) {
@@ -351,13 +426,15 @@ void Manager::Correct(std::span<const TrainingSample> points, std::span<const in
 
 Status Manager::Learn() {
   const auto t0 = std::chrono::steady_clock::now();
-  auto perf = PerformanceModel::Fit(samples_, space_);
+  const std::vector<TrainingSample> samples = SettledSamples();
+  auto perf = PerformanceModel::Fit(samples, space_);
   if (!perf.ok()) return perf.status();
-  const bool have_power = std::all_of(samples_.begin(), samples_.end(),
-                                      [](const TrainingSample& s) { return s.power_w.has_value(); });
+  const bool have_power = std::all_of(samples.begin(), samples.end(), [](const TrainingSample& s) {
+    return s.power_w.has_value();
+  });
   std::optional<PowerModel> power;
   if (have_power) {
-    auto p = PowerModel::Fit(samples_, space_);
+    auto p = PowerModel::Fit(samples, space_);
     if (!p.ok()) return p.status();
     power = *p;
   }
@@ -367,11 +444,11 @@ Status Manager::Learn() {
     // Until steady frames bring their own residuals, the training frames' residuals against the
     // fit (noise plus the model's misfit: one frame each, the fit not yet corrected) stand for
     // them; without them the first choice would aim at the mean and miss half its deadlines.
-    for (const TrainingSample& t : samples_) {
+    for (const TrainingSample& t : samples) {
       AddResidual(t.latency_ms / perf_->LatencyMs(t.knobs) - 1);
     }
   }
-  Correct(samples_, {}, {}, {});
+  Correct(samples, {}, {}, {});
   stats_.learn_us = MicrosSince(t0);  // the fits and their corrections
   stats_.has_power_model = power_.has_value();
   ++stats_.learnings;

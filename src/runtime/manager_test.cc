@@ -1,11 +1,12 @@
 #include "parvis/runtime/manager.h"
-#include "parvis/runtime/scenario.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 #include <random>
 
+#include "parvis/runtime/scenario.h"
 #include "quantile.h"
 
 namespace parvis::rtm {
@@ -34,10 +35,14 @@ class ModelWorkload : public Workload {
   Result<FrameMeasurement> RunFrame(const Knobs& k) override {
     std::normal_distribution<double> n(1.0, noise_);
     FrameMeasurement m{TrueLatencyMs(k) * (noise_ > 0 ? n(rng_) : 1.0)};
+    if (last_ && !(*last_ == k)) m.latency_ms += settle_ms_;
+    last_ = k;
     if (sensor_) m.power_w = TruePowerW(k) * (noise_ > 0 ? n(rng_) : 1.0);
     return m;
   }
   void set_slowdown(double s) { slowdown_ = s; }
+  // Every frame after a knob change takes settle_ms longer (migration, cache warm-up).
+  void set_settle_ms(double ms) { settle_ms_ = ms; }
 
  private:
   KnobSpace space_;
@@ -45,6 +50,8 @@ class ModelWorkload : public Workload {
   double noise_;
   std::mt19937_64 rng_;
   double slowdown_ = 1.0;
+  double settle_ms_ = 0;
+  std::optional<Knobs> last_;
 };
 
 void RunFrames(Manager& rtm, ModelWorkload& w, int frames) {
@@ -367,6 +374,57 @@ TEST(RtmManager, DeadlineModeProbesAreHeldToTheDeadlineRule) {
     }
   }
   EXPECT_GT(probes_checked, 0);
+}
+
+// A platform whose knob changes cost time: every training frame is the first at its point, so
+// each looks slower by the settling cost, and a fit on them thinks the cheap points too slow.
+// The manager learns the cost from its own changes after training and takes it off the
+// training frames: once the estimate stands, it runs the true optimum of each target.
+TEST(RtmManager, LearnsTheSettlingCostOfAKnobChange) {
+  ModelWorkload w(true, 0.01, 5);
+  w.set_settle_ms(60);  // about a third of a frame at these targets
+  Manager rtm(w.Space());
+  const double targets[] = {5.0, 6.5, 4.5, 6.0, 5.5, 4.0, 5.0, 6.5, 4.5, 6.0};
+  int at_optimum = 0;  // of the last 5 targets
+  for (size_t t = 0; t < std::size(targets); ++t) {
+    const double target = targets[t];
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = target}).ok());
+    RunFrames(rtm, w, 60);
+    const Knobs opt = TrueOptimum(w, target);
+    ASSERT_TRUE(rtm.choice().has_value());
+    const Knobs got = rtm.choice()->knobs;
+    // Meeting the target within 1 % at no more than 1 % over the optimum's true power.
+    const bool optimal = 1000.0 / w.TrueLatencyMs(got) >= target * 0.99 &&
+                         w.TruePowerW(got) <= w.TruePowerW(opt) * 1.01;
+    if (t >= 5) at_optimum += optimal;
+  }
+  // The training points the manager never ran again hold only their (first) training frame:
+  // the refitted model must predict their true latency, not the latency plus the settling.
+  double err = 0;
+  int points = 0;
+  for (const Knobs& k : TrainingPlan(w.Space())) {
+    err += std::fabs(rtm.performance_model()->LatencyMs(k) / w.TrueLatencyMs(k) - 1);
+    ++points;
+  }
+  err /= points;
+  std::printf(
+      "settling 60 ms: estimate %.1f ms, %d of the last 5 targets at the true optimum, "
+      "model error at the training points %.1f %%\n",
+      rtm.stats().settle_ms, at_optimum, 100 * err);
+  EXPECT_NEAR(rtm.stats().settle_ms, 60.0, 6.0);
+  EXPECT_GE(at_optimum, 4);
+  EXPECT_LT(err, 0.05);
+}
+
+// Without a settling cost the estimate stays 0 (frame noise alone is not significant).
+TEST(RtmManager, NoSettlingCostIsEstimatedWhereThereIsNone) {
+  ModelWorkload w(true, 0.03, 9);
+  Manager rtm(w.Space());
+  for (double target : {5.0, 6.5, 4.5, 6.0, 5.5, 4.0, 5.0, 6.5, 4.5, 6.0}) {
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = target}).ok());
+    RunFrames(rtm, w, 60);
+    EXPECT_EQ(rtm.stats().settle_ms, 0.0) << "target " << target;
+  }
 }
 
 }  // namespace

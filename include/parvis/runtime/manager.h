@@ -20,7 +20,9 @@
 // Thread-safety: none by design: one owner calls it from the frame loop.
 #pragma once
 
+#include <array>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "parvis/core/export.h"
@@ -96,6 +98,9 @@ struct ManagerStats {
   std::vector<double> adapt_us_history;
   int adaptations = 0;
   int probes = 0;  // unmeasured points tried (ManagerOptions::probes_per_target)
+  // The settling estimate taken off the training frames at the last refit (pooled over the
+  // kinds of change; 0 while not significant).
+  double settle_ms = 0;
   bool has_power_model = false;
 };
 
@@ -145,6 +150,27 @@ class PARVIS_API Manager {
   std::vector<Knobs> plan_;
   size_t plan_index_ = 0;
   std::vector<TrainingSample> samples_;
+  // Settling. The training frames are each the first at their point, so each carries what the
+  // change into it cost (migration, cache warm-up, a frequency ramp). The manager learns that
+  // cost from its own changes after training and takes it off the training frames before
+  // fitting (SettledSamples), so a platform with settling costs does not look slower at the
+  // training points than it runs. sample_change_: the kind of change into each training frame
+  // (ChangeKind in manager.cc; -1 none or unknown).
+  std::vector<int> sample_change_;
+  struct PendingSettle {
+    Knobs knobs;
+    int kind = -1;
+    double first_ms = 0;
+    double steady_sum_ms = 0;
+    int steady_frames = 0;
+  };
+  std::optional<PendingSettle> pending_settle_;
+  // Per kind: (first frame - steady mean in ms, the same over the steady mean).
+  std::array<std::vector<std::pair<double, double>>, 3> settle_ms_;
+  std::array<size_t, 3> settle_next_{};
+  void ObserveSettling(const Knobs& ran, bool steady, int change, double latency_ms);
+  double SettleMs(int kind) const;  // 0 until the estimate is significant
+  std::vector<TrainingSample> SettledSamples() const;
   // Observed steady frames after training, per operating point: the last window_frames of
   // them (a ring), for its means and spread.
   struct PointSums {
