@@ -206,7 +206,8 @@ add_executable(parvis_cli tools/parvis/main.cc tools/parvis/cli_common.cc
                tools/parvis/cmd_rtm_platform.cc tools/parvis/cmd_rtm_evaluate.cc
                tools/parvis/rtm_scenario.cc tools/parvis/cmd_run.cc tools/parvis/cmd_demo.cc
                tools/parvis/cmd_harris.cc tools/parvis/cmd_homography.cc
-               tools/parvis/cmd_detect.cc)
+               tools/parvis/cmd_detect.cc tools/parvis/cmd_bench.cc
+               tools/parvis/bench/bench_tables.cc tools/parvis/bench/bench_inputs.cc)
 target_compile_definitions(parvis_cli PRIVATE PARVIS_VERSION="${PROJECT_VERSION}"
                            PARVIS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(parvis_cli PROPERTIES OUTPUT_NAME parvis)
@@ -357,7 +358,7 @@ if(PARVIS_BUILD_TESTS)
   parvis_test(cli_rtm_tests SOURCES tests/cli_rtm_evaluate_test.cc DEPS nlohmann_json::nlohmann_json)
   add_dependencies(cli_rtm_tests parvis_cli)
   target_compile_options(cli_tests PRIVATE ${PARVIS_CLI_OPT})
-  parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
+  parvis_test(cli_harris_tests SOURCES tests/cli_harris_test.cc tests/cli_bench_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)
   add_dependencies(cli_harris_tests parvis_cli)
   target_compile_options(cli_harris_tests PRIVATE ${PARVIS_CLI_OPT})
   parvis_test(cli_homography_tests SOURCES tests/cli_homography_test.cc DEPS parvis::io nlohmann_json::nlohmann_json)

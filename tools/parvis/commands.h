@@ -29,6 +29,8 @@ void AddEvalHomographyCommand(CLI::App& eval, std::vector<Command>& commands);
 // `parvis detect` and `parvis eval detect` (cmd_detect.cc).
 void AddDetectCommand(CLI::App& app, std::vector<Command>& commands);
 void AddEvalDetectCommand(CLI::App& eval, std::vector<Command>& commands);
+// `parvis bench` (cmd_bench.cc): the seed papers' performance tables on this machine.
+void AddBenchCommand(CLI::App& app, std::vector<Command>& commands);
 #ifdef PARVIS_HAVE_CALIBRATE
 // `parvis calibrate` (cmd_calibrate.cc): only when OpenCV's calib3d was found.
 void AddCalibrateCommand(CLI::App& app, std::vector<Command>& commands);

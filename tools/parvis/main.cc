@@ -55,6 +55,7 @@ int main(int argc, char** argv) {
   AddHarrisCommand(app, commands);
   AddHomographyCommand(app, commands);
   AddDetectCommand(app, commands);
+  AddBenchCommand(app, commands);
 #ifdef PARVIS_HAVE_CALIBRATE
   AddCalibrateCommand(app, commands);
 #endif
