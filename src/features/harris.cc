@@ -36,6 +36,10 @@ using harris_internal::LineBuffers;
 // Rows per stripe (the unit of work). Each stripe recomputes r response rows and window / 2
 // product rows above and below itself; see docs/harris.md for the measured choice.
 constexpr int kStripeRows = 64;
+// Frames of at most this many pixels run on the calling thread: at 128x128 (two stripes,
+// ~0.04 ms of work) waking a pool thread cost more than it saved (0.073 ms with 2 workers
+// against 0.059 ms with 1, bench_harris, docs/harris.md).
+constexpr int64_t kSerialPixels = 128 * 128;
 // Double rows carry this many elements before column 0 and after the rounded width
 // (>= kMaxNmsRadius, and 256 bytes keeps column 0 aligned for every vector width).
 constexpr int kPadR = 32;
@@ -51,8 +55,8 @@ struct HarrisWorkspace::Impl {
   std::vector<LineBuffers> lines;
   std::vector<std::vector<HarrisCorner>> candidates;  // per stripe
   std::vector<double> max_response;                    // per stripe
-  std::vector<size_t> above;                           // per stripe: candidates above tau
-  std::vector<std::pair<size_t, int>> heads;           // merge heap
+  std::vector<size_t> runs;                            // merge: run boundaries in the output
+  std::vector<HarrisCorner> merge_buffer;              // merge: the other ping-pong half
 
   // pad_i_: harris_internal::PadI of the dispatched target's lanes (a test may switch targets).
   Status Prepare(int wv_, int pad_i_, int r_, int workers, int stripes) {
@@ -93,7 +97,6 @@ struct HarrisWorkspace::Impl {
     }
     if (static_cast<int>(candidates.size()) < stripes) candidates.resize(stripes);
     max_response.assign(stripes, 0.0);
-    above.assign(stripes, 0);
     return Status::Ok();
   }
 };
@@ -161,14 +164,31 @@ Status RunStripes(ImageView<const uint8_t> image, const HarrisOptions& o, Execut
   a.k = o.k, a.scale = harris_internal::ResponseScale(o.window), a.threshold = o.threshold;
   a.relative_threshold = o.relative_threshold;
   a.subpixel = o.subpixel, a.corners = corners, a.response = response;
-  ex.ParallelForStripes(h, kStripeRows, [&](int y0, int y1, int worker) {
+  auto stripe = [&](int y0, int y1, int worker) {
     const int s = y0 / kStripeRows;
-    W.candidates[s].clear();
-    harris_internal::StripeOut out{&W.candidates[s], 0.0};
+    std::vector<HarrisCorner>& c = W.candidates[s];
+    c.clear();
+    harris_internal::StripeOut out{&c, 0.0};
     HWY_DYNAMIC_DISPATCH(harris_internal::RunStripe)(a, W.lines[worker], y0, y1, out);
     W.max_response[s] = out.max_response;
-    if (corners) harris_internal::SortCorners(W.candidates[s], 0);
-  });
+    if (!corners) return;
+    // The kernel's running threshold saw only the rows above; the stripe's own maximum is a
+    // lower bound of the image's, so tau >= bound and whatever is <= bound can never be a
+    // corner: dropping it before the sort (a third to a half of a textured stripe's
+    // candidates) is exact.
+    const double bound = std::max(o.threshold, o.relative_threshold * out.max_response);
+    c.erase(std::remove_if(c.begin(), c.end(),
+                           [bound](const HarrisCorner& k) { return !(k.response > bound); }),
+            c.end());
+    harris_internal::SortCorners(c, 0);
+  };
+  // A frame of a few stripes is done before a sleeping pool thread is up: run it on the
+  // calling thread (the same stripes, so the same result).
+  if (int64_t{w} * h <= kSerialPixels || ex.ActiveWorkers() == 1) {
+    for (int y0 = 0; y0 < h; y0 += kStripeRows) stripe(y0, std::min(h, y0 + kStripeRows), 0);
+  } else {
+    ex.ParallelForStripes(h, kStripeRows, stripe);
+  }
   return Status::Ok();
 }
 
@@ -191,39 +211,39 @@ Status HarrisCorners(ImageView<const uint8_t> image, const HarrisOptions& o, Exe
   for (int s = 0; s < stripes; ++s) max_r = std::max(max_r, W.max_response[s]);
   const double tau = std::max(o.threshold, o.relative_threshold * max_r);
   // Each stripe's candidates are sorted (in its task) in the order of SortCorners, so the
-  // corners above tau are a prefix of each; merge the prefixes through a heap of stripe heads.
-  // The order is total on distinct pixels, so this equals SortCorners of their union.
+  // corners above tau are a prefix of each; the prefixes are gathered and merged pairwise
+  // (log2(stripes) passes of std::merge, ping-pong with the workspace buffer). The order is
+  // total on distinct pixels, so this equals SortCorners of their union.
+  // Only the first max_corners of a stripe can be among the first max_corners of the image.
+  std::vector<size_t>& runs = W.runs;  // run i is [runs[i], runs[i + 1])
+  runs.assign(1, 0);
+  corners.clear();
   int64_t above = 0;
-  std::vector<std::pair<size_t, int>>& heads = W.heads;  // (position, stripe)
-  heads.clear();
   for (int s = 0; s < stripes; ++s) {
     const auto& c = W.candidates[s];
-    const size_t n = std::partition_point(c.begin(), c.end(),
-                                          [&](const HarrisCorner& k) { return k.response > tau; }) -
-                     c.begin();
-    W.above[s] = n;
-    above += static_cast<int64_t>(n);
-    if (n > 0) heads.push_back({0, s});
+    auto end = std::partition_point(c.begin(), c.end(),
+                                    [&](const HarrisCorner& k) { return k.response > tau; });
+    above += end - c.begin();
+    if (o.max_corners > 0 && end - c.begin() > o.max_corners) end = c.begin() + o.max_corners;
+    if (end == c.begin()) continue;
+    corners.insert(corners.end(), c.begin(), end);
+    runs.push_back(corners.size());
   }
-  const size_t want = o.max_corners > 0 ? std::min<size_t>(o.max_corners, above) : above;
-  // std heap is a max-heap: "a below b" when a's head comes after b's.
-  auto after = [&](const std::pair<size_t, int>& a, const std::pair<size_t, int>& b) {
-    return harris_internal::CornerBefore(W.candidates[b.second][b.first],
-                                         W.candidates[a.second][a.first]);
-  };
-  std::make_heap(heads.begin(), heads.end(), after);
-  corners.clear();
-  corners.reserve(want);
-  while (corners.size() < want) {
-    std::pop_heap(heads.begin(), heads.end(), after);
-    auto& h = heads.back();
-    corners.push_back(W.candidates[h.second][h.first]);
-    if (++h.first < W.above[h.second]) {
-      std::push_heap(heads.begin(), heads.end(), after);
-    } else {
-      heads.pop_back();
+  std::vector<HarrisCorner>& other = W.merge_buffer;
+  while (runs.size() > 2) {
+    other.resize(corners.size());
+    size_t out = 1;
+    for (size_t i = 0; i + 1 < runs.size(); i += 2) {
+      const size_t a = runs[i], b = runs[i + 1];
+      const size_t e = i + 2 < runs.size() ? runs[i + 2] : b;
+      std::merge(corners.begin() + a, corners.begin() + b, corners.begin() + b,
+                 corners.begin() + e, other.begin() + a, harris_internal::CornerOrder());
+      runs[out++] = e;
     }
+    runs.resize(out);
+    corners.swap(other);
   }
+  if (o.max_corners > 0 && corners.size() > size_t(o.max_corners)) corners.resize(o.max_corners);
   if (stats) *stats = {max_r, tau, above};
   return Status::Ok();
 }

@@ -90,8 +90,15 @@ inline bool CornerBefore(const HarrisCorner& a, const HarrisCorner& b) {
   if (a.y != b.y) return a.y < b.y;
   return a.x < b.x;
 }
+// As a function object: std::sort inlines it (through a function pointer it made every
+// comparison an indirect call).
+struct CornerOrder {
+  bool operator()(const HarrisCorner& a, const HarrisCorner& b) const {
+    return CornerBefore(a, b);
+  }
+};
 inline void SortCorners(std::vector<HarrisCorner>& c, int max_corners) {
-  auto before = CornerBefore;
+  const CornerOrder before;
   if (max_corners > 0 && c.size() > size_t(max_corners)) {
     std::partial_sort(c.begin(), c.begin() + max_corners, c.end(), before);
     c.resize(max_corners);

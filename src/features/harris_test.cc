@@ -180,7 +180,7 @@ TEST(Harris, BoatSubViewMatchesTheReference) {
 }
 
 TEST(Harris, SameResultForOneTwoAndFourWorkers) {
-  const Image<uint8_t> img = Random(133, 150, 5, 1);  // 5 stripes of 32 rows, the last short
+  const Image<uint8_t> img = Random(133, 150, 5, 1);  // 3 stripes of 64 rows, the last short
   for (int window : {3, 5}) {
     const HarrisOptions o{.window = window, .relative_threshold = 0, .nms_radius = 2,
                           .subpixel = true};
@@ -194,6 +194,33 @@ TEST(Harris, SameResultForOneTwoAndFourWorkers) {
       ExpectSame(c1, cn, "workers " + std::to_string(n));
     }
   }
+}
+
+// Many stripes (5 of 64 rows at 300, the last short) and both sides of the serial cut
+// (128x128 runs on the calling thread): the per-stripe pre-filter, the max_corners trim of each
+// stripe and the pairwise merge against the reference, for 1, 2 and 4 workers, with one
+// workspace and one output vector reused across calls (the merge swaps buffers).
+TEST(Harris, StripeMergeAndMaxCornersMatchTheReference) {
+  const Image<uint8_t> tall = Random(90, 300, 9, 2), small = Random(128, 128, 4, 1);
+  HarrisWorkspace ws;
+  std::vector<HarrisCorner> got;
+  for (const Image<uint8_t>* img : {&tall, &small})
+    for (int workers : {1, 2, 4}) {
+      auto ex = MakeEx(workers);
+      for (int max_corners : {0, 1, 37, 400})
+        for (double rel : {0.0, 0.01, 0.3}) {
+          const HarrisOptions o{.relative_threshold = rel, .max_corners = max_corners};
+          std::vector<HarrisCorner> want;
+          HarrisStats ws_ref, ws_got;
+          ASSERT_TRUE(ref::HarrisCorners(img->cview(), o, want, &ws_ref).ok());
+          ASSERT_TRUE(HarrisCorners(img->cview(), o, *ex, got, ws, &ws_got).ok());
+          const std::string what = std::to_string(img->height()) + " rows, " +
+                                   std::to_string(workers) + " workers, " + Describe(o);
+          ExpectSame(want, got, what);
+          EXPECT_EQ(ws_ref.above_threshold, ws_got.above_threshold) << what;
+          EXPECT_EQ(ws_ref.threshold, ws_got.threshold) << what;
+        }
+    }
 }
 
 TEST(Harris, HandMadeCases) {
