@@ -271,18 +271,24 @@ int main(int argc, char** argv) {
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   parvis::CheckAll();
   parvis::Register();
+  const std::string load_before = parvis::bench::LoadAverageText();
   parvis::bench::RecordingReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
 
   using parvis::GetInput;
   parvis::bench::PrintMachine();
+  std::printf("%s before the benchmarks, %s after\n", load_before.c_str(),
+              parvis::bench::LoadAverageText().c_str());
   auto find = [&](const std::string& key) { return reporter.RealTimeS(key); };
+  auto cpu = [&](const std::string& key) { return reporter.CpuTimeS(key); };
   std::printf("\nTable 1 layout: parvis HCD vs OpenCV cornerHarris + 3x3 dilate NMS + threshold "
               "(real-time medians with --benchmark_repetitions); GFLOPS = ops/px (w3 46, w5 64) "
               "x W x H x fps\n");
-  std::printf("%-10s %-3s %-3s | %9s %8s %7s | %9s %8s %7s | %s\n", "image", "win", "thr",
-              "parvis ms", "fps", "GFLOPS", "OpenCV ms", "fps", "GFLOPS", "speed-up");
+  std::printf("(cpu: the same ratio of CPU-time medians, 1 thread only: on a shared machine it "
+              "leaves out preemption)\n");
+  std::printf("%-10s %-3s %-3s | %9s %8s %7s | %9s %8s %7s | %8s | %s\n", "image", "win", "thr",
+              "parvis ms", "fps", "GFLOPS", "OpenCV ms", "fps", "GFLOPS", "speed-up", "cpu");
   for (int which = 0; which < parvis::kNumInputs; ++which)
     for (int window : {3, 5})
       for (int threads : {1, 2}) {
@@ -292,9 +298,15 @@ int main(int argc, char** argv) {
         if (ours <= 0 || theirs <= 0) continue;
         const double px = double(GetInput(which).img.width()) * GetInput(which).img.height();
         const double ops = px * parvis::OpsPerPixel(window) / 1e9;
-        std::printf("%-10s %-3d %-3d | %9.3f %8.0f %7.2f | %9.3f %8.0f %7.2f | %.2fx\n",
+        const double cpu_ours = cpu(parvis::Name("BM_Parvis", which, window) + suffix);
+        const double cpu_theirs = cpu(parvis::Name("BM_OpenCV", which, window) + suffix);
+        char cpu_ratio[16] = "-";
+        if (threads == 1 && cpu_ours > 0 && cpu_theirs > 0) {
+          std::snprintf(cpu_ratio, sizeof cpu_ratio, "%.2fx", cpu_theirs / cpu_ours);
+        }
+        std::printf("%-10s %-3d %-3d | %9.3f %8.0f %7.2f | %9.3f %8.0f %7.2f | %7.2fx | %s\n",
                     GetInput(which).name.c_str(), window, threads, ours * 1e3, 1 / ours,
-                    ops / ours, theirs * 1e3, 1 / theirs, ops / theirs, theirs / ours);
+                    ops / ours, theirs * 1e3, 1 / theirs, ops / theirs, theirs / ours, cpu_ratio);
       }
   parvis::Repeatabilities();
   return 0;

@@ -4,6 +4,7 @@
 #include "parvis/features/harris.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -46,6 +47,37 @@ constexpr int kPadR = 32;
 
 int RoundUp(int n, int m) { return (n + m - 1) / m * m; }
 
+// Stable LSD radix sort (8 passes of 8 bits, a pass skipped when one bucket holds every key) of
+// a stripe's candidates by response, descending. They arrive in raster order and equal
+// responses keep it, so without subpixel (reported coordinates = the pixel) this is
+// CornerOrder's order exactly. Every response must be > 0: positive doubles order as their bit
+// patterns. (bench_harris, 1 thread: 640x480 HCD_3x3 CPU time 1.01-1.04 -> 0.96 ms.)
+void SortByResponse(std::vector<HarrisCorner>& c, std::vector<HarrisCorner>& scratch) {
+  const size_t n = c.size();
+  auto key = [](const HarrisCorner& k) { return ~std::bit_cast<uint64_t>(k.response); };
+  uint32_t count[8][256] = {};
+  for (const HarrisCorner& k : c) {
+    const uint64_t v = key(k);
+    for (int b = 0; b < 8; ++b) ++count[b][(v >> (8 * b)) & 0xff];
+  }
+  scratch.resize(n);
+  HarrisCorner* src = c.data();
+  HarrisCorner* dst = scratch.data();
+  for (int b = 0; b < 8 && n > 1; ++b) {
+    uint32_t* h = count[b];
+    if (h[(key(src[0]) >> (8 * b)) & 0xff] == n) continue;
+    uint32_t sum = 0;
+    for (int i = 0; i < 256; ++i) {
+      const uint32_t t = h[i];
+      h[i] = sum;
+      sum += t;
+    }
+    for (size_t i = 0; i < n; ++i) dst[h[(key(src[i]) >> (8 * b)) & 0xff]++] = src[i];
+    std::swap(src, dst);
+  }
+  if (src != c.data()) std::copy(src, src + n, c.data());
+}
+
 }  // namespace
 
 struct HarrisWorkspace::Impl {
@@ -55,6 +87,7 @@ struct HarrisWorkspace::Impl {
   std::vector<LineBuffers> lines;
   std::vector<std::vector<HarrisCorner>> candidates;  // per stripe
   std::vector<double> max_response;                    // per stripe
+  std::vector<std::vector<HarrisCorner>> sort_scratch;  // per worker: SortByResponse's buffer
   std::vector<size_t> runs;                            // merge: run boundaries in the output
   std::vector<HarrisCorner> merge_buffer;              // merge: the other ping-pong half
 
@@ -95,6 +128,7 @@ struct HarrisWorkspace::Impl {
       doubles.push_back(std::move(dw));
       lines.push_back(b);
     }
+    if (static_cast<int>(sort_scratch.size()) < workers) sort_scratch.resize(workers);
     if (static_cast<int>(candidates.size()) < stripes) candidates.resize(stripes);
     max_response.assign(stripes, 0.0);
     return Status::Ok();
@@ -180,7 +214,12 @@ Status RunStripes(ImageView<const uint8_t> image, const HarrisOptions& o, Execut
     c.erase(std::remove_if(c.begin(), c.end(),
                            [bound](const HarrisCorner& k) { return !(k.response > bound); }),
             c.end());
-    harris_internal::SortCorners(c, 0);
+    // bound >= 0, so every response left is > 0, as SortByResponse needs.
+    if (o.subpixel) {
+      harris_internal::SortCorners(c, 0);
+    } else {
+      SortByResponse(c, W.sort_scratch[worker]);
+    }
   };
   // A frame of a few stripes is done before a sleeping pool thread is up: run it on the
   // calling thread (the same stripes, so the same result).

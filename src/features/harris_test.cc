@@ -202,14 +202,19 @@ TEST(Harris, SameResultForOneTwoAndFourWorkers) {
 // workspace and one output vector reused across calls (the merge swaps buffers).
 TEST(Harris, StripeMergeAndMaxCornersMatchTheReference) {
   const Image<uint8_t> tall = Random(90, 300, 9, 2), small = Random(128, 128, 4, 1);
+  // 6x6 checkerboard: hundreds of exactly equal responses, ordered by y then x alone.
+  Image<uint8_t> board = std::move(*Image<uint8_t>::Create(150, 200));
+  for (int y = 0; y < 200; ++y)
+    for (int x = 0; x < 150; ++x) board(x, y) = ((x / 6 + y / 6) % 2) ? 230 : 10;
   HarrisWorkspace ws;
   std::vector<HarrisCorner> got;
-  for (const Image<uint8_t>* img : {&tall, &small})
+  for (const Image<uint8_t>* img : {&tall, &small, const_cast<const Image<uint8_t>*>(&board)})
     for (int workers : {1, 2, 4}) {
       auto ex = MakeEx(workers);
       for (int max_corners : {0, 1, 37, 400})
         for (double rel : {0.0, 0.01, 0.3}) {
-          const HarrisOptions o{.relative_threshold = rel, .max_corners = max_corners};
+          const HarrisOptions o{.relative_threshold = rel, .max_corners = max_corners,
+                                .subpixel = max_corners == 37};
           std::vector<HarrisCorner> want;
           HarrisStats ws_ref, ws_got;
           ASSERT_TRUE(ref::HarrisCorners(img->cview(), o, want, &ws_ref).ok());
