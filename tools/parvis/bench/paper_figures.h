@@ -79,7 +79,7 @@ inline constexpr HogRow kTable6[] = {
 // 000_721d96b6e0c644d7.txt: Figure 3 (fps over cores and frequency of the CVF disparity
 // estimator, maxDis = 64, on the 61-core Xeon Phi) gives no numbers in the text; Table II
 // "Normalized power and performance trade-offs" gives four of its operating points. The cores
-// of p1 and p3 are blank in the transcription (0 here).
+// of p1 and p3 are blank in the transcription (0 here); p1's power reads "30 10" there (30.10).
 struct OperatingPoint {
   const char* name;
   int cores;
