@@ -193,9 +193,14 @@ int RunBench(BenchArgs a) {
       config.threads, config.threads);
   std::printf("- load average (1, 5, 15 min): %s at start, %s at end\n",
               load(head["load_average_start"]).c_str(), load(head["load_average_end"]).c_str());
-  std::printf("- latencies: medians of %s timed calls after one warm-up; wall %.1f s\n",
-              a.reps > 0 ? std::to_string(a.reps).c_str() : (a.quick ? "5-21" : "9-51"),
-              head["wall_s"].get<double>());
+  if (a.reps == 1) {
+    std::printf("- latencies: one timed call per cell, no warm-up; wall %.1f s\n",
+                head["wall_s"].get<double>());
+  } else {
+    std::printf("- latencies: medians of %s timed calls after one warm-up; wall %.1f s\n",
+                a.reps > 0 ? std::to_string(a.reps).c_str() : (a.quick ? "5-21" : "9-51"),
+                head["wall_s"].get<double>());
+  }
   for (const Json& t : head["tables"]) PrintTable(t);
   return kExitOk;
 }

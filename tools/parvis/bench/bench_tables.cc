@@ -83,7 +83,9 @@ Budget BudgetFor(const BenchConfig& c, Budget full, Budget quick) {
 }
 
 Result<double> MedianMs(const Budget& b, const std::function<Status()>& run, int* count) {
-  PARVIS_RETURN_IF_ERROR(run());  // warm-up: sizes the workspaces, faults their pages in
+  // Warm-up (sizes the workspaces, faults their pages in) unless one call is all that was asked
+  // for, as `--repeat` of the other commands (cli_common.h TimedRuns).
+  if (b.reps > 1) PARVIS_RETURN_IF_ERROR(run());
   std::vector<double> ms;
   const auto start = Clock::now();
   while (static_cast<int>(ms.size()) < b.reps) {
@@ -209,8 +211,8 @@ Result<Json> RansacTable(const BenchConfig& c, Executor& ex) {
       },
       &count);
   if (!total.ok()) return total.status();
-  auto median = [&](std::vector<double> v) {  // of the timed calls: the warm-up is v[0]
-    v.erase(v.begin());
+  auto median = [&](std::vector<double> v) {  // of the timed calls: the last `count`
+    v.erase(v.begin(), v.end() - count);
     std::sort(v.begin(), v.end());
     return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
   };

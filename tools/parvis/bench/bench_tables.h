@@ -15,8 +15,9 @@ namespace parvis::cli::bench {
 
 using Json = nlohmann::ordered_json;
 
-// How long each cell is measured: after one untimed warm-up call, `reps` timed calls, stopping
-// early once `cap_s` seconds of timed calls have passed (at least one timed call).
+// How long each cell is measured: after one untimed warm-up call (none when reps is 1), `reps`
+// timed calls, stopping early once `cap_s` seconds of timed calls have passed (at least one
+// timed call).
 struct Budget {
   int reps = 11;
   double cap_s = 1.0;
