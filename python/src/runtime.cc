@@ -40,6 +40,7 @@ py::dict ManagerStatsDict(const rtm::ManagerStats& s) {
   d["adapt_us_max"] = s.adapt_us_max;
   d["adaptations"] = s.adaptations;
   d["probes"] = s.probes;
+  d["settle_ms"] = s.settle_ms;
   d["has_power_model"] = s.has_power_model;
   return d;
 }

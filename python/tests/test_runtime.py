@@ -64,6 +64,7 @@ def test_manager_driven_by_a_python_loop():
         if not rtm.training:
             chosen.append(k.cores)
     assert rtm.stats["learnings"] >= 1 and not rtm.stats["has_power_model"]
+    assert rtm.stats["settle_ms"] == 0.0  # no settling cost in this workload
     assert chosen and chosen[-1] == 3, chosen
     assert rtm.choice["feasible"] and rtm.choice["knobs"] == parvis.Knobs(3, 0)
 
