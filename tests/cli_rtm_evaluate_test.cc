@@ -111,5 +111,21 @@ TEST(CliRtmEvaluate, ErrorsNameTheOptionAndTheValue) {
   EXPECT_EQ(parvis::testing::RunParvis("rtm evaluate").rc, 2);
 }
 
+// hybrid-12 charges 20 ms per core-count change and 5 ms per frequency change: the manager's
+// settling estimate (ManagerStats::settle_ms, `rtm simulate --json`) finds a cost there and
+// none on xeon-phi, whose file has none.
+TEST(CliRtmEvaluate, SimulateReportsTheSettlingEstimate) {
+  auto hybrid = parvis::testing::RunParvis("rtm simulate --platform " + kPlatforms +
+                                           "hybrid-12.json --seed 1 --json");
+  ASSERT_EQ(hybrid.rc, 0) << hybrid.err;
+  const double settle = nlohmann::json::parse(hybrid.out)["settle_ms"].get<double>();
+  EXPECT_GT(settle, 4.0);
+  EXPECT_LT(settle, 30.0);
+  auto phi = parvis::testing::RunParvis("rtm simulate --platform " + kPlatforms +
+                                        "xeon-phi.json --seed 1 --json");
+  ASSERT_EQ(phi.rc, 0) << phi.err;
+  EXPECT_EQ(nlohmann::json::parse(phi.out)["settle_ms"].get<double>(), 0.0);
+}
+
 }  // namespace
 }  // namespace parvis

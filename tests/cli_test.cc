@@ -86,16 +86,37 @@ TEST(Cli, RtmSimulateJsonHasEveryKeyAndMeetsThePaperOnSeedOne) {
   RunResult r = RunCli("rtm simulate --scenario paper-fig9 --seed 1 --json");
   ASSERT_EQ(r.rc, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
-  for (const char* key :
-       {"power_saving_percent", "energy_saving_percent", "energy_efficiency_gain_percent",
-        "oracle_power_saving_percent", "oracle_energy_saving_percent", "tracking_error_percent",
-        "tracking_error_excl_overshoot_percent", "train_frames", "model_error_perf_percent",
-        "model_error_power_percent", "held_out_points", "learn_us", "adapt_us", "adapt_us_median",
-        "adapt_us_max", "adaptations", "learnings", "probes", "policies",
-        "dvfs_ideal_power_saving_percent", "dvfs_ideal_energy_saving_percent",
-        "oracle_dvfs_ideal_power_saving_percent", "oracle_dvfs_ideal_energy_saving_percent",
-        "vs_oracle_power_saving_percent", "vs_oracle_energy_saving_percent", "deadline_quantile",
-        "deadline_miss_percent", "latency_p50_ms", "latency_p95_ms", "latency_p99_ms"}) {
+  for (const char* key : {"power_saving_percent",
+                          "energy_saving_percent",
+                          "energy_efficiency_gain_percent",
+                          "oracle_power_saving_percent",
+                          "oracle_energy_saving_percent",
+                          "tracking_error_percent",
+                          "tracking_error_excl_overshoot_percent",
+                          "train_frames",
+                          "model_error_perf_percent",
+                          "model_error_power_percent",
+                          "held_out_points",
+                          "learn_us",
+                          "adapt_us",
+                          "adapt_us_median",
+                          "adapt_us_max",
+                          "adaptations",
+                          "learnings",
+                          "probes",
+                          "settle_ms",
+                          "policies",
+                          "dvfs_ideal_power_saving_percent",
+                          "dvfs_ideal_energy_saving_percent",
+                          "oracle_dvfs_ideal_power_saving_percent",
+                          "oracle_dvfs_ideal_energy_saving_percent",
+                          "vs_oracle_power_saving_percent",
+                          "vs_oracle_energy_saving_percent",
+                          "deadline_quantile",
+                          "deadline_miss_percent",
+                          "latency_p50_ms",
+                          "latency_p95_ms",
+                          "latency_p99_ms"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_FALSE(j.contains("mean_mode"));  // only in deadline mode

@@ -210,6 +210,7 @@ int RunSimulate(const SimulateArgs& a) {
       {"adaptations", st.adaptations},
       {"learnings", st.learnings},
       {"probes", st.probes},
+      {"settle_ms", st.settle_ms},
       {"policies", policies}};
   if (mean_mode) {
     j["mean_mode"] = {{"mean_power_w", mean_mode->mean_power_w},

@@ -98,8 +98,8 @@ struct ManagerStats {
   std::vector<double> adapt_us_history;
   int adaptations = 0;
   int probes = 0;  // unmeasured points tried (ManagerOptions::probes_per_target)
-  // The settling estimate taken off the training frames at the last refit (pooled over the
-  // kinds of change; 0 while not significant).
+  // The settling estimate of the last refit, ms, for a change of both knobs (from its own
+  // differences once it has 4, else from every kind's); 0 while not significant.
   double settle_ms = 0;
   bool has_power_model = false;
 };
