@@ -16,6 +16,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <filesystem>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/calib3d.hpp>
@@ -29,6 +31,7 @@
 #include "parvis/core/convert.h"
 #include "parvis/io/image_io.h"
 #include "parvis/geometry/homography.h"
+#include "parvis/geometry/matches_csv.h"
 #include "parvis/geometry/registration.h"
 #include "parvis/geometry/repeatability.h"
 
@@ -260,6 +263,112 @@ void Oxford() {
   std::printf("mean     | %10.3f %37s %10.3f\n", sum_ours / 6, "", sum_cv / 6);
 }
 
+double Median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t h = v.size() / 2;
+  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
+
+// CMP homogr pairs (../shared/data/homogr, issue 21): the tentative matches (flag 0) in, the mean
+// distance over the validation points (flag 1) out, parvis (defaults: LO + MSAC + refinement;
+// and without the final refinement) against cv::findHomography RANSAC, USAC_DEFAULT and
+// USAC_MAGSAC, all at 3 px and confidence 0.995 (OpenCV: maxIters 2000, its default; parvis:
+// its cap of 100 stages of 192), medians over seeds 0 .. PARVIS_HOMOGR_SEEDS - 1 (default 100;
+// OpenCV is seeded with cv::setRNGSeed(seed) before each call). "lost": runs without a model.
+void Homogr() {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::path(PARVIS_SHARED_DATA_DIR) / "homogr";
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) {
+    std::printf("\nhomogr: %s not found, table skipped\n", root.string().c_str());
+    return;
+  }
+  const char* env = std::getenv("PARVIS_HOMOGR_SEEDS");
+  const int seeds = env ? std::max(1, std::atoi(env)) : 100;
+  std::vector<fs::path> dirs;
+  for (const auto& e : fs::directory_iterator(root, ec)) {
+    if (fs::is_regular_file(e.path() / "matches.txt", ec)) dirs.push_back(e.path());
+  }
+  std::sort(dirs.begin(), dirs.end());
+  auto ex = Executor::Create({.num_workers = 2});
+  if (!ex.ok()) Die(ex.status());
+  cv::setNumThreads(2);
+  std::printf("\nhomogr pairs: median (over seeds 0..%d) validation-point error, px; lost = "
+              "runs without a model; 3 px, confidence 0.995, 2 threads\n",
+              seeds - 1);
+  std::printf("%-14s %5s | %8s %5s %8s %8s | %8s %8s %8s %8s | %8s %8s\n", "pair", "n",
+              "parvis", "lost", "no-LM", "ms", "RANSAC", "USAC_DEF", "MAGSAC", "best", "margin",
+              "USAC ms");
+  HomographyWorkspace ws;
+  std::vector<double> med_ours, med_best;
+  int64_t lost_total = 0;
+  bool all_within = true;
+  for (const fs::path& dir : dirs) {
+    auto data = ReadHomogrMatches((dir / "matches.txt").string());
+    if (!data.ok()) Die(data.status());
+    const PointCorrespondences& t = data->tentative;
+    std::vector<cv::Point2f> src, dst;
+    for (size_t i = 0; i < t.size(); ++i) {
+      src.emplace_back(t.x1[i], t.y1[i]);
+      dst.emplace_back(t.x2[i], t.y2[i]);
+    }
+    auto err = [&](const Homography& H) {
+      auto e = MeanTransferErrorPx(H, data->validation);
+      return e.ok() ? *e : INFINITY;
+    };
+    std::vector<double> ours, ours_nolm, ms, cv_err[3], cv_ms;
+    int lost = 0;
+    const int methods[3] = {cv::RANSAC, cv::USAC_DEFAULT, cv::USAC_MAGSAC};
+    for (int seed = 0; seed < seeds; ++seed) {
+      for (bool refine : {true, false}) {
+        HomographyEstimate est;
+        const auto t0 = std::chrono::steady_clock::now();
+        const RansacOptions o{.threshold_px = 3.0,
+                              .confidence = 0.995,
+                              .seed = static_cast<uint64_t>(seed),
+                              .refine = refine};
+        if (Status st = EstimateHomography(t, o, **ex, est, ws); !st.ok()) Die(st);
+        const double e = est.found ? err(est.H) : INFINITY;
+        if (refine) {
+          ms.push_back(std::chrono::duration<double, std::milli>(
+                           std::chrono::steady_clock::now() - t0)
+                           .count());
+          lost += !est.found;
+          if (est.found) ours.push_back(e);
+        } else if (est.found) {
+          ours_nolm.push_back(e);
+        }
+      }
+      for (int k = 0; k < 3; ++k) {
+        cv::setRNGSeed(seed);
+        const auto t0 = std::chrono::steady_clock::now();
+        const cv::Mat h = cv::findHomography(src, dst, methods[k], 3.0, cv::noArray(), 2000, 0.995);
+        if (k == 1) {
+          cv_ms.push_back(std::chrono::duration<double, std::milli>(
+                              std::chrono::steady_clock::now() - t0)
+                              .count());
+        }
+        cv_err[k].push_back(h.empty() ? INFINITY : err(FromMat(h)));
+      }
+    }
+    const double mo = Median(ours);
+    const double best = std::min({Median(cv_err[0]), Median(cv_err[1]), Median(cv_err[2])});
+    all_within = all_within && lost == 0 && mo <= best + 0.25;
+    med_ours.push_back(mo), med_best.push_back(best);
+    lost_total += lost;
+    std::printf("%-14s %5zu | %8.3f %5d %8.3f %8.3f | %8.3f %8.3f %8.3f %8.3f | %+8.3f %8.3f\n",
+                dir.filename().string().c_str(), t.size(), mo, lost, Median(ours_nolm), Median(ms),
+                Median(cv_err[0]), Median(cv_err[1]), Median(cv_err[2]), best, mo - best,
+                Median(cv_ms));
+  }
+  std::printf("median over pairs: parvis %.3f px, best OpenCV %.3f px; lost %lld of %lld; "
+              "every pair within best + 0.25 px and no model lost: %s\n",
+              Median(med_ours), Median(med_best), static_cast<long long>(lost_total),
+              static_cast<long long>(seeds) * static_cast<long long>(dirs.size()),
+              all_within ? "yes" : "NO");
+}
+
 }  // namespace
 }  // namespace parvis
 
@@ -293,5 +402,6 @@ int main(int argc, char** argv) {
   parvis::Table5();
   parvis::AccuracyOverDraws();
   parvis::Oxford();
+  parvis::Homogr();
   return 0;
 }

@@ -111,12 +111,77 @@ TEST(CliHomography, NoConsensusSaysSo) {
   TempDir dir;
   const std::string csv = dir.File("random.csv");
   WriteText(csv, MatchesCsv(60, true));
-  const auto r = RunParvis("homography --matches " + csv + " --json --threshold 0.5");
+  // The default min_inliers (4) accepts any non-degenerate sample's model; ask for 8.
+  const auto r =
+      RunParvis("homography --matches " + csv + " --json --threshold 0.5 --min-inliers 8");
   ASSERT_EQ(r.rc, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_FALSE(j["found"].get<bool>());
   EXPECT_EQ(j["inliers"], 0);
   EXPECT_TRUE(j["H"].is_null()) << j["H"];
+  EXPECT_EQ(j["failure"], "no_consensus");
+}
+
+// Degenerate inputs are valid input without an answer: exit 0, found false, H null, a reason.
+TEST(CliHomography, DegenerateCsvGivesFoundFalseWithAReason) {
+  TempDir dir;
+  const std::pair<std::string, std::string> cases[] = {
+      {"x1,y1,x2,y2\n1,2,3,4\n5,6,7,8\n9,1,2,3\n", "too_few_correspondences"},
+      {"x1,y1,x2,y2\n1,1,3,4\n1,1,5,6\n1,1,7,8\n1,1,9,1\n1,1,2,7\n", "identical_points"},
+      {"x1,y1,x2,y2\n0,0,0,0\n1,1,2,1\n2,2,4,2\n3,3,6,3\n4,4,8,4\n5,5,10,5\n",
+       "degenerate_samples"},  // collinear
+      {"x1,y1,x2,y2\n0,0,0,0\n0,0,0,0\n9,1,3,3\n9,1,3,3\n9,1,3,3\n0,0,0,0\n",
+       "degenerate_samples"},  // repeated points
+  };
+  for (const auto& [text, failure] : cases) {
+    const std::string csv = dir.File("d.csv");
+    WriteText(csv, text);
+    const auto r = RunParvis("homography --matches " + csv + " --json");
+    ASSERT_EQ(r.rc, 0) << text << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_FALSE(j["found"].get<bool>()) << text;
+    EXPECT_TRUE(j["H"].is_null()) << text;
+    EXPECT_EQ(j["failure"], failure) << text;
+    EXPECT_FALSE(j["failure_reason"].get<std::string>().empty()) << text;
+  }
+}
+
+// The CMP homogr layout: pair folders with matches.txt (x1 y1 1 x2 y2 1 flag), tentative matches
+// in, validation-point error out, per pair over --seeds seeds.
+TEST(CliHomography, EvalHomogrLayoutOverSeeds) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.File("pa"));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> ux(0, 400), uy(0, 300);
+  std::ostringstream t;
+  t.precision(9);
+  for (int i = 0; i < 60; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    double u, v;
+    Map(kH, x, y, u, v);
+    if (i % 3 == 2 && i < 52) u = ux(rng), v = uy(rng);  // outliers among the tentative matches
+    t << x << " " << y << " 1 " << u << " " << v << " 1 " << (i < 52 ? 0 : 1) << "\n";
+  }
+  WriteText(dir.File("pa/matches.txt"), t.str());
+  const auto r = RunParvis("eval homography " + dir.path().string() + " --seeds 3 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["pairs"].size(), 1u);
+  EXPECT_EQ(j["layout"], "homogr");
+  EXPECT_EQ(j["seeds"], 3);
+  EXPECT_EQ(j["lost"], 0);
+  EXPECT_EQ(j["pairs"][0]["pair"], "pa");
+  EXPECT_EQ(j["pairs"][0]["tentative"], 52);
+  EXPECT_EQ(j["pairs"][0]["validation"], 8);
+  // Noiseless: the validation points are met to float precision.
+  EXPECT_LT(j["pairs"][0]["max_error_px"].get<double>(), 0.05);
+  const auto text = RunParvis("eval homography " + dir.path().string() + " --seeds 2");
+  ASSERT_EQ(text.rc, 0) << text.err;
+  EXPECT_TRUE(Contains(text.out, "lost models 0 of 2 runs")) << text.out;
+  WriteText(dir.File("pa/matches.txt"), "1 2 1 3 4 1 7\n");
+  const auto bad = RunParvis("eval homography " + dir.path().string());
+  EXPECT_EQ(bad.rc, 2);
+  EXPECT_TRUE(Contains(bad.err, "matches.txt: line 1: flag must be 0")) << bad.err;
 }
 
 // Two independent random-blob textures (the seeds of WritePair differ).
@@ -307,17 +372,13 @@ TEST(CliHomography, BadInputExitsTwoWithAClearMessageAndWritesNothing) {
       {"homography --matches " + dir.File("missing.csv"), "missing.csv: not found"},
       {"homography --matches " + write("hdr.csv", "a,b,c,d\n1,2,3,4\n"), "header x1,y1,x2,y2"},
       {"homography --matches " + write("empty.csv", ""), "empty"},
-      {"homography --matches " + write("three.csv", "x1,y1,x2,y2\n1,2,3,4\n5,6,7,8\n9,1,2,3\n"),
-       "at least 4 correspondences"},
       {"homography --matches " + write("short.csv", "x1,y1,x2,y2\n1,2,3\n"), "line 2"},
       {"homography --matches " + write("nan.csv", "x1,y1,x2,y2\n1,2,3,4\nnan,1,2,3\n"),
        "line 3: x1 is not a finite number"},
       {"homography --matches " +
            write("inf.csv", "x1,y1,x2,y2\n1,2,3,4\n1e39,1,2,3\n5,6,7,8\n9,1,2,2\n"),
        "finite"},
-      {"homography --matches " +
-           write("same.csv", "x1,y1,x2,y2\n1,1,3,4\n1,1,5,6\n1,1,7,8\n1,1,9,1\n1,1,2,7\n"),
-       "all identical"},
+      {"homography --matches " + good + " --min-inliers 3", "--min-inliers"},
       {"homography --matches " + good + " --threshold 0", "--threshold"},
       {"homography --matches " + good + " --threshold -3", "--threshold"},
       {"homography --matches " + good + " --confidence 1", "--confidence"},

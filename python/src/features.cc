@@ -78,6 +78,8 @@ py::dict EstimateDict(const HomographyEstimate& e) {
   d["hypotheses"] = e.hypotheses;
   d["degenerate"] = e.degenerate;
   d["ransac_inliers"] = e.ransac_inliers;
+  d["local_optimisations"] = e.local_optimisations;
+  d["stage_cap_hit"] = e.stage_cap_hit;
   d["generation_ms"] = e.generation_ms;
   d["verification_ms"] = e.verification_ms;
   d["refinement_ms"] = e.refinement_ms;
@@ -205,7 +207,7 @@ inlier_mask one bool per match.)doc",
         py::arg("mutual") = g.matching.mutual, py::arg("threshold_px") = r.threshold_px,
         py::arg("confidence") = r.confidence, py::arg("stage_hypotheses") = r.stage_hypotheses,
         py::arg("max_stages") = r.max_stages, py::arg("seed") = r.seed,
-        py::arg("min_inliers") = r.min_inliers, py::arg("refine") = r.refine,
+        py::arg("min_inliers") = g.ransac.min_inliers, py::arg("refine") = g.ransac.refine,
         py::arg("alpha") = g.verification.alpha, py::arg("beta") = g.verification.beta,
         py::arg("check_geometry") = g.verification.check_geometry, py::arg("color") = "rgb",
         py::arg("executor") = py::none());

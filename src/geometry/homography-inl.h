@@ -14,6 +14,8 @@
 #include <cstdint>
 #include <hwy/highway.h>
 
+#include "geometry/homography_internal.h"
+
 HWY_BEFORE_NAMESPACE();
 namespace parvis::homography_internal::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
@@ -24,17 +26,32 @@ int64_t CompiledTarget() { return HWY_TARGET; }
 
 // x1..y2: padded_n floats each, padded_n a multiple of 64 (>= any vector length), aligned;
 // padding lanes hold NaN and never count. h: the float model, row-major. mask (may be null):
-// 1 per inlier, padded_n bytes.
+// 1 per inlier, padded_n bytes. Returns the inlier count; *gain gets the MSAC gain
+// (homography_internal.h: integer per point, so the lane order of the sum does not matter).
 int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2,
-               const float* y2, size_t padded_n, float threshold2, uint8_t* mask) {
+               const float* y2, size_t padded_n, float threshold2, float msac_scale,
+               uint8_t* mask, int64_t* gain) {
   const hn::ScalableTag<float> d;
+  const hn::RebindToSigned<decltype(d)> di;
   const size_t N = hn::Lanes(d);
   const auto h0 = hn::Set(d, h[0]), h1 = hn::Set(d, h[1]), h2 = hn::Set(d, h[2]);
   const auto h3 = hn::Set(d, h[3]), h4 = hn::Set(d, h[4]), h5 = hn::Set(d, h[5]);
   const auto h6 = hn::Set(d, h[6]), h7 = hn::Set(d, h[7]), h8 = hn::Set(d, h[8]);
   const auto t2 = hn::Set(d, threshold2);
+  const auto scale = hn::Set(d, msac_scale);
+  const auto levels = hn::Set(di, kMsacLevels);
   size_t count = 0;
+  int64_t total = 0;
   HWY_ALIGN float lanes[hn::MaxLanes(d)];
+  HWY_ALIGN int32_t acc_lanes[hn::MaxLanes(di)];
+  auto acc = hn::Zero(di);
+  size_t since_flush = 0;
+  auto flush = [&] {
+    hn::Store(acc, di, acc_lanes);
+    for (size_t j = 0; j < N; ++j) total += acc_lanes[j];
+    acc = hn::Zero(di);
+    since_flush = 0;
+  };
   for (size_t i = 0; i < padded_n; i += N) {
     const auto x = hn::Load(d, x1 + i), y = hn::Load(d, y1 + i);
     const auto u = hn::Add(hn::Add(hn::Mul(h0, x), hn::Mul(h1, y)), h2);
@@ -45,11 +62,18 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
     const auto e2 = hn::Add(hn::Mul(ex, ex), hn::Mul(ey, ey));
     const auto in = hn::Lt(e2, t2);  // NaN (padding, w = 0) compares false
     count += hn::CountTrue(d, in);
+    // Zero the outliers before the conversion (NaN has no integer value); inliers have
+    // 0 <= e2 * scale <= kMsacLevels, so the truncation is exact and target-independent.
+    const auto q = hn::ConvertTo(di, hn::Mul(hn::IfThenElseZero(in, e2), scale));
+    acc = hn::Add(acc, hn::IfThenElseZero(hn::RebindMask(di, in), hn::Sub(levels, q)));
+    if (++since_flush == static_cast<size_t>(kMsacFlushVectors)) flush();
     if (mask) {
       hn::Store(hn::IfThenElseZero(in, hn::Set(d, 1.0f)), d, lanes);
       for (size_t j = 0; j < N; ++j) mask[i + j] = lanes[j] != 0.0f;
     }
   }
+  flush();
+  *gain = total;
   return static_cast<int>(count);
 }
 

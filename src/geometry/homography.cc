@@ -50,7 +50,8 @@ struct Padded {
 
   // The SoA copy of `m`, padded with NaN (never an inlier); the arrays are reallocated only
   // when they must grow. Internal when memory runs out (the copy is then empty).
-  Status Init(const PointCorrespondences& m) {
+  // Repeated correspondences (orig[i] != i) get x1 = NaN: never scored (FirstOccurrences).
+  Status Init(const PointCorrespondences& m, const std::vector<int>& orig) {
     n = m.size();
     padded = (n + kPad - 1) / kPad * kPad;
     if (padded > capacity) {
@@ -70,21 +71,26 @@ struct Padded {
     copy(m.y1, &y1);
     copy(m.x2, &x2);
     copy(m.y2, &y2);
+    for (size_t i = 0; i < n; ++i) {
+      if (orig[i] != static_cast<int>(i)) x1[i] = nan;
+    }
     return Status::Ok();
   }
 
-  int Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
-            std::vector<uint8_t>& scratch) const {
+  ModelScore Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
+                   std::vector<uint8_t>& scratch) const {
     const std::array<float, 9> h = ToFloatModel(H);
     uint8_t* out = nullptr;
     if (mask) {
       scratch.resize(padded);
       out = scratch.data();
     }
-    const int c = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(),
-                                                   padded, threshold2, out);
+    ModelScore s;
+    s.inliers = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(),
+                                                 y2.get(), padded, threshold2,
+                                                 MsacScale(threshold2), out, &s.gain);
     if (mask) mask->assign(scratch.begin(), scratch.begin() + static_cast<ptrdiff_t>(n));
-    return c;
+    return s;
   }
 };
 
@@ -95,9 +101,10 @@ struct HomographyWorkspace::Impl {
   Padded pts;
   std::vector<Homography> models;
   std::vector<uint8_t> valid;
-  std::vector<int> counts;
+  std::vector<ModelScore> scores;
   std::vector<double> gen_s, ver_s;  // per task, seconds
   std::vector<uint8_t> scratch;      // the padded mask of the final scoring
+  std::vector<int> orig;             // FirstOccurrences
 };
 
 HomographyWorkspace::HomographyWorkspace() : impl_(std::make_unique<Impl>()) {}
@@ -117,23 +124,28 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   if (DegenerateInput(matches, est)) return Status::Ok();
   HomographyWorkspace::Impl& W = WorkspaceImpl(workspace);
   Padded& pts = W.pts;
-  PARVIS_RETURN_IF_ERROR(pts.Init(matches));
-  const int64_t n = static_cast<int64_t>(matches.size());
+  const int64_t n = FirstOccurrences(matches, W.orig);  // distinct correspondences
+  PARVIS_RETURN_IF_ERROR(pts.Init(matches, W.orig));
   const float threshold2 = static_cast<float>(o.threshold_px * o.threshold_px);
   const int M = o.stage_hypotheses;
   const int64_t tasks = (M + kChunk - 1) / kChunk;
   std::vector<Homography>& models = W.models;
   std::vector<uint8_t>& valid = W.valid;
-  std::vector<int>& counts = W.counts;
+  std::vector<ModelScore>& scores = W.scores;
   std::vector<double>&gen_s = W.gen_s, &ver_s = W.ver_s;
   models.resize(M);
   valid.resize(M);
-  counts.resize(M);
+  scores.resize(M);
   gen_s.resize(tasks);
   ver_s.resize(tasks);
 
   Homography best{};
-  int best_count = -1;
+  ModelScore best_score;
+  bool have_model = false;
+  std::vector<uint8_t>& scratch = W.scratch;
+  const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask) {
+    return pts.Score(H, t2, mask, scratch);
+  };
   int stages_needed = o.max_stages;
   while (est.stages < stages_needed) {
     const int64_t k0 = est.hypotheses;
@@ -148,13 +160,13 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       const auto a = Clock::now();
       for (int j = begin; j < end; ++j) {
         std::array<int, 4> idx;
-        valid[j] = DrawSample(matches, o.seed, k0 + j, o.threshold_px, idx) &&
+        valid[j] = DrawSample(matches, o.seed, k0 + j, idx) &&
                    SolveMinimal(matches, idx, models[j]);
       }
       const auto b = Clock::now();
       std::vector<uint8_t> unused;
       for (int j = begin; j < end; ++j) {
-        counts[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, unused) : -1;
+        scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, unused) : ModelScore{};
       }
       gen_s[t] = std::chrono::duration<double>(b - a).count();
       ver_s[t] = std::chrono::duration<double>(Clock::now() - b).count();
@@ -166,28 +178,36 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     const double share = g + v > 0 ? g / (g + v) : 0.5;
     est.generation_ms += wall_ms * share;
     est.verification_ms += wall_ms * (1 - share);
+    bool improved = false;
     for (int j = 0; j < M; ++j) {  // ties: the lower hypothesis index wins
-      if (!valid[j]) ++est.degenerate;
-      if (counts[j] > best_count) best_count = counts[j], best = models[j];
+      if (!valid[j]) {
+        ++est.degenerate;
+        continue;
+      }
+      if (!have_model || scores[j].gain > best_score.gain) {
+        best_score = scores[j], best = models[j], have_model = improved = true;
+      }
+    }
+    if (improved && o.local_optimisation) {
+      const auto l0 = Clock::now();
+      LocalOptimise(matches, W.orig, o.threshold_px, LoStream(o.seed, est.stages), score, best,
+                    best_score);
+      ++est.local_optimisations;
+      est.refinement_ms += Ms(l0, Clock::now());
     }
     est.hypotheses += M;
     ++est.stages;
-    stages_needed = StagesNeeded(std::max(best_count, 0), n, o.confidence, M, o.max_stages);
+    stages_needed = StagesNeeded(best_score.inliers, n, o.confidence, M, o.max_stages);
   }
-  est.ransac_inliers = std::max(best_count, 0);
+  est.ransac_inliers = best_score.inliers;
+  est.stage_cap_hit = HitStageCap(best_score.inliers, n, o, est.stages);
   const auto t3 = Clock::now();
-  if (best_count >= o.min_inliers) {
-    std::vector<uint8_t>& scratch = W.scratch;
-    Finish(
-        matches, o, best,
-        [&](const Homography& H, std::vector<uint8_t>* mask) {
-          return pts.Score(H, threshold2, mask, scratch);
-        },
-        est);
+  if (have_model) {
+    Finish(matches, W.orig, o, best, score, est);
   } else {
-    NoConsensus(o, n, est);
+    NoConsensus(o, static_cast<int64_t>(matches.size()), est);
   }
-  est.refinement_ms = Ms(t3, Clock::now());
+  est.refinement_ms += Ms(t3, Clock::now());
   return Status::Ok();
 }
 

@@ -34,23 +34,24 @@ class SplitMix64 {
 // The stream of hypothesis k: depends on (seed, k) only.
 SplitMix64 HypothesisStream(uint64_t seed, int64_t k);
 
+// The state of the local optimisation's stream after stage `stage`: depends on (seed, stage).
+uint64_t LoStream(uint64_t seed, int stage);
+
 // Draws 4 distinct indices from hypothesis k's stream. False: the sample is degenerate (the
 // hypothesis is counted and has no model; no redraw, so the confidence formula counts draws).
 // Redrawing up to 16 times cost ~300 ns per hypothesis with 50 % outliers (most rejected draws
 // are orientation-inconsistent outlier samples) and found the same models.
-bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, double min_height_px,
-                std::array<int, 4>& idx);
+bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::array<int, 4>& idx);
 
 // Degenerate: a collinear (or repeated) triple in either image, or a triple whose orientation
 // differs between the images (a homography of a plane seen from its front side keeps it).
-// Collinear: the sine of the angle at the first vertex below 1e-3 (the DLT is near-singular),
-// or a triangle height (a vertex's distance from the line through the other two, over the
-// longest side) below min_height_px: points closer to a line than the inlier threshold cannot
-// tell a homography from its neighbours within the noise the threshold allows. That also
-// rejects samples of near-coincident points (e.g. one corner found at two pyramid levels and
-// matched twice), whose "homography" fits nothing but them.
-bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx,
-                      double min_height_px);
+// Collinear: the sine of the angle at the first vertex below 1e-3 (the DLT is near-singular).
+// Both tests are ratios of lengths, so they do not depend on the image scale: scaling both
+// point sets by any factor keeps every sample's verdict. (A triangle-height test in pixels,
+// "lower than the inlier threshold", used to stand here: on small-footprint or zoomed views it
+// rejected most all-inlier samples and, on a 51-match pair with 14 inliers, left the best
+// consensus to a wrong model whose refit was then refused: the lost models of issue 21.)
+bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx);
 
 // The homography of 4 correspondences (exact; the basis-map construction, which is the 4-point
 // DLT solved in closed form). False when the result is not finite or zero.
@@ -66,20 +67,69 @@ std::array<float, 9> ToFloatModel(const Homography& H);
 int StagesNeeded(int64_t inliers, int64_t n, double confidence, int stage_hypotheses,
                  int max_stages);
 
-// Scores H: inlier count, and the mask when mask != nullptr (resized to n).
-using ScoreFn = std::function<int(const Homography& H, std::vector<uint8_t>* mask)>;
+// Model quality: MSAC (Torr & Zisserman, "MLESAC", CVIU 2000: the truncated quadratic cost
+// sum min(e2, t2)), so that the model selection does not hinge on the 0/1 cut of one threshold:
+// of two models with the same inliers, the one closer to them wins. As an integer, so that its
+// sum does not depend on the order of the additions (SIMD lanes, targets): every inlier
+// (e2 < t2, the contract's test) gains kMsacLevels - trunc(e2 * MsacScale(t2)), in single
+// precision; outliers gain 0. Maximising the gain minimises the MSAC cost up to t2 / kMsacLevels.
+// A lane accumulates at most kMsacFlushVectors vectors between flushes into 64 bits
+// (2^14 * 2^16 = 2^30 < 2^31). (A sigma-consensus score as MAGSAC++'s, CVPR 2020, was tried and
+// dropped: commit message of the change.)
+inline constexpr int kMsacLevels = 1 << 16;
+inline constexpr int kMsacFlushVectors = 1 << 14;
+inline float MsacScale(float threshold2) { return static_cast<float>(kMsacLevels) / threshold2; }
 
-// After the stages: least-squares refit on the inliers of `best` (once more when the inlier set
-// changed), optional Gauss-Newton refinement, final scoring; fills H, found,
-// inliers, inlier_mask of `est` (failure kDegenerateRefit when the refit is refused).
-void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homography& best,
-            const ScoreFn& score, HomographyEstimate& est);
+struct ModelScore {
+  int inliers = 0;
+  int64_t gain = 0;  // MSAC gain (above); the model selection compares it
+};
+
+// Scores H at the squared threshold t2 (the contract's test) over the first occurrences
+// (FirstOccurrences): inliers and gain, and the mask when mask != nullptr (resized to n; 0 for a
+// repeated correspondence). The fast path scores in SIMD, ref:: in a loop; both
+// give the same numbers bit for bit.
+using ScoreFn =
+    std::function<ModelScore(const Homography& H, float t2, std::vector<uint8_t>* mask)>;
+
+// Local optimisation of a new best-so-far model (LO-RANSAC: Chum, Matas, Kittler, DAGM 2003;
+// the fixed version LO+ of Lebeda, Matas, Chum, BMVC 2012), run serially between stages, so its
+// result does not depend on the worker count: iterative least squares from `H` (the inliers
+// re-selected at a shrinking threshold, i.e. 0/1 re-weighting), then an inner RANSAC of
+// kLoInnerIterations non-minimal samples of its inliers, each followed by the same iteration. `rng_state` seeds the inner samples (a function of the seed and the
+// stage). Replaces H and s when a model with a higher gain is found.
+void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig,
+                   double threshold_px, uint64_t rng_state, const ScoreFn& score, Homography& H,
+                   ModelScore& s);
+
+// orig[i] = the first correspondence with exactly the coordinates (x1, y1, x2, y2) of i (i itself
+// when it is the first). A correspondence listed twice (a detector's keypoint at two
+// orientations or pyramid levels, matched twice: SIFT assigns several orientations to one
+// location, Lowe IJCV 2004 section 5) is one observation: the scoring, the local optimisation and
+// the refinement count it once; the final mask marks it as its first occurrence. Returns the
+// number of distinct correspondences.
+int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig);
+
+// After the stages: optional Levenberg-Marquardt refinement of `best` on its inliers (kept only
+// if it raises the gain), then fills H, found, inliers, inlier_mask of `est`. `best` has
+// passed the sample tests, so a model is always returned when s.inliers >= min_inliers.
+void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const RansacOptions& o,
+            const Homography& best, const ScoreFn& score, HomographyEstimate& est);
+
+// Weighted normalised DLT (Hartley normalisation; h33 = 1 in normalised coordinates) on the
+// correspondences sel (at least 4), weights w[j] for sel[j] (null: all 1). False when degenerate.
+bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const double* w,
+         Homography& H);
 
 // Valid input with no homography to find: fewer than 4 correspondences, or the points of one
 // image all identical. True: `est` gets that failure and its reason (found stays false).
 bool DegenerateInput(const PointCorrespondences& m, HomographyEstimate& est);
 
-// Sets est.failure = kNoConsensus and its reason (best hypothesis below min_inliers).
+// Sets est.failure = kNoConsensus (best hypothesis below min_inliers) or kDegenerateSamples
+// (no hypothesis had a non-degenerate sample) and its reason.
 void NoConsensus(const RansacOptions& o, int64_t n, HomographyEstimate& est);
+
+// True when the stages stopped at max_stages before the confidence was reached.
+bool HitStageCap(int64_t inliers, int64_t n, const RansacOptions& o, int stages);
 
 }  // namespace parvis::homography_internal

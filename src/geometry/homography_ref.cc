@@ -13,25 +13,29 @@ namespace parvis::ref {
 
 namespace {
 
-// The contract's inlier test on checked arguments.
-int Count(const PointCorrespondences& m, const Homography& H, double threshold_px,
-          std::vector<uint8_t>* mask) {
+// The contract's inlier test and the MSAC gain on checked arguments.
+// orig: FirstOccurrences (null: every correspondence counts).
+homography_internal::ModelScore Count(const PointCorrespondences& m, const std::vector<int>* orig,
+                                      const Homography& H, float t2, std::vector<uint8_t>* mask) {
   const std::array<float, 9> h = homography_internal::ToFloatModel(H);
-  const float t2 = static_cast<float>(threshold_px * threshold_px);
+  const float scale = homography_internal::MsacScale(t2);
   if (mask) mask->assign(m.size(), 0);
-  int count = 0;
+  homography_internal::ModelScore s;
   for (size_t i = 0; i < m.size(); ++i) {
+    if (orig && (*orig)[i] != static_cast<int>(i)) continue;
     const float x = m.x1[i], y = m.y1[i];
     const float u = h[0] * x + h[1] * y + h[2];
     const float v = h[3] * x + h[4] * y + h[5];
     const float w = h[6] * x + h[7] * y + h[8];
     const float ex = u / w - m.x2[i];
     const float ey = v / w - m.y2[i];
-    const bool in = ex * ex + ey * ey < t2;
-    count += in;
+    const float e2 = ex * ex + ey * ey;
+    const bool in = e2 < t2;
+    s.inliers += in;
+    if (in) s.gain += homography_internal::kMsacLevels - static_cast<int32_t>(e2 * scale);
     if (mask) (*mask)[i] = in;
   }
-  return count;
+  return s;
 }
 
 }  // namespace
@@ -48,7 +52,7 @@ Result<int> CountInliers(const PointCorrespondences& m, const Homography& H, dou
     return InvalidArgumentError("CountInliers: threshold_px must be in (0, 10000], got " +
                                 std::to_string(threshold_px));
   }
-  return Count(m, H, threshold_px, mask);
+  return Count(m, nullptr, H, static_cast<float>(threshold_px * threshold_px), mask).inliers;
 }
 
 Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
@@ -58,31 +62,42 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
   est = HomographyEstimate{};
   if (DegenerateInput(m, est)) return Status::Ok();
   Homography best{};
-  int best_count = -1;
+  ModelScore best_score;
+  bool have_model = false;
+  std::vector<int> orig;
+  const int64_t n = FirstOccurrences(m, orig);  // distinct correspondences
+  const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask) {
+    return Count(m, &orig, H, t2, mask);
+  };
+  const float t2 = static_cast<float>(o.threshold_px * o.threshold_px);
   int stages_needed = o.max_stages;
   while (est.stages < stages_needed) {
+    bool improved = false;
     for (int j = 0; j < o.stage_hypotheses; ++j) {
       std::array<int, 4> idx;
       Homography H;
-      if (!DrawSample(m, o.seed, est.hypotheses + j, o.threshold_px, idx) || !SolveMinimal(m, idx, H)) {
+      if (!DrawSample(m, o.seed, est.hypotheses + j, idx) || !SolveMinimal(m, idx, H)) {
         ++est.degenerate;
         continue;
       }
-      const int c = Count(m, H, o.threshold_px, nullptr);
-      if (c > best_count) best_count = c, best = H;
+      const ModelScore c = Count(m, &orig, H, t2, nullptr);
+      if (!have_model || c.gain > best_score.gain) {
+        best_score = c, best = H, have_model = improved = true;
+      }
+    }
+    if (improved && o.local_optimisation) {
+      LocalOptimise(m, orig, o.threshold_px, LoStream(o.seed, est.stages), score, best, best_score);
+      ++est.local_optimisations;
     }
     est.hypotheses += o.stage_hypotheses;
     ++est.stages;
-    stages_needed = StagesNeeded(std::max(best_count, 0), static_cast<int64_t>(m.size()),
-                                 o.confidence, o.stage_hypotheses, o.max_stages);
+    stages_needed =
+        StagesNeeded(best_score.inliers, n, o.confidence, o.stage_hypotheses, o.max_stages);
   }
-  est.ransac_inliers = std::max(best_count, 0);
-  if (best_count >= o.min_inliers) {
-    Finish(m, o, best,
-           [&](const Homography& H, std::vector<uint8_t>* mask) {
-             return Count(m, H, o.threshold_px, mask);
-           },
-           est);
+  est.ransac_inliers = best_score.inliers;
+  est.stage_cap_hit = HitStageCap(best_score.inliers, n, o, est.stages);
+  if (have_model) {
+    Finish(m, orig, o, best, score, est);
   } else {
     NoConsensus(o, static_cast<int64_t>(m.size()), est);
   }

@@ -138,11 +138,16 @@ SplitMix64 HypothesisStream(uint64_t seed, int64_t k) {
   return b;
 }
 
-bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx,
-                      double min_height_px) {
+uint64_t LoStream(uint64_t seed, int stage) {
+  SplitMix64 a(seed ^ 0x6C6F72616E736163ull);  // a constant apart from HypothesisStream's
+  const uint64_t s = a.Next();
+  return s ^ (static_cast<uint64_t>(stage) * 0xA24BAED4963EE407ull);
+}
+
+bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& idx) {
   // Triples (0,1,2), (0,1,3), (0,2,3), (1,2,3). A triple is "collinear" when the sine of the
   // angle at its first vertex is below 1e-3 (0.06 degrees): the 4-point DLT is singular or
-  // close to it there; or when the triangle is lower than min_height_px (see the header).
+  // close to it there. A ratio of lengths: the same verdict at any image scale.
   constexpr int kTriples[4][3] = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
   constexpr double kMinSine = 1e-3;
   for (const auto& t : kTriples) {
@@ -158,18 +163,13 @@ bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& i
       const double lab2 = (bx - ax) * (bx - ax) + (by - ay) * (by - ay);
       const double lac2 = (cx - ax) * (cx - ax) + (cy - ay) * (cy - ay);
       if (!(c[img] * c[img] > kMinSine * kMinSine * lab2 * lac2)) return true;
-      // Height over the longest side: |cross| / |longest| >= min_height_px, squared.
-      const double lbc2 = (cx - bx) * (cx - bx) + (cy - by) * (cy - by);
-      const double longest2 = std::max({lab2, lac2, lbc2});
-      if (!(c[img] * c[img] >= min_height_px * min_height_px * longest2)) return true;
     }
     if ((c[0] > 0) != (c[1] > 0)) return true;  // orientation not kept
   }
   return false;
 }
 
-bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, double min_height_px,
-                std::array<int, 4>& idx) {
+bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::array<int, 4>& idx) {
   SplitMix64 rng = HypothesisStream(seed, k);
   const uint32_t n = static_cast<uint32_t>(m.size());
   for (int j = 0; j < 4; ++j) {
@@ -180,7 +180,7 @@ bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, double 
       for (int i = 0; i < j; ++i) again = again || idx[i] == idx[j];
     }
   }
-  return !DegenerateSample(m, idx, min_height_px);
+  return !DegenerateSample(m, idx);
 }
 
 bool NormaliseH(Homography& H) {
@@ -270,57 +270,219 @@ int StagesNeeded(int64_t inliers, int64_t n, double confidence, int stage_hypoth
   return std::max(1, static_cast<int>(stages));
 }
 
-void Finish(const PointCorrespondences& m, const RansacOptions& o, const Homography& best,
-            const ScoreFn& score, HomographyEstimate& est) {
+bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const double* w,
+         Homography& H) {
+  const int k = static_cast<int>(sel.size());
+  Similarity t1, t2;
+  if (!Normaliser(k, [&](int i) { return std::pair<double, double>(m.x1[sel[i]], m.y1[sel[i]]); },
+                  t1) ||
+      !Normaliser(k, [&](int i) { return std::pair<double, double>(m.x2[sel[i]], m.y2[sel[i]]); },
+                  t2)) {
+    return false;
+  }
+  // Normal equations of the DLT with h33 = 1 in normalised coordinates (the minimal solver's
+  // parametrisation; the normalised origin is the centroid of image 1's points, which a
+  // homography of these points never sends to infinity). An 8x8 LDLT instead of the 9x9
+  // eigen-decomposition of A^T A (~10 us of the 20 us per refit of 512 points, AMD EPYC, -O2).
+  // Rows r1 = [x y 1 0 0 0 -xu -yu] (rhs u), r2 = [0 0 0 x y 1 -xv -yv] (rhs v): A^T A needs
+  // only these 6 + 12 + 3 moments and A^T b 8 sums (30 operations per point instead of 128 for
+  // the dense rank updates; Eigen's rankUpdate took 22 us for 512 points).
+  double sxx = 0, sxy = 0, sx = 0, syy = 0, sy = 0, s1 = 0;  // [x y 1] block, both rows
+  double p[2][6] = {};   // (-xu, -yu) and (-xv, -yv) times x, y, 1
+  double q[3] = {};      // (6,6), (7,6), (7,7)
+  double b[8] = {};
+  for (int j = 0; j < k; ++j) {
+    const int i = sel[j];
+    const double wi = w ? w[j] : 1.0;
+    const double x = t1.s * m.x1[i] + t1.tx, y = t1.s * m.y1[i] + t1.ty;
+    const double u = t2.s * m.x2[i] + t2.tx, v = t2.s * m.y2[i] + t2.ty;
+    sxx += wi * x * x, sxy += wi * x * y, sx += wi * x, syy += wi * y * y, sy += wi * y, s1 += wi;
+    const double au = -x * u, bu = -y * u, av = -x * v, bv = -y * v;
+    // sqrt(w) scales both rows of the point: every product below picks up w once.
+    const double wx = wi * x, wy = wi * y, wau = wi * au, wbu = wi * bu, wav = wi * av,
+                 wbv = wi * bv;
+    p[0][0] += wau * x, p[0][1] += wau * y, p[0][2] += wau;
+    p[0][3] += wbu * x, p[0][4] += wbu * y, p[0][5] += wbu;
+    p[1][0] += wav * x, p[1][1] += wav * y, p[1][2] += wav;
+    p[1][3] += wbv * x, p[1][4] += wbv * y, p[1][5] += wbv;
+    q[0] += wau * au + wav * av, q[1] += wau * bu + wav * bv, q[2] += wbu * bu + wbv * bv;
+    b[0] += wx * u, b[1] += wy * u, b[2] += wi * u, b[3] += wx * v, b[4] += wy * v,
+        b[5] += wi * v;
+    b[6] += wau * u + wav * v, b[7] += wbu * u + wbv * v;
+  }
+  Eigen::Matrix<double, 8, 8> ata = Eigen::Matrix<double, 8, 8>::Zero();
+  const double blk[3][3] = {{sxx, sxy, sx}, {sxy, syy, sy}, {sx, sy, s1}};
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) ata(r, c) = ata(3 + r, 3 + c) = blk[r][c];
+  for (int c = 0; c < 3; ++c) {
+    ata(6, c) = p[0][c], ata(7, c) = p[0][3 + c];
+    ata(6, 3 + c) = p[1][c], ata(7, 3 + c) = p[1][3 + c];
+  }
+  ata(6, 6) = q[0], ata(7, 6) = q[1], ata(7, 7) = q[2];
+  const Eigen::Matrix<double, 8, 1> atb = Eigen::Map<const Eigen::Matrix<double, 8, 1>>(b);
+  const Eigen::LDLT<Eigen::Matrix<double, 8, 8>, Eigen::Lower> ldlt(ata);
+  // A (near) zero pivot: the points do not pin the homography down.
+  const auto d = ldlt.vectorD();
+  if (ldlt.info() != Eigen::Success || !(d.minCoeff() > 1e-12 * d.maxCoeff())) {
+    return false;
+  }
+  const Eigen::Matrix<double, 8, 1> sol = ldlt.solve(atb);
+  double h[9];
+  for (int j = 0; j < 8; ++j) h[j] = sol[j];
+  h[8] = 1;
+  H = Denormalise(h, t1, t2);
+  return NormaliseH(H);
+}
+
+
+// The local optimisation's constants, from the literature (never tuned on an evaluation set):
+// kLoInnerIterations = 10 inner RANSAC repetitions and the inner sample size min(|I| / 2, 12) for
+// homographies: Chum, Matas, Kittler (DAGM 2003), as in their reference implementation and as
+// Lebeda, Matas, Chum (BMVC 2012) keep them in LO+; kLoSteps = 4 re-weighting steps with the
+// threshold shrinking linearly from kLoThresholdMultiplier = 3 times the threshold to the
+// threshold: LO+'s iterative least squares (Lebeda et al. 2012, section 3): each step re-selects
+// the inliers of the previous fit (0/1 weights) at its threshold and refits them by least squares.
+// (Tukey-biweight and sigma-marginalised weights were tried and dropped: commit message.)
+constexpr int kLoInnerIterations = 10;
+constexpr int kLoInnerSampleMax = 12;
+constexpr int kLoSteps = 4;
+constexpr double kLoThresholdMultiplier = 3.0;
+
+namespace {
+
+// Squared forward transfer errors of all points under H, double precision.
+void TransferErrors2(const PointCorrespondences& m, const std::vector<int>& orig,
+                     const Homography& H, std::vector<double>& e2) {
+  e2.resize(m.size());
+  for (size_t i = 0; i < m.size(); ++i) {
+    if (orig[i] != static_cast<int>(i)) {  // a repeat counts once
+      e2[i] = INFINITY;
+      continue;
+    }
+    const double x = m.x1[i], y = m.y1[i];
+    const double w = H[6] * x + H[7] * y + H[8];
+    const double ex = (H[0] * x + H[1] * y + H[2]) / w - m.x2[i];
+    const double ey = (H[3] * x + H[4] * y + H[5]) / w - m.y2[i];
+    const double d = ex * ex + ey * ey;
+    e2[i] = std::isfinite(d) ? d : INFINITY;
+  }
+}
+
+// Iterative least squares from `start`: kLoSteps DLTs on the inliers of the previous fit at the
+// shrinking thresholds; each result is scored and the best (highest gain) kept in H / s.
+void IterateLeastSquares(const PointCorrespondences& m, const std::vector<int>& orig, double threshold_px,
+              float t2, const ScoreFn& score,
+              Homography start, Homography& H, ModelScore& s, std::vector<int>& sel,
+              std::vector<double>& e2) {
+  for (int step = 0; step < kLoSteps; ++step) {
+    const double mult =
+        kLoThresholdMultiplier - (kLoThresholdMultiplier - 1) * step / (kLoSteps - 1);
+    const double tk2 = mult * mult * threshold_px * threshold_px;
+    TransferErrors2(m, orig, start, e2);
+    sel.clear();
+    for (size_t i = 0; i < m.size(); ++i) {
+      if (e2[i] < tk2) {
+        sel.push_back(static_cast<int>(i));
+      }
+    }
+    if (sel.size() < 5) return;  // 4 would only reproduce a minimal model
+    Homography fit;
+    if (!Dlt(m, sel, nullptr, fit)) return;
+    const ModelScore fs = score(fit, t2, nullptr);
+    if (fs.gain > s.gain) H = fit, s = fs;
+    start = fit;
+  }
+}
+
+}  // namespace
+
+int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig) {
+  const size_t n = m.size();
+  orig.resize(n);
+  std::vector<int> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = static_cast<int>(i), orig[i] = static_cast<int>(i);
+  auto key = [&](int i) { return std::array<float, 4>{m.x1[i], m.y1[i], m.x2[i], m.y2[i]}; };
+  // Stable: equal keys keep the index order, so the first occurrence leads its run.
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return key(a) < key(b); });
+  int64_t distinct = n > 0 ? 1 : 0;
+  for (size_t k = 1; k < n; ++k) {
+    if (key(order[k]) == key(order[k - 1])) {
+      orig[order[k]] = orig[order[k - 1]];
+    } else {
+      ++distinct;
+    }
+  }
+  return distinct;
+}
+
+void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig,
+                   double threshold_px, uint64_t rng_state, const ScoreFn& score, Homography& H,
+                   ModelScore& s) {
+  const float t2 = static_cast<float>(threshold_px * threshold_px);
+  std::vector<int> sel;
+  std::vector<double> e2;
+  IterateLeastSquares(m, orig, threshold_px, t2, score, H, H, s, sel, e2);
+  std::vector<uint8_t> mask;
+  score(H, t2, &mask);
+  std::vector<int> inliers;
+  for (size_t i = 0; i < mask.size(); ++i) {
+    if (mask[i]) inliers.push_back(static_cast<int>(i));
+  }
+  const int sample_size = std::min<int>(static_cast<int>(inliers.size()) / 2, kLoInnerSampleMax);
+  if (sample_size < 5) return;  // too few inliers for a non-minimal sample
+  SplitMix64 rng(rng_state);
+  std::vector<int> sample(sample_size);
+  for (int it = 0; it < kLoInnerIterations; ++it) {
+    // Partial Fisher-Yates: sample_size distinct inliers.
+    for (int j = 0; j < sample_size; ++j) {
+      const int r = j + static_cast<int>(rng.Below(static_cast<uint32_t>(inliers.size() - j)));
+      std::swap(inliers[j], inliers[r]);
+      sample[j] = inliers[j];
+    }
+    Homography fit;
+    if (!Dlt(m, sample, nullptr, fit)) continue;
+    const ModelScore fs = score(fit, t2, nullptr);
+    if (fs.gain > s.gain) H = fit, s = fs;
+    IterateLeastSquares(m, orig, threshold_px, t2, score, fit, H, s, sel, e2);
+  }
+}
+
+void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const RansacOptions& o,
+            const Homography& best, const ScoreFn& score, HomographyEstimate& est) {
+  const float t2 = static_cast<float>(o.threshold_px * o.threshold_px);
   Homography H = best;
   std::vector<uint8_t> mask;
-  int count = score(H, &mask);
-  for (int pass = 0; pass < 2; ++pass) {
-    auto fit = FitHomography(m, mask);
-    if (!fit.ok()) break;
-    std::vector<uint8_t> mask2;
-    const int c2 = score(*fit, &mask2);
-    // Keep the least-squares model unless it loses most of the consensus (a refit pulled by a
-    // bad inlier set); stop once the inlier set no longer changes.
-    if (c2 < count / 2) break;
-    const bool same = mask2 == mask;
-    H = *fit, mask = std::move(mask2), count = c2;
-    if (same) break;
-  }
-  if (o.refine && count >= 5) {
+  ModelScore s = score(H, t2, &mask);
+  if (o.refine && s.inliers >= 5) {
     Homography r = H;
     Refine(m, mask, r);
     if (NormaliseH(r)) {
       std::vector<uint8_t> mask2;
-      const int c2 = score(r, &mask2);
-      if (c2 >= count / 2) H = r, mask = std::move(mask2), count = c2;
+      const ModelScore s2 = score(r, t2, &mask2);
+      if (s2.gain > s.gain) H = r, mask = std::move(mask2), s = s2;
     }
   }
-  const int refit_count = count;
-  est.found = count >= o.min_inliers && NormaliseH(H);
-  if (est.found) {
-    // A homography with a (near) singular matrix collapses the plane: no useful answer.
-    Eigen::Matrix3d h;
-    h << H[0], H[1], H[2], H[3], H[4], H[5], H[6], H[7], H[8];
-    const double det = h.determinant();
-    est.found = std::isfinite(det) && std::abs(det) > 1e-12 * std::pow(h.norm(), 3);
+  // A repeat is an inlier with its first occurrence (the contract's test gives the same answer).
+  int inliers = 0;
+  for (size_t i = 0; i < mask.size(); ++i) {
+    if (orig[i] != static_cast<int>(i)) mask[i] = mask[orig[i]];
+    inliers += mask[i];
   }
+  est.found = inliers >= o.min_inliers;
   if (!est.found) {
-    est.H = Homography{};
-    est.inliers = 0;
-    est.inlier_mask.clear();
-    est.failure = HomographyFailure::kDegenerateRefit;
-    est.failure_reason = "the least-squares refit of the best hypothesis (" +
-                         std::to_string(est.ransac_inliers) + " inliers) kept " +
-                         std::to_string(refit_count) +
-                         (refit_count < o.min_inliers
-                              ? ", fewer than min_inliers = " + std::to_string(o.min_inliers)
-                              : " inliers but its matrix is singular or not finite");
+    NoConsensus(o, static_cast<int64_t>(m.size()), est);
     return;
   }
   est.H = H;
-  est.inliers = count;
+  est.inliers = inliers;
   est.inlier_mask = std::move(mask);
+}
+
+bool HitStageCap(int64_t inliers, int64_t n, const RansacOptions& o, int stages) {
+  if (stages < o.max_stages) return false;
+  const int capped = o.max_stages < 100000 ? o.max_stages + 1 : o.max_stages;
+  return StagesNeeded(inliers, n, o.confidence, o.stage_hypotheses, capped) > o.max_stages ||
+         inliers <= 0;
 }
 
 bool DegenerateInput(const PointCorrespondences& m, HomographyEstimate& est) {
@@ -347,9 +509,21 @@ bool DegenerateInput(const PointCorrespondences& m, HomographyEstimate& est) {
 }
 
 void NoConsensus(const RansacOptions& o, int64_t n, HomographyEstimate& est) {
+  est.found = false;
+  est.H = Homography{};
+  est.inliers = 0;
+  est.inlier_mask.clear();
+  if (est.degenerate == est.hypotheses) {
+    est.failure = HomographyFailure::kDegenerateSamples;
+    est.failure_reason = "every one of the " + std::to_string(est.hypotheses) +
+                         " hypotheses drew a degenerate sample (collinear or repeated points, "
+                         "or a triple whose orientation flips between the images) among " +
+                         std::to_string(n) + " correspondences";
+    return;
+  }
   est.failure = HomographyFailure::kNoConsensus;
-  est.failure_reason = "no consensus: the best hypothesis has " +
-                       std::to_string(est.ransac_inliers) + " inliers of " + std::to_string(n) +
+  est.failure_reason = "no consensus: the best model has " + std::to_string(est.ransac_inliers) +
+                       " inliers of " + std::to_string(n) +
                        " correspondences, fewer than min_inliers = " +
                        std::to_string(o.min_inliers);
 }
@@ -368,6 +542,8 @@ const char* HomographyFailureName(HomographyFailure f) {
       return "no_consensus";
     case HomographyFailure::kDegenerateRefit:
       return "degenerate_refit";
+    case HomographyFailure::kDegenerateSamples:
+      return "degenerate_samples";
   }
   return "unknown";
 }
@@ -390,8 +566,8 @@ Status CheckRansacOptions(const RansacOptions& o) {
     return InvalidArgumentError(fn + "max_stages must be in [1, 100000], got " +
                                 std::to_string(o.max_stages));
   }
-  if (o.min_inliers < 5) {
-    return InvalidArgumentError(fn + "min_inliers must be >= 5, got " +
+  if (o.min_inliers < 4) {
+    return InvalidArgumentError(fn + "min_inliers must be >= 4, got " +
                                 std::to_string(o.min_inliers));
   }
   return Status::Ok();
@@ -446,61 +622,29 @@ Result<Homography> FitHomography(const PointCorrespondences& m, const std::vecto
                                   std::to_string(i) + " is not");
     }
   }
-  const int k = static_cast<int>(sel.size());
-  Similarity t1, t2;
-  if (!Normaliser(k, [&](int i) { return std::pair<double, double>(m.x1[sel[i]], m.y1[sel[i]]); },
-                  t1) ||
-      !Normaliser(k, [&](int i) { return std::pair<double, double>(m.x2[sel[i]], m.y2[sel[i]]); },
-                  t2)) {
-    return InvalidArgumentError("FitHomography: degenerate points (all identical)");
-  }
-  // Normal equations of the DLT with h33 = 1 in normalised coordinates (the minimal solver's
-  // parametrisation; the normalised origin is the centroid of image 1's points, which a
-  // homography of these points never sends to infinity). An 8x8 LDLT instead of the 9x9
-  // eigen-decomposition of A^T A (~10 us of the 20 us per refit of 512 points, AMD EPYC, -O2).
-  // Rows r1 = [x y 1 0 0 0 -xu -yu] (rhs u), r2 = [0 0 0 x y 1 -xv -yv] (rhs v): A^T A needs
-  // only these 6 + 12 + 3 moments and A^T b 8 sums (30 operations per point instead of 128 for
-  // the dense rank updates; Eigen's rankUpdate took 22 us for 512 points).
-  double sxx = 0, sxy = 0, sx = 0, syy = 0, sy = 0, s1 = 0;  // [x y 1] block, both rows
-  double p[2][6] = {};   // (-xu, -yu) and (-xv, -yv) times x, y, 1
-  double q[3] = {};      // (6,6), (7,6), (7,7)
-  double b[8] = {};
-  for (int i : sel) {
-    const double x = t1.s * m.x1[i] + t1.tx, y = t1.s * m.y1[i] + t1.ty;
-    const double u = t2.s * m.x2[i] + t2.tx, v = t2.s * m.y2[i] + t2.ty;
-    sxx += x * x, sxy += x * y, sx += x, syy += y * y, sy += y, s1 += 1;
-    const double au = -x * u, bu = -y * u, av = -x * v, bv = -y * v;
-    p[0][0] += au * x, p[0][1] += au * y, p[0][2] += au;
-    p[0][3] += bu * x, p[0][4] += bu * y, p[0][5] += bu;
-    p[1][0] += av * x, p[1][1] += av * y, p[1][2] += av;
-    p[1][3] += bv * x, p[1][4] += bv * y, p[1][5] += bv;
-    q[0] += au * au + av * av, q[1] += au * bu + av * bv, q[2] += bu * bu + bv * bv;
-    b[0] += x * u, b[1] += y * u, b[2] += u, b[3] += x * v, b[4] += y * v, b[5] += v;
-    b[6] += au * u + av * v, b[7] += bu * u + bv * v;
-  }
-  Eigen::Matrix<double, 8, 8> ata = Eigen::Matrix<double, 8, 8>::Zero();
-  const double blk[3][3] = {{sxx, sxy, sx}, {sxy, syy, sy}, {sx, sy, s1}};
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) ata(r, c) = ata(3 + r, 3 + c) = blk[r][c];
-  for (int c = 0; c < 3; ++c) {
-    ata(6, c) = p[0][c], ata(7, c) = p[0][3 + c];
-    ata(6, 3 + c) = p[1][c], ata(7, 3 + c) = p[1][3 + c];
-  }
-  ata(6, 6) = q[0], ata(7, 6) = q[1], ata(7, 7) = q[2];
-  const Eigen::Matrix<double, 8, 1> atb = Eigen::Map<const Eigen::Matrix<double, 8, 1>>(b);
-  const Eigen::LDLT<Eigen::Matrix<double, 8, 8>, Eigen::Lower> ldlt(ata);
-  // A (near) zero pivot: the points do not pin the homography down.
-  const auto d = ldlt.vectorD();
-  if (ldlt.info() != Eigen::Success || !(d.minCoeff() > 1e-12 * d.maxCoeff())) {
+  Homography H;
+  if (!homography_internal::Dlt(m, sel, nullptr, H)) {
     return InvalidArgumentError("FitHomography: degenerate points");
   }
-  const Eigen::Matrix<double, 8, 1> sol = ldlt.solve(atb);
-  double h[9];
-  for (int j = 0; j < 8; ++j) h[j] = sol[j];
-  h[8] = 1;
-  Homography H = Denormalise(h, t1, t2);
-  if (!NormaliseH(H)) return InvalidArgumentError("FitHomography: degenerate points");
   return H;
+}
+
+Result<double> MeanTransferErrorPx(const Homography& H, const PointCorrespondences& m) {
+  const size_t n = m.x1.size();
+  if (m.y1.size() != n || m.x2.size() != n || m.y2.size() != n) {
+    return InvalidArgumentError("MeanTransferErrorPx: x1, y1, x2, y2 must have the same length");
+  }
+  if (n == 0) return InvalidArgumentError("MeanTransferErrorPx: no points");
+  double sum = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double x = m.x1[i], y = m.y1[i];
+    const double w = H[6] * x + H[7] * y + H[8];
+    const double d = std::hypot((H[0] * x + H[1] * y + H[2]) / w - m.x2[i],
+                                (H[3] * x + H[4] * y + H[5]) / w - m.y2[i]);
+    if (!std::isfinite(d)) return INFINITY;
+    sum += d;
+  }
+  return sum / static_cast<double>(n);
 }
 
 Result<double> MeanCornerErrorPx(const Homography& est, const Homography& truth, int width,

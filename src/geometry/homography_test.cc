@@ -62,6 +62,8 @@ void ExpectSame(const HomographyEstimate& a, const HomographyEstimate& b, const 
   EXPECT_EQ(a.inlier_mask, b.inlier_mask) << what;
   EXPECT_EQ(a.failure, b.failure) << what;
   EXPECT_EQ(a.failure_reason, b.failure_reason) << what;
+  EXPECT_EQ(a.local_optimisations, b.local_optimisations) << what;
+  EXPECT_EQ(a.stage_cap_hit, b.stage_cap_hit) << what;
 }
 
 TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
@@ -205,7 +207,8 @@ TEST(Homography, DegenerateInputIsFoundFalseWithAReasonNotAnError) {
   HomographyEstimate est;
   EXPECT_EQ(EstimateHomography(nan3, {}, *ex, est, ws).code(), StatusCode::kInvalidArgument);
   EXPECT_TRUE(CheckHomographyInput(three, {}).ok());
-  EXPECT_FALSE(CheckRansacOptions({.min_inliers = 4}).ok());
+  EXPECT_FALSE(CheckRansacOptions({.min_inliers = 3}).ok());
+  EXPECT_TRUE(CheckRansacOptions({.min_inliers = 4}).ok());
   EXPECT_TRUE(CheckRansacOptions({}).ok());
 }
 
@@ -293,9 +296,76 @@ TEST(Homography, CollinearPointsAreDegenerateNotGarbage) {
   HomographyEstimate est;
   ASSERT_TRUE(EstimateHomography(m, {.max_stages = 2}, *ex, est, ws).ok());
   EXPECT_FALSE(est.found);
-  EXPECT_EQ(est.failure, HomographyFailure::kNoConsensus);
+  EXPECT_EQ(est.failure, HomographyFailure::kDegenerateSamples);
+  EXPECT_STREQ(HomographyFailureName(est.failure), "degenerate_samples");
+  EXPECT_NE(est.failure_reason.find("degenerate sample"), std::string::npos) << est.failure_reason;
   EXPECT_EQ(est.degenerate, est.hypotheses);
+  EXPECT_TRUE(est.stage_cap_hit);
   for (double v : est.H) EXPECT_EQ(v, 0.0);
+}
+
+// Repeated points (4 distinct positions, each many times): every sample of 4 distinct indices
+// repeats a position or is a valid square; with 2 distinct positions nothing is valid.
+TEST(Homography, RepeatedPointsAreFoundFalseWithAReason) {
+  HomographyWorkspace ws;
+  PointCorrespondences m;
+  for (int i = 0; i < 40; ++i) m.Add(i % 2 ? 5.0f : 1.0f, i % 2 ? 7.0f : 2.0f, 3, i % 2 ? 9.0f : 4);
+  auto ex = MakeEx(2);
+  HomographyEstimate est;
+  ASSERT_TRUE(EstimateHomography(m, {.max_stages = 2}, *ex, est, ws).ok());
+  EXPECT_FALSE(est.found);
+  EXPECT_EQ(est.failure, HomographyFailure::kDegenerateSamples);
+  EXPECT_FALSE(est.failure_reason.empty());
+}
+
+// The degeneracy test and the whole estimate do not depend on the image scale: both point sets
+// scaled by 0.1 or 10 give the same inliers (threshold scaled alike).
+TEST(Homography, ScaleInvariantDegeneracyAndInliers) {
+  HomographyWorkspace ws;
+  const PointCorrespondences m = Synthetic(120, 0.6, 0.5, 21, TrueH());
+  auto ex = MakeEx(2);
+  HomographyEstimate base;
+  ASSERT_TRUE(EstimateHomography(m, {.threshold_px = 3.0, .seed = 4}, *ex, base, ws).ok());
+  ASSERT_TRUE(base.found);
+  for (float f : {0.1f, 10.0f}) {
+    PointCorrespondences s = m;
+    for (auto* v : {&s.x1, &s.y1, &s.x2, &s.y2})
+      for (float& c : *v) c *= f;
+    HomographyEstimate est;
+    ASSERT_TRUE(EstimateHomography(s, {.threshold_px = 3.0 * f, .seed = 4}, *ex, est, ws).ok());
+    ASSERT_TRUE(est.found) << f;
+    EXPECT_EQ(est.degenerate, base.degenerate) << f;
+    // Float rounding of the scaled coordinates may move a point that sits on the threshold.
+    int differ = 0;
+    for (size_t i = 0; i < m.size(); ++i) differ += est.inlier_mask[i] != base.inlier_mask[i];
+    EXPECT_LE(differ, 1) << f;
+  }
+}
+
+// A model is returned whenever a non-degenerate sample exists: 4 exact correspondences plus
+// random outliers at a 27 % inlier ratio on a small footprint (the issue-21 failure mode).
+TEST(Homography, SmallFootprintModelIsNeverLost) {
+  HomographyWorkspace ws;
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> u(0, 60), o(0, 600);
+  const Homography H = {2.5, 0.1, 200, -0.05, 2.4, 150, 1e-4, 2e-4, 1};
+  PointCorrespondences m;
+  for (int i = 0; i < 51; ++i) {
+    const float x = u(rng), y = u(rng);
+    if (i % 51 < 14) {
+      const double w = H[6] * x + H[7] * y + H[8];
+      m.Add(x, y, float((H[0] * x + H[1] * y + H[2]) / w), float((H[3] * x + H[4] * y + H[5]) / w));
+    } else {
+      m.Add(x, y, o(rng), o(rng));
+    }
+  }
+  auto ex = MakeEx(2);
+  for (uint64_t seed = 0; seed < 8; ++seed) {
+    HomographyEstimate est;
+    ASSERT_TRUE(EstimateHomography(m, {.threshold_px = 3.0, .seed = seed}, *ex, est, ws).ok());
+    ASSERT_TRUE(est.found) << seed << " " << est.failure_reason;
+    EXPECT_GE(est.inliers, 14) << seed;
+  }
 }
 
 TEST(Homography, DegeneracyChecksRejectCollinearAndFlippedSamples) {
@@ -304,22 +374,20 @@ TEST(Homography, DegeneracyChecksRejectCollinearAndFlippedSamples) {
   m.Add(0, 0, 0, 0), m.Add(10, 0, 10, 0), m.Add(10, 10, 10, 10), m.Add(0, 10, 0, 10);
   m.Add(5, 0, 5, 0);                         // on the edge 0-1
   m.Add(0, 0, 10, 10);                       // image 2 order flipped below
-  EXPECT_FALSE(DegenerateSample(m, {0, 1, 2, 3}, 3.0));
-  EXPECT_TRUE(DegenerateSample(m, {0, 1, 4, 2}, 3.0));
+  EXPECT_FALSE(DegenerateSample(m, {0, 1, 2, 3}));
+  EXPECT_TRUE(DegenerateSample(m, {0, 1, 4, 2}));
   PointCorrespondences mirror;  // x -> -x: orientation reversed
   for (int i = 0; i < 4; ++i) mirror.Add(m.x1[i], m.y1[i], -m.x2[i], m.y2[i]);
-  EXPECT_TRUE(DegenerateSample(mirror, {0, 1, 2, 3}, 3.0));
-  // A square of side 2 px is not collinear by angle, but lower than a 3 px threshold: points that
-  // close cannot pin down a homography within the noise a 3 px threshold allows.
-  PointCorrespondences tiny;
-  tiny.Add(0, 0, 0, 0), tiny.Add(2, 0, 2, 0), tiny.Add(2, 2, 2, 2), tiny.Add(0, 2, 0, 2);
-  EXPECT_TRUE(DegenerateSample(tiny, {0, 1, 2, 3}, 3.0));
-  EXPECT_FALSE(DegenerateSample(tiny, {0, 1, 2, 3}, 1.0));
-  // A triangle 4 px high over a 100 px base: 4 px is above a 3 px threshold, not below it.
-  PointCorrespondences thin;
-  thin.Add(0, 0, 0, 0), thin.Add(100, 0, 100, 0), thin.Add(50, 4, 50, 4), thin.Add(50, 60, 50, 60);
-  EXPECT_FALSE(DegenerateSample(thin, {0, 1, 3, 2}, 3.0));
-  EXPECT_TRUE(DegenerateSample(thin, {0, 1, 2, 3}, 5.0));
+  EXPECT_TRUE(DegenerateSample(mirror, {0, 1, 2, 3}));
+  // A 2 px square is a valid sample at any scale (the verdict is a ratio of lengths), and a
+  // repeated point is degenerate.
+  for (float f : {0.1f, 1.0f, 10.0f}) {
+    PointCorrespondences tiny;
+    tiny.Add(0, 0, 0, 0), tiny.Add(2 * f, 0, 2 * f, 0), tiny.Add(2 * f, 2 * f, 2 * f, 2 * f),
+        tiny.Add(0, 2 * f, 0, 2 * f), tiny.Add(0, 0, 0, 0);
+    EXPECT_FALSE(DegenerateSample(tiny, {0, 1, 2, 3})) << f;
+    EXPECT_TRUE(DegenerateSample(tiny, {0, 1, 2, 4})) << f;
+  }
 }
 
 TEST(Homography, FitIsExactOnNoiselessPoints) {
@@ -378,7 +446,7 @@ TEST(Homography, BadArgumentsNameTheParameter) {
   expect_bad(good, {.stage_hypotheses = 0}, "stage_hypotheses");
   expect_bad(good, {.stage_hypotheses = 70000}, "stage_hypotheses");
   expect_bad(good, {.max_stages = 0}, "max_stages");
-  expect_bad(good, {.min_inliers = 4}, "min_inliers");
+  expect_bad(good, {.min_inliers = 3}, "min_inliers");
   PointCorrespondences ragged = good;
   ragged.y2.pop_back();
   expect_bad(ragged, {}, "same length");

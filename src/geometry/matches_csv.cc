@@ -128,6 +128,60 @@ Result<PointCorrespondences> ParseMatchesCsv(std::string_view text, const std::s
   return m;
 }
 
+Result<HomogrMatches> ParseHomogrMatches(std::string_view text, const std::string& source) {
+  static constexpr std::array<const char*, 7> kNames = {"x1", "y1", "w1", "x2",
+                                                       "y2", "w2", "flag"};
+  HomogrMatches out;
+  size_t pos = 0, rows = 0;
+  for (size_t lineno = 1; pos < text.size(); ++lineno) {
+    const std::string_view line = NextLine(text, pos);
+    std::array<float, 7> v{};
+    size_t count = 0, i = 0;
+    while (i < line.size()) {
+      while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+      if (i == line.size()) break;
+      size_t e = i;
+      while (e < line.size() && line[e] != ' ' && line[e] != '\t') ++e;
+      const std::string_view field = line.substr(i, e - i);
+      if (count >= v.size()) {
+        return DataLossError(At(source, lineno) +
+                             "must hold 7 fields x1 y1 1 x2 y2 1 flag, got more: " +
+                             QuoteForMessage(line));
+      }
+      auto c = ParseCoordinate(field, kNames[count], source, lineno);
+      if (!c.ok()) return c.status();
+      v[count++] = *c;
+      i = e;
+    }
+    if (count == 0) continue;  // blank line
+    if (count != v.size()) {
+      return DataLossError(At(source, lineno) + "must hold 7 fields x1 y1 1 x2 y2 1 flag, got " +
+                           std::to_string(count) + ": " + QuoteForMessage(line));
+    }
+    if (v[2] != 1 || v[5] != 1) {
+      return DataLossError(At(source, lineno) +
+                           "the homogeneous fields 3 and 6 must be 1, got " +
+                           QuoteForMessage(line));
+    }
+    if (v[6] != 0 && v[6] != 1) {
+      return DataLossError(At(source, lineno) + "flag must be 0 (tentative) or 1 (validation), "
+                           "got " + NumText(v[6], 9));
+    }
+    if (++rows > kMaxMatchesCsvRows) {
+      return DataLossError(At(source, lineno) + "more than " + std::to_string(kMaxMatchesCsvRows) +
+                           " rows, the most a matches file may hold");
+    }
+    (v[6] == 0 ? out.tentative : out.validation).Add(v[0], v[1], v[3], v[4]);
+  }
+  return out;
+}
+
+Result<HomogrMatches> ReadHomogrMatches(const std::string& path) {
+  auto text = ReadFileBounded(path, kMaxTextFileBytes, "homogr matches");
+  if (!text.ok()) return text.status();
+  return ParseHomogrMatches(*text, path);
+}
+
 Result<PointCorrespondences> ReadMatchesCsv(const std::string& path) {
   auto text = ReadFileBounded(path, kMaxTextFileBytes, "matches CSV");
   if (!text.ok()) return text.status();

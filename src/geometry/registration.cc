@@ -94,6 +94,7 @@ Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> 
       return Status::Ok();
     case HomographyFailure::kNoConsensus:
     case HomographyFailure::kDegenerateRefit:
+    case HomographyFailure::kDegenerateSamples:
       r.rejection = RegistrationRejection::kNoConsensus;
       r.rejected_reason =
           "no consensus: the best hypothesis has " + std::to_string(r.estimate.ransac_inliers) +

@@ -30,7 +30,8 @@ struct RansacArgs {
   double threshold_px = 3.0;
   double confidence = 0.995;
   uint64_t seed = 0;
-  bool refine = false;
+  bool refine = true;
+  int min_inliers = 4;
   int threads = 0;
 };
 
@@ -46,6 +47,7 @@ struct HomographyArgs {
 struct EvalArgs {
   std::string dir;
   RansacArgs r;
+  int seeds = 1;
   bool json = false;
 };
 
@@ -61,9 +63,13 @@ void AddRansacOptions(CLI::App* cmd, RansacArgs& r) {
                                     "any --threads)")
       ->default_val(0)
       ->check(UnsignedInteger());
-  cmd->add_flag("--refine", r.refine,
-                "Levenberg-Marquardt refinement of the transfer error after the least-squares "
-                "refit");
+  cmd->add_flag("--refine,!--no-refine", r.refine,
+                "Final Levenberg-Marquardt refinement of the transfer error on the inliers "
+                "(default on)");
+  cmd->add_option("--min-inliers", r.min_inliers,
+                  "Fewest inliers of an accepted model, >= 4 (default 4: any non-degenerate "
+                  "sample's model)")
+      ->default_val(4);
   cmd->add_option("--threads", r.threads, "Worker threads (0 = all CPUs)")->default_val(0);
 }
 
@@ -82,6 +88,11 @@ Result<RansacOptions> MakeOptions(const RansacArgs& a) {
   o.confidence = a.confidence;
   o.seed = a.seed;
   o.refine = a.refine;
+  o.min_inliers = a.min_inliers;
+  if (Status st = CheckRansacOptions(o); !st.ok()) {
+    return InvalidArgumentError("--min-inliers must be >= 4, got " +
+                                std::to_string(a.min_inliers));
+  }
   return o;
 }
 
@@ -180,14 +191,9 @@ int RunHomography(const HomographyArgs& a) {
   });
   if (!timed_ms.ok()) return Fail(timed_ms.status());
   const std::vector<double>& ms = *timed_ms;
-  // A CSV that cannot determine a homography (fewer than 4 correspondences, all points of one
-  // image identical) is a bad input file for this command (exit 2), though the library answers
-  // found = false for it.
-  if (from_csv && (est.failure == HomographyFailure::kTooFewCorrespondences ||
-                   est.failure == HomographyFailure::kIdenticalPoints)) {
-    return Fail(InvalidArgumentError("EstimateHomography: " + est.failure_reason)
-                    .WithContext(a.matches));
-  }
+  // A CSV that cannot determine a homography (fewer than 4 correspondences, identical or
+  // collinear points) is valid input without an answer: found = false with the library's
+  // reason, exit 0.
   if (!from_csv) est = reg.estimate;
   if (!a.warped.empty() && est.found) {
     auto rgb1 = ReadRgb8(a.images[0]);
@@ -202,8 +208,12 @@ int RunHomography(const HomographyArgs& a) {
               {"H", HJson(est)},
               {"inliers", est.inliers},
               {"correspondences", correspondences},
+              {"failure", est.found ? Json(nullptr) : Json(HomographyFailureName(est.failure))},
+              {"failure_reason", est.found ? Json(nullptr) : Json(est.failure_reason)},
               {"stages", est.stages},
               {"hypotheses", est.hypotheses},
+              {"stage_cap_hit", est.stage_cap_hit},
+              {"local_optimisations", est.local_optimisations},
               {"median_ms", Median(ms)},
               {"generation_ms", Median(gen)},
               {"verification_ms", Median(ver)},
@@ -236,15 +246,17 @@ int RunHomography(const HomographyArgs& a) {
       std::printf("H = [%.9g %.9g %.9g; %.9g %.9g %.9g; %.9g %.9g %.9g]\n", est.H[0], est.H[1],
                   est.H[2], est.H[3], est.H[4], est.H[5], est.H[6], est.H[7], est.H[8]);
     } else if (from_csv) {
-      std::printf("no consensus (best hypothesis: %d inliers)\n", est.ransac_inliers);
+      std::printf("no homography (%s): %s\n", HomographyFailureName(est.failure),
+                  est.failure_reason.c_str());
     } else {
       std::printf("no homography (%s): %s\n", RegistrationRejectionName(reg.rejection),
                   reg.rejected_reason.c_str());
     }
-    std::printf("inliers %d, stages %d, hypotheses %lld; %.3f ms median of %d (generation %.3f ms, "
-                "verification %.3f ms)\n",
-                est.inliers, est.stages, static_cast<long long>(est.hypotheses), Median(ms),
-                a.repeat, Median(gen), Median(ver));
+    std::printf("inliers %d, stages %d, hypotheses %lld%s; %.3f ms median of %d (generation %.3f "
+                "ms, verification %.3f ms)\n",
+                est.inliers, est.stages, static_cast<long long>(est.hypotheses),
+                est.stage_cap_hit ? " (stage cap hit)" : "", Median(ms), a.repeat, Median(gen),
+                Median(ver));
   }
   // Valid images without a believable homography are an answer, not an error (exit 0), but
   // the requested file is missing, so say so where a script's log will show it.
@@ -255,12 +267,137 @@ int RunHomography(const HomographyArgs& a) {
   return kExitOk;
 }
 
+// The pair folders of a CMP "homogr" layout: DIR itself when it holds matches.txt, else its
+// sub-folders that do (sorted by name). Empty: not that layout.
+std::vector<std::string> HomogrPairs(const std::string& dir) {
+  std::error_code ec;
+  if (fs::is_regular_file(fs::path(dir) / "matches.txt", ec)) return {dir};
+  std::vector<std::string> pairs;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.is_directory(ec) && fs::is_regular_file(e.path() / "matches.txt", ec)) {
+      pairs.push_back(e.path().string());
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const size_t lo = static_cast<size_t>(pos);
+  const size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (v[hi] - v[lo]) * (pos - static_cast<double>(lo));
+}
+
+Json NumOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+// CMP homogr layout: the tentative matches (flag 0) in, the mean transfer error over the
+// validation points (flag 1) out, per pair over seeds seed .. seed + seeds - 1.
+int RunEvalHomogr(const EvalArgs& a, const RansacOptions& opt, Executor& ex,
+                  const std::vector<std::string>& dirs) {
+  Json pairs = Json::array();
+  std::vector<double> medians;
+  int64_t lost_total = 0, capped_total = 0;
+  HomographyWorkspace ws;
+  for (const std::string& dir : dirs) {
+    const std::string path = (fs::path(dir) / "matches.txt").string();
+    auto data = ReadHomogrMatches(path);
+    if (!data.ok()) return Fail(data.status());
+    if (data->validation.size() == 0) {
+      return Fail(DataLossError(path + ": no validation points (flag 1)"));
+    }
+    std::vector<double> errors, ms;
+    int lost = 0, capped = 0;
+    for (int k = 0; k < a.seeds; ++k) {
+      RansacOptions o = opt;
+      o.seed = opt.seed + static_cast<uint64_t>(k);
+      HomographyEstimate est;
+      const auto t0 = Clock::now();
+      if (Status st = EstimateHomography(data->tentative, o, ex, est, ws); !st.ok()) {
+        return Fail(st.WithContext(path));
+      }
+      ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      capped += est.stage_cap_hit;
+      if (!est.found) {
+        ++lost;
+        continue;
+      }
+      auto err = MeanTransferErrorPx(est.H, data->validation);
+      if (!err.ok()) return Fail(err.status());
+      errors.push_back(*err);
+    }
+    const double median = Percentile(errors, 0.5);
+    if (std::isfinite(median)) medians.push_back(median);
+    lost_total += lost, capped_total += capped;
+    pairs.push_back({{"pair", fs::path(dir).filename().string()},
+                     {"tentative", data->tentative.size()},
+                     {"validation", data->validation.size()},
+                     {"lost", lost},
+                     {"stage_cap_hit", capped},
+                     {"median_error_px", NumOrNull(median)},
+                     {"min_error_px", NumOrNull(Percentile(errors, 0))},
+                     {"p90_error_px", NumOrNull(Percentile(errors, 0.9))},
+                     {"max_error_px", NumOrNull(Percentile(errors, 1))},
+                     {"median_ms", NumOrNull(Percentile(ms, 0.5))}});
+  }
+  const double overall = Percentile(medians, 0.5);
+  if (a.json) {
+    PrintJson({{"dataset", a.dir},
+               {"layout", "homogr"},
+               {"threshold_px", opt.threshold_px},
+               {"confidence", opt.confidence},
+               {"first_seed", opt.seed},
+               {"seeds", a.seeds},
+               {"refine", opt.refine},
+               {"threads", ex.NumWorkers()},
+               {"simd_target", SimdTargetName()},
+               {"pairs", pairs},
+               {"lost", lost_total},
+               {"stage_cap_hit", capped_total},
+               {"median_of_pair_medians_px", NumOrNull(overall)}});
+    return kExitOk;
+  }
+  std::printf("%s: validation-point error (px) over seeds %llu..%llu, threshold %g px, "
+              "confidence %g\n",
+              a.dir.c_str(), static_cast<unsigned long long>(opt.seed),
+              static_cast<unsigned long long>(opt.seed + a.seeds - 1), opt.threshold_px,
+              opt.confidence);
+  std::printf("  %-14s %5s %5s %8s %8s %8s %8s %8s\n", "pair", "n", "lost", "median", "min",
+              "p90", "max", "ms");
+  auto num = [](const Json& j) { return j.is_null() ? std::nan("") : j.get<double>(); };
+  for (const auto& p : pairs) {
+    std::printf("  %-14s %5d %5d %8.3f %8.3f %8.3f %8.3f %8.3f\n",
+                p["pair"].get<std::string>().c_str(), p["tentative"].get<int>(),
+                p["lost"].get<int>(), num(p["median_error_px"]), num(p["min_error_px"]),
+                num(p["p90_error_px"]), num(p["max_error_px"]), num(p["median_ms"]));
+  }
+  std::printf("  lost models %lld of %lld runs; stage cap hit %lld; median of pair medians "
+              "%.3f px\n",
+              static_cast<long long>(lost_total),
+              static_cast<long long>(a.seeds) * static_cast<long long>(dirs.size()),
+              static_cast<long long>(capped_total), overall);
+  return kExitOk;
+}
+
 int RunEvalHomography(const EvalArgs& a) {
   auto opt = MakeOptions(a.r);
   if (!opt.ok()) return Fail(opt.status());
+  if (a.seeds < 1 || a.seeds > 100000) {
+    return Fail(InvalidArgumentError("--seeds must be in [1, 100000], got " +
+                                     std::to_string(a.seeds)));
+  }
   auto ex = MakeExecutor(a.r.threads);
   if (!ex.ok()) return Fail(ex.status());
   std::error_code ec;
+  if (fs::is_directory(a.dir, ec)) {
+    const std::vector<std::string> homogr = HomogrPairs(a.dir);
+    if (!homogr.empty()) return RunEvalHomogr(a, *opt, **ex, homogr);
+  }
+  if (a.seeds != 1) {
+    return Fail(InvalidArgumentError("--seeds: only for the homogr layout (matches.txt)"));
+  }
   if (!fs::is_directory(a.dir, ec)) {
     return Fail(NotFoundError(a.dir + ": not a directory (expected img1.png, imgN.png, H1toNp)"));
   }
@@ -366,11 +503,18 @@ void AddEvalHomographyCommand(CLI::App& eval, std::vector<Command>& commands) {
   auto args = std::make_shared<EvalArgs>();
   CLI::App* cmd = eval.add_subcommand(
       "homography",
-      "Registration img1 -> imgN against the ground-truth homographies H1toNp (Oxford layout): "
-      "mean distance of the four image corners");
-  cmd->add_option("SEQ_DIR", args->dir, "Sequence folder: img1.png, imgN.png, H1toNp")
+      "Oxford layout (img1.png, imgN.png, H1toNp): registration img1 -> imgN, mean distance of "
+      "the four image corners. CMP homogr layout (DIR or its sub-folders hold matches.txt): "
+      "EstimateHomography on the tentative matches, mean error on the validation points, per "
+      "pair and median, over --seeds seeds");
+  cmd->add_option("SEQ_DIR", args->dir,
+                  "Sequence folder (img1.png, imgN.png, H1toNp) or homogr folder (matches.txt)")
       ->required();
   AddRansacOptions(cmd, args->r);
+  cmd->add_option("--seeds", args->seeds,
+                  "homogr layout: run seeds --seed .. --seed + N - 1 and report the lost-model "
+                  "count and the error spread (default 1)")
+      ->default_val(1);
   cmd->add_flag("--json", args->json, "Print JSON");
   commands.push_back({cmd, [args] { return RunEvalHomography(*args); }});
 }

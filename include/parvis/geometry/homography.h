@@ -18,15 +18,26 @@
 //    so the SIMD scoring and ref:: agree bit for bit.
 //  - Hypothesis k (0-based over all stages) draws its minimal sample of 4 from a random stream
 //    seeded by (seed, k) only, so the result is identical for any worker count and SIMD target.
-//  - Model selection: most inliers; ties go to the lower hypothesis index.
+//  - Hypothesis samples are degenerate (no model) when a triple is collinear (sine of an angle
+//    below 1e-3) or changes orientation between the images: ratios only, so the verdict does not
+//    depend on the image scale.
+//  - Model selection: the highest MSAC gain (truncated quadratic, homography_internal.h:
+//    sum over inliers of kMsacLevels - trunc(e2 * kMsacLevels / t^2), an integer, so it is the
+//    same for any summation order); ties go to the lower hypothesis index.
+//  - After each stage whose best hypothesis beats the best so far, local optimisation
+//    (LO-RANSAC, Lebeda et al. BMVC 2012), serial: iteratively re-weighted least squares and an
+//    inner RANSAC of non-minimal samples of the inliers; kept when it raises the gain.
 //  - After each stage: stages_needed = ceil(log(1 - confidence) / log(1 - w^4) / M), w = best
-//    inliers / n; it stops when stages >= stages_needed or stages == max_stages.
-//  - Then a least-squares (normalised DLT) refit on the inliers, re-scoring, and optionally a
-//    Levenberg-Marquardt refinement of the transfer error (refine). found is false (H all zero,
-//    inliers 0) when the best model has fewer than min_inliers inliers or the refit is
-//    degenerate: never a garbage matrix.
+//    inliers / n; it stops when stages >= stages_needed or stages == max_stages (the hard cap:
+//    stage_cap_hit says when it ended there without the confidence).
+//  - Then (refine, the default) a Levenberg-Marquardt refinement of the transfer error on the
+//    inliers, kept when it raises the gain.
+//  - found is true whenever some hypothesis had a non-degenerate sample and the best model has
+//    at least min_inliers inliers (the default 4: any non-degenerate sample's model). Otherwise
+//    found is false, H all zero, inliers 0, and failure / failure_reason say why: never a
+//    garbage matrix.
 //  - Valid input that cannot determine a homography (fewer than 4 correspondences, the points
-//    of one image all identical) is no error either: found = false, no stage is run, and
+//    of one image all identical, all points collinear) is no error either: found = false and
 //    `failure` says why. Errors (InvalidArgument) are for invalid arguments only: options out
 //    of range, arrays of different lengths, non-finite coordinates, more than 2^30 points.
 //  - H is scaled so that H[8] = 1 (or the Frobenius norm is 1 when |H[8]| is tiny).
@@ -64,8 +75,9 @@ struct RansacOptions {
   int stage_hypotheses = 192;  // M: hypotheses generated and verified per stage, [1, 65536]
   int max_stages = 100;        // cap on the number of stages, [1, 100000]
   uint64_t seed = 0;           // random stream of hypothesis k is a function of (seed, k)
-  int min_inliers = 8;         // fewer inliers = no consensus (found = false), >= 5
-  bool refine = false;         // Levenberg-Marquardt refinement after the least-squares refit
+  int min_inliers = 4;         // fewer inliers = no consensus (found = false), >= 4
+  bool local_optimisation = true;  // LO-RANSAC on each new best model (the contract)
+  bool refine = true;          // final Levenberg-Marquardt refinement on the inliers
 };
 
 // Why EstimateHomography answered found = false (kNone when it found a homography).
@@ -74,10 +86,12 @@ enum class HomographyFailure : uint8_t {
   kTooFewCorrespondences,  // fewer than the 4 a homography needs (no stage run)
   kIdenticalPoints,        // the points of image 1 or of image 2 all identical (no stage run)
   kNoConsensus,            // the best hypothesis has fewer than min_inliers inliers
-  kDegenerateRefit,        // the refit kept fewer than min_inliers or gave a singular matrix
+  kDegenerateRefit,        // no longer produced (the best minimal model is the fallback)
+  kDegenerateSamples,      // every hypothesis' sample was degenerate (e.g. collinear points)
 };
 
-// "none", "too_few_correspondences", "identical_points", "no_consensus", "degenerate_refit".
+// "none", "too_few_correspondences", "identical_points", "no_consensus", "degenerate_refit",
+// "degenerate_samples".
 PARVIS_API const char* HomographyFailureName(HomographyFailure failure);
 
 // The result and the statistics of one estimation (the stats struct of the kernel).
@@ -88,7 +102,9 @@ struct HomographyEstimate {
   int stages = 0;                 // stages run
   int64_t hypotheses = 0;         // hypotheses generated (stages * M)
   int64_t degenerate = 0;         // hypotheses whose sample was degenerate (no model)
-  int ransac_inliers = 0;         // inliers of the best hypothesis, before the refit
+  int ransac_inliers = 0;         // inliers of the best model of the stages (after LO)
+  int local_optimisations = 0;    // LO runs (one per stage that improved the best)
+  bool stage_cap_hit = false;     // stopped at max_stages before reaching the confidence
   // Wall-clock time of the stages, split between the phases in proportion to the time the
   // workers spent in each (they run in one parallel loop per stage).
   double generation_ms = 0;       // sampling + degeneracy checks + minimal solves
@@ -150,6 +166,12 @@ PARVIS_API Result<Homography> FitHomography(const PointCorrespondences& matches,
 // +inf when a corner maps to infinity under either matrix.
 PARVIS_API Result<double> MeanCornerErrorPx(const Homography& estimate, const Homography& truth,
                                             int width, int height);
+
+// Mean forward transfer distance, pixels, |H(x1, y1) - (x2, y2)| over the points of `points`
+// (e.g. hand-annotated validation points of a pair). InvalidArgument for arrays of different
+// lengths or no points; +inf when a point maps to infinity.
+PARVIS_API Result<double> MeanTransferErrorPx(const Homography& H,
+                                              const PointCorrespondences& points);
 
 namespace ref {
 // Plain scalar reference: the same stages, samples, solver and termination, serial, with

@@ -46,4 +46,20 @@ PARVIS_API Result<PointCorrespondences> ParseMatchesCsv(std::string_view csv_tex
 // ReadFileBounded(path, kMaxTextFileBytes, "matches CSV"), then ParseMatchesCsv.
 PARVIS_API Result<PointCorrespondences> ReadMatchesCsv(const std::string& path);
 
+// The CMP "homogr" matches file (Lebeda, Matas, Chum, BMVC 2012; ../shared/data/MANIFEST.md):
+// one row per point pair, `x1 y1 1 x2 y2 1 flag`, fields separated by spaces or tabs, lines by
+// '\n' or "\r\n", blank lines ignored. flag 0: a tentative match (the estimator's input, with
+// outliers); flag 1: a hand-annotated validation point (the measure). The two 1 fields are the
+// homogeneous coordinate and must be 1; flag must be 0 or 1; coordinates as ParseMatchesCsv's
+// (finite, single precision); at most kMaxMatchesCsvRows rows in all. Errors: DataLoss naming
+// `source`, the line, the rule and the value. Thread-safety: reentrant.
+struct HomogrMatches {
+  PointCorrespondences tentative;   // flag 0
+  PointCorrespondences validation;  // flag 1
+};
+PARVIS_API Result<HomogrMatches> ParseHomogrMatches(std::string_view text,
+                                                    const std::string& source);
+// ReadFileBounded(path, kMaxTextFileBytes, "homogr matches"), then ParseHomogrMatches.
+PARVIS_API Result<HomogrMatches> ReadHomogrMatches(const std::string& path);
+
 }  // namespace parvis

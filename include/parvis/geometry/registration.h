@@ -185,7 +185,8 @@ struct VerificationOptions {
 struct RegistrationOptions {
   FeatureOptions features;
   MatchOptions matching;
-  RansacOptions ransac;
+  // min_inliers 8: a pyramid's duplicate corners give small garbage consensus (see above).
+  RansacOptions ransac{.min_inliers = 8};
   VerificationOptions verification;
 };
 
