@@ -11,6 +11,8 @@
 
 #include "geometry/homography_internal.h"
 #include "parvis/geometry/homography.h"
+#include "parvis/geometry/matches_csv.h"
+#include "test_util.h"
 
 namespace parvis {
 namespace {
@@ -458,6 +460,62 @@ TEST(Homography, BadArgumentsNameTheParameter) {
     }
   }
   // Too few or identical points are no error: DegenerateInputIsFoundFalseWithAReasonNotAnError.
+}
+
+// A correspondence listed twice is one observation: scored once, an inlier with its first
+// occurrence; the fast path and ref:: agree on it.
+TEST(Homography, RepeatedCorrespondencesCountOnceAndShareTheMask) {
+  using homography_internal::FirstOccurrences;
+  PointCorrespondences m = Synthetic(80, 0.4, 0.5, 31, TrueH());
+  for (int i : {3, 10, 3, 50}) m.Add(m.x1[i], m.y1[i], m.x2[i], m.y2[i]);
+  std::vector<int> orig;
+  EXPECT_EQ(FirstOccurrences(m, orig), 80);
+  EXPECT_EQ(orig[80], 3);
+  EXPECT_EQ(orig[81], 10);
+  EXPECT_EQ(orig[82], 3);
+  EXPECT_EQ(orig[83], 50);
+  EXPECT_EQ(orig[3], 3);
+  HomographyWorkspace ws;
+  HomographyEstimate want, got;
+  ASSERT_TRUE(ref::EstimateHomography(m, {.seed = 2}, want).ok());
+  auto ex = MakeEx(2);
+  ASSERT_TRUE(EstimateHomography(m, {.seed = 2}, *ex, got, ws).ok());
+  ExpectSame(want, got, "repeats");
+  ASSERT_TRUE(got.found);
+  for (int k = 80; k < 84; ++k) EXPECT_EQ(got.inlier_mask[k], got.inlier_mask[orig[k]]) << k;
+  int count = 0;
+  for (uint8_t v : got.inlier_mask) count += v;
+  EXPECT_EQ(count, got.inliers);
+}
+
+// The CMP homogr pairs (../shared/data/homogr): a model on every pair for seed 0 (the seeds
+// 0-99 distribution is `parvis eval homography ../shared/data/homogr --seeds 100`).
+TEST(Homography, HomogrPairsNeverLoseTheModel) {
+  PARVIS_REQUIRE_SHARED_DATA();
+  const std::string root = parvis::testing::SharedDataDir() + "/homogr/";
+  auto ex = MakeEx(2);
+  HomographyWorkspace ws;
+  for (const char* pair :
+       {"bostonlib", "bruggesquare", "brussels", "capitalregion", "city", "whiteboard"}) {
+    auto data = ReadHomogrMatches(root + pair + "/matches.txt");
+    ASSERT_TRUE(data.ok()) << data.status().message();
+    HomographyEstimate est;
+    ASSERT_TRUE(EstimateHomography(data->tentative, {.threshold_px = 3.0}, *ex, est, ws).ok());
+    ASSERT_TRUE(est.found) << pair << ": " << est.failure_reason;
+    EXPECT_FALSE(est.stage_cap_hit) << pair;
+    auto err = MeanTransferErrorPx(est.H, data->validation);
+    ASSERT_TRUE(err.ok());
+    EXPECT_TRUE(std::isfinite(*err)) << pair;
+  }
+}
+
+TEST(Homography, MeanTransferError) {
+  PointCorrespondences p;
+  p.Add(0, 0, 3, 4), p.Add(10, 10, 10, 10);
+  const Homography I = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  EXPECT_DOUBLE_EQ(*MeanTransferErrorPx(I, p), 2.5);
+  EXPECT_FALSE(MeanTransferErrorPx(I, PointCorrespondences{}).ok());
+  EXPECT_TRUE(std::isinf(*MeanTransferErrorPx(Homography{}, p)));
 }
 
 }  // namespace

@@ -132,5 +132,37 @@ TEST(MatchesCsv, ReadMatchesCsvIsBoundedAndRefusesWhatIsNotARegularFile) {
   ExpectError(pending.get(), StatusCode::kInvalidArgument, {"is a FIFO", "matches CSV"});
 }
 
+TEST(HomogrMatches, ParsesTentativeAndValidationRows) {
+  auto r = ParseHomogrMatches(
+      "1.5 2 1 3 4 1 0\r\n\n  5\t6 1 7 8 1 1\n9 10 1 11 12 1 0", "m.txt");
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ASSERT_EQ(r->tentative.size(), 2u);
+  ASSERT_EQ(r->validation.size(), 1u);
+  EXPECT_EQ(r->tentative.x1[0], 1.5f);
+  EXPECT_EQ(r->tentative.y2[1], 12.0f);
+  EXPECT_EQ(r->validation.x2[0], 7.0f);
+  EXPECT_TRUE(ParseHomogrMatches("", "m.txt").ok());  // empty: no points (the caller decides)
+}
+
+TEST(HomogrMatches, BadRowsNameTheLineTheRuleAndTheValue) {
+  const std::pair<std::string, std::string> cases[] = {
+      {"1 2 1 3 4 1\n", "m.txt: line 1: must hold 7 fields"},
+      {"1 2 1 3 4 1 0 9\n", "line 1: must hold 7 fields x1 y1 1 x2 y2 1 flag, got more"},
+      {"1 2 1 3 4 1 0\n1 2 2 3 4 1 0\n", "line 2: the homogeneous fields 3 and 6 must be 1"},
+      {"1 2 1 3 4 1 2\n", "line 1: flag must be 0 (tentative) or 1 (validation), got 2"},
+      {"1 nan 1 3 4 1 0\n", "line 1: y1 is not a finite number: \"nan\""},
+      {"1 2 1 3e39 4 1 0\n", "line 1: x2 = \"3e39\""},
+      {"1 2 1 x 4 1 0\n", "line 1: x2 is not a number"},
+  };
+  for (const auto& [text, part] : cases) {
+    auto r = ParseHomogrMatches(text, "m.txt");
+    ASSERT_FALSE(r.ok()) << text;
+    EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << text;
+    EXPECT_TRUE(Contains(r.status().message(), part)) << r.status().message();
+  }
+  TempDir dir;
+  EXPECT_EQ(ReadHomogrMatches(dir.File("none.txt")).status().code(), StatusCode::kNotFound);
+}
+
 }  // namespace
 }  // namespace parvis
