@@ -16,10 +16,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
-#include <filesystem>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
@@ -29,11 +29,11 @@
 
 #include "bench_util.h"
 #include "parvis/core/convert.h"
-#include "parvis/io/image_io.h"
 #include "parvis/geometry/homography.h"
 #include "parvis/geometry/matches_csv.h"
 #include "parvis/geometry/registration.h"
 #include "parvis/geometry/repeatability.h"
+#include "parvis/io/image_io.h"
 
 namespace parvis {
 namespace {
@@ -294,12 +294,12 @@ void Homogr() {
   auto ex = Executor::Create({.num_workers = 2});
   if (!ex.ok()) Die(ex.status());
   cv::setNumThreads(2);
-  std::printf("\nhomogr pairs: median (over seeds 0..%d) validation-point error, px; lost = "
-              "runs without a model; 3 px, confidence 0.995, 2 threads\n",
-              seeds - 1);
-  std::printf("%-14s %5s | %8s %5s %8s %8s | %8s %8s %8s %8s | %8s %8s\n", "pair", "n",
-              "parvis", "lost", "no-LM", "ms", "RANSAC", "USAC_DEF", "MAGSAC", "best", "margin",
-              "USAC ms");
+  std::printf(
+      "\nhomogr pairs: median (over seeds 0..%d) validation-point error, px; lost = "
+      "runs without a model; 3 px, confidence 0.995, 2 threads\n",
+      seeds - 1);
+  std::printf("%-14s %5s | %8s %5s %8s %8s | %8s %8s %8s %8s | %8s %8s\n", "pair", "n", "parvis",
+              "lost", "no-LM", "ms", "RANSAC", "USAC_DEF", "MAGSAC", "best", "margin", "USAC ms");
   HomographyWorkspace ws;
   std::vector<double> med_ours, med_best;
   int64_t lost_total = 0;
@@ -331,9 +331,9 @@ void Homogr() {
         if (Status st = EstimateHomography(t, o, **ex, est, ws); !st.ok()) Die(st);
         const double e = est.found ? err(est.H) : INFINITY;
         if (refine) {
-          ms.push_back(std::chrono::duration<double, std::milli>(
-                           std::chrono::steady_clock::now() - t0)
-                           .count());
+          ms.push_back(
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                  .count());
           lost += !est.found;
           if (est.found) ours.push_back(e);
         } else if (est.found) {
@@ -345,9 +345,9 @@ void Homogr() {
         const auto t0 = std::chrono::steady_clock::now();
         const cv::Mat h = cv::findHomography(src, dst, methods[k], 3.0, cv::noArray(), 2000, 0.995);
         if (k == 1) {
-          cv_ms.push_back(std::chrono::duration<double, std::milli>(
-                              std::chrono::steady_clock::now() - t0)
-                              .count());
+          cv_ms.push_back(
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                  .count());
         }
         cv_err[k].push_back(h.empty() ? INFINITY : err(FromMat(h)));
       }
@@ -362,11 +362,12 @@ void Homogr() {
                 Median(cv_err[0]), Median(cv_err[1]), Median(cv_err[2]), best, mo - best,
                 Median(cv_ms));
   }
-  std::printf("median over pairs: parvis %.3f px, best OpenCV %.3f px; lost %lld of %lld; "
-              "every pair within best + 0.25 px and no model lost: %s\n",
-              Median(med_ours), Median(med_best), static_cast<long long>(lost_total),
-              static_cast<long long>(seeds) * static_cast<long long>(dirs.size()),
-              all_within ? "yes" : "NO");
+  std::printf(
+      "median over pairs: parvis %.3f px, best OpenCV %.3f px; lost %lld of %lld; "
+      "every pair within best + 0.25 px and no model lost: %s\n",
+      Median(med_ours), Median(med_best), static_cast<long long>(lost_total),
+      static_cast<long long>(seeds) * static_cast<long long>(dirs.size()),
+      all_within ? "yes" : "NO");
 }
 
 }  // namespace

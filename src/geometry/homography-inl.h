@@ -10,9 +10,10 @@
 #define PARVIS_GEOMETRY_HOMOGRAPHY_INL_H_
 #endif
 
+#include <hwy/highway.h>
+
 #include <cstddef>
 #include <cstdint>
-#include <hwy/highway.h>
 
 #include "geometry/homography_internal.h"
 
@@ -28,9 +29,8 @@ int64_t CompiledTarget() { return HWY_TARGET; }
 // padding lanes hold NaN and never count. h: the float model, row-major. mask (may be null):
 // 1 per inlier, padded_n bytes. Returns the inlier count; *gain gets the MSAC gain
 // (homography_internal.h: integer per point, so the lane order of the sum does not matter).
-int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2,
-               const float* y2, size_t padded_n, float threshold2, float msac_scale,
-               uint8_t* mask, int64_t* gain) {
+int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2, const float* y2,
+               size_t padded_n, float threshold2, float msac_scale, uint8_t* mask, int64_t* gain) {
   const hn::ScalableTag<float> d;
   const hn::RebindToSigned<decltype(d)> di;
   const size_t N = hn::Lanes(d);

@@ -86,9 +86,9 @@ struct Padded {
       out = scratch.data();
     }
     ModelScore s;
-    s.inliers = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(),
-                                                 y2.get(), padded, threshold2,
-                                                 MsacScale(threshold2), out, &s.gain);
+    s.inliers =
+        HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(), padded,
+                                         threshold2, MsacScale(threshold2), out, &s.gain);
     if (mask) mask->assign(scratch.begin(), scratch.begin() + static_cast<ptrdiff_t>(n));
     return s;
   }
@@ -160,8 +160,8 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       const auto a = Clock::now();
       for (int j = begin; j < end; ++j) {
         std::array<int, 4> idx;
-        valid[j] = DrawSample(matches, o.seed, k0 + j, idx) &&
-                   SolveMinimal(matches, idx, models[j]);
+        valid[j] =
+            DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
       }
       const auto b = Clock::now();
       std::vector<uint8_t> unused;

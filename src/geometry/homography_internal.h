@@ -96,11 +96,11 @@ using ScoreFn =
 // the fixed version LO+ of Lebeda, Matas, Chum, BMVC 2012), run serially between stages, so its
 // result does not depend on the worker count: iterative least squares from `H` (the inliers
 // re-selected at a shrinking threshold, i.e. 0/1 re-weighting), then an inner RANSAC of
-// kLoInnerIterations non-minimal samples of its inliers, each followed by the same iteration. `rng_state` seeds the inner samples (a function of the seed and the
-// stage). Replaces H and s when a model with a higher gain is found.
-void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig,
-                   double threshold_px, uint64_t rng_state, const ScoreFn& score, Homography& H,
-                   ModelScore& s);
+// kLoInnerIterations non-minimal samples of its inliers, each followed by the same iteration.
+// `rng_state` seeds the inner samples (a function of the seed and the stage). Replaces H and s when
+// a model with a higher gain is found.
+void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig, double threshold_px,
+                   uint64_t rng_state, const ScoreFn& score, Homography& H, ModelScore& s);
 
 // orig[i] = the first correspondence with exactly the coordinates (x1, y1, x2, y2) of i (i itself
 // when it is the first). A correspondence listed twice (a detector's keypoint at two

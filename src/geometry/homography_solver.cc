@@ -274,10 +274,10 @@ bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const doubl
          Homography& H) {
   const int k = static_cast<int>(sel.size());
   Similarity t1, t2;
-  if (!Normaliser(k, [&](int i) { return std::pair<double, double>(m.x1[sel[i]], m.y1[sel[i]]); },
-                  t1) ||
-      !Normaliser(k, [&](int i) { return std::pair<double, double>(m.x2[sel[i]], m.y2[sel[i]]); },
-                  t2)) {
+  if (!Normaliser(
+          k, [&](int i) { return std::pair<double, double>(m.x1[sel[i]], m.y1[sel[i]]); }, t1) ||
+      !Normaliser(
+          k, [&](int i) { return std::pair<double, double>(m.x2[sel[i]], m.y2[sel[i]]); }, t2)) {
     return false;
   }
   // Normal equations of the DLT with h33 = 1 in normalised coordinates (the minimal solver's
@@ -288,8 +288,8 @@ bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const doubl
   // only these 6 + 12 + 3 moments and A^T b 8 sums (30 operations per point instead of 128 for
   // the dense rank updates; Eigen's rankUpdate took 22 us for 512 points).
   double sxx = 0, sxy = 0, sx = 0, syy = 0, sy = 0, s1 = 0;  // [x y 1] block, both rows
-  double p[2][6] = {};   // (-xu, -yu) and (-xv, -yv) times x, y, 1
-  double q[3] = {};      // (6,6), (7,6), (7,7)
+  double p[2][6] = {};  // (-xu, -yu) and (-xv, -yv) times x, y, 1
+  double q[3] = {};     // (6,6), (7,6), (7,7)
   double b[8] = {};
   for (int j = 0; j < k; ++j) {
     const int i = sel[j];
@@ -306,8 +306,7 @@ bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const doubl
     p[1][0] += wav * x, p[1][1] += wav * y, p[1][2] += wav;
     p[1][3] += wbv * x, p[1][4] += wbv * y, p[1][5] += wbv;
     q[0] += wau * au + wav * av, q[1] += wau * bu + wav * bv, q[2] += wbu * bu + wbv * bv;
-    b[0] += wx * u, b[1] += wy * u, b[2] += wi * u, b[3] += wx * v, b[4] += wy * v,
-        b[5] += wi * v;
+    b[0] += wx * u, b[1] += wy * u, b[2] += wi * u, b[3] += wx * v, b[4] += wy * v, b[5] += wi * v;
     b[6] += wau * u + wav * v, b[7] += wbu * u + wbv * v;
   }
   Eigen::Matrix<double, 8, 8> ata = Eigen::Matrix<double, 8, 8>::Zero();
@@ -333,7 +332,6 @@ bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const doubl
   H = Denormalise(h, t1, t2);
   return NormaliseH(H);
 }
-
 
 // The local optimisation's constants, from the literature (never tuned on an evaluation set):
 // kLoInnerIterations = 10 inner RANSAC repetitions and the inner sample size min(|I| / 2, 12) for
@@ -370,10 +368,10 @@ void TransferErrors2(const PointCorrespondences& m, const std::vector<int>& orig
 
 // Iterative least squares from `start`: kLoSteps DLTs on the inliers of the previous fit at the
 // shrinking thresholds; each result is scored and the best (highest gain) kept in H / s.
-void IterateLeastSquares(const PointCorrespondences& m, const std::vector<int>& orig, double threshold_px,
-              float t2, const ScoreFn& score,
-              Homography start, Homography& H, ModelScore& s, std::vector<int>& sel,
-              std::vector<double>& e2) {
+void IterateLeastSquares(const PointCorrespondences& m, const std::vector<int>& orig,
+                         double threshold_px, float t2, const ScoreFn& score, Homography start,
+                         Homography& H, ModelScore& s, std::vector<int>& sel,
+                         std::vector<double>& e2) {
   for (int step = 0; step < kLoSteps; ++step) {
     const double mult =
         kLoThresholdMultiplier - (kLoThresholdMultiplier - 1) * step / (kLoSteps - 1);
@@ -415,9 +413,8 @@ int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig) 
   return distinct;
 }
 
-void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig,
-                   double threshold_px, uint64_t rng_state, const ScoreFn& score, Homography& H,
-                   ModelScore& s) {
+void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig, double threshold_px,
+                   uint64_t rng_state, const ScoreFn& score, Homography& H, ModelScore& s) {
   const float t2 = static_cast<float>(threshold_px * threshold_px);
   std::vector<int> sel;
   std::vector<double> e2;
@@ -522,10 +519,10 @@ void NoConsensus(const RansacOptions& o, int64_t n, HomographyEstimate& est) {
     return;
   }
   est.failure = HomographyFailure::kNoConsensus;
-  est.failure_reason = "no consensus: the best model has " + std::to_string(est.ransac_inliers) +
-                       " inliers of " + std::to_string(n) +
-                       " correspondences, fewer than min_inliers = " +
-                       std::to_string(o.min_inliers);
+  est.failure_reason =
+      "no consensus: the best model has " + std::to_string(est.ransac_inliers) + " inliers of " +
+      std::to_string(n) +
+      " correspondences, fewer than min_inliers = " + std::to_string(o.min_inliers);
 }
 
 }  // namespace homography_internal

@@ -2,15 +2,16 @@
 // accuracy on synthetic correspondences, the termination rule, no consensus, degenerate input
 // and every bad argument. Tolerance (docs/homography.md): identical models, masks and counts;
 // mean corner error < 0.3 px for 0.5 px noise with 50 % outliers.
+#include "parvis/geometry/homography.h"
+
 #include <gtest/gtest.h>
+#include <hwy/targets.h>
 
 #include <cmath>
-#include <hwy/targets.h>
 #include <limits>
 #include <random>
 
 #include "geometry/homography_internal.h"
-#include "parvis/geometry/homography.h"
 #include "parvis/geometry/matches_csv.h"
 #include "test_util.h"
 

@@ -129,8 +129,7 @@ Result<PointCorrespondences> ParseMatchesCsv(std::string_view text, const std::s
 }
 
 Result<HomogrMatches> ParseHomogrMatches(std::string_view text, const std::string& source) {
-  static constexpr std::array<const char*, 7> kNames = {"x1", "y1", "w1", "x2",
-                                                       "y2", "w2", "flag"};
+  static constexpr std::array<const char*, 7> kNames = {"x1", "y1", "w1", "x2", "y2", "w2", "flag"};
   HomogrMatches out;
   size_t pos = 0, rows = 0;
   for (size_t lineno = 1; pos < text.size(); ++lineno) {
@@ -144,9 +143,9 @@ Result<HomogrMatches> ParseHomogrMatches(std::string_view text, const std::strin
       while (e < line.size() && line[e] != ' ' && line[e] != '\t') ++e;
       const std::string_view field = line.substr(i, e - i);
       if (count >= v.size()) {
-        return DataLossError(At(source, lineno) +
-                             "must hold 7 fields x1 y1 1 x2 y2 1 flag, got more: " +
-                             QuoteForMessage(line));
+        return DataLossError(
+            At(source, lineno) +
+            "must hold 7 fields x1 y1 1 x2 y2 1 flag, got more: " + QuoteForMessage(line));
       }
       auto c = ParseCoordinate(field, kNames[count], source, lineno);
       if (!c.ok()) return c.status();
@@ -159,13 +158,14 @@ Result<HomogrMatches> ParseHomogrMatches(std::string_view text, const std::strin
                            std::to_string(count) + ": " + QuoteForMessage(line));
     }
     if (v[2] != 1 || v[5] != 1) {
-      return DataLossError(At(source, lineno) +
-                           "the homogeneous fields 3 and 6 must be 1, got " +
+      return DataLossError(At(source, lineno) + "the homogeneous fields 3 and 6 must be 1, got " +
                            QuoteForMessage(line));
     }
     if (v[6] != 0 && v[6] != 1) {
-      return DataLossError(At(source, lineno) + "flag must be 0 (tentative) or 1 (validation), "
-                           "got " + NumText(v[6], 9));
+      return DataLossError(At(source, lineno) +
+                           "flag must be 0 (tentative) or 1 (validation), "
+                           "got " +
+                           NumText(v[6], 9));
     }
     if (++rows > kMaxMatchesCsvRows) {
       return DataLossError(At(source, lineno) + "more than " + std::to_string(kMaxMatchesCsvRows) +

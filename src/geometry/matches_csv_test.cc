@@ -133,8 +133,7 @@ TEST(MatchesCsv, ReadMatchesCsvIsBoundedAndRefusesWhatIsNotARegularFile) {
 }
 
 TEST(HomogrMatches, ParsesTentativeAndValidationRows) {
-  auto r = ParseHomogrMatches(
-      "1.5 2 1 3 4 1 0\r\n\n  5\t6 1 7 8 1 1\n9 10 1 11 12 1 0", "m.txt");
+  auto r = ParseHomogrMatches("1.5 2 1 3 4 1 0\r\n\n  5\t6 1 7 8 1 1\n9 10 1 11 12 1 0", "m.txt");
   ASSERT_TRUE(r.ok()) << r.status().message();
   ASSERT_EQ(r->tentative.size(), 2u);
   ASSERT_EQ(r->validation.size(), 1u);

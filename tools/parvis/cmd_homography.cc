@@ -90,8 +90,7 @@ Result<RansacOptions> MakeOptions(const RansacArgs& a) {
   o.refine = a.refine;
   o.min_inliers = a.min_inliers;
   if (Status st = CheckRansacOptions(o); !st.ok()) {
-    return InvalidArgumentError("--min-inliers must be >= 4, got " +
-                                std::to_string(a.min_inliers));
+    return InvalidArgumentError("--min-inliers must be >= 4, got " + std::to_string(a.min_inliers));
   }
   return o;
 }
@@ -204,30 +203,30 @@ int RunHomography(const HomographyArgs& a) {
   }
   const int correspondences = from_csv ? static_cast<int>(m.size()) : reg.matches;
   if (a.json) {
-    Json j = {{"found", est.found},
-              {"H", HJson(est)},
-              {"inliers", est.inliers},
-              {"correspondences", correspondences},
-              {"failure", est.found ? Json(nullptr) : Json(HomographyFailureName(est.failure))},
-              {"failure_reason", est.found ? Json(nullptr) : Json(est.failure_reason)},
-              {"stages", est.stages},
-              {"hypotheses", est.hypotheses},
-              {"stage_cap_hit", est.stage_cap_hit},
-              {"local_optimisations", est.local_optimisations},
-              {"median_ms", Median(ms)},
-              {"generation_ms", Median(gen)},
-              {"verification_ms", Median(ver)},
-              {"refinement_ms", Median(fin)},
-              {"threshold_px", opt->threshold_px},
-              {"confidence", opt->confidence},
-              {"seed", opt->seed},
-              {"threads", (*ex)->NumWorkers()},
-              {"simd_target", SimdTargetName()},
-              {"kernel_targets",
-               KernelTargetsJson(from_csv ? std::vector<Kernel>{Kernel::kHomography}
-                                          : std::vector<Kernel>{Kernel::kHarris,
-                                                                Kernel::kHomography})},
-              {"repeat", a.repeat}};
+    Json j = {
+        {"found", est.found},
+        {"H", HJson(est)},
+        {"inliers", est.inliers},
+        {"correspondences", correspondences},
+        {"failure", est.found ? Json(nullptr) : Json(HomographyFailureName(est.failure))},
+        {"failure_reason", est.found ? Json(nullptr) : Json(est.failure_reason)},
+        {"stages", est.stages},
+        {"hypotheses", est.hypotheses},
+        {"stage_cap_hit", est.stage_cap_hit},
+        {"local_optimisations", est.local_optimisations},
+        {"median_ms", Median(ms)},
+        {"generation_ms", Median(gen)},
+        {"verification_ms", Median(ver)},
+        {"refinement_ms", Median(fin)},
+        {"threshold_px", opt->threshold_px},
+        {"confidence", opt->confidence},
+        {"seed", opt->seed},
+        {"threads", (*ex)->NumWorkers()},
+        {"simd_target", SimdTargetName()},
+        {"kernel_targets",
+         KernelTargetsJson(from_csv ? std::vector<Kernel>{Kernel::kHomography}
+                                    : std::vector<Kernel>{Kernel::kHarris, Kernel::kHomography})},
+        {"repeat", a.repeat}};
     if (!from_csv) {
       j["features1"] = reg.features1;
       j["features2"] = reg.features2;
@@ -252,11 +251,12 @@ int RunHomography(const HomographyArgs& a) {
       std::printf("no homography (%s): %s\n", RegistrationRejectionName(reg.rejection),
                   reg.rejected_reason.c_str());
     }
-    std::printf("inliers %d, stages %d, hypotheses %lld%s; %.3f ms median of %d (generation %.3f "
-                "ms, verification %.3f ms)\n",
-                est.inliers, est.stages, static_cast<long long>(est.hypotheses),
-                est.stage_cap_hit ? " (stage cap hit)" : "", Median(ms), a.repeat, Median(gen),
-                Median(ver));
+    std::printf(
+        "inliers %d, stages %d, hypotheses %lld%s; %.3f ms median of %d (generation %.3f "
+        "ms, verification %.3f ms)\n",
+        est.inliers, est.stages, static_cast<long long>(est.hypotheses),
+        est.stage_cap_hit ? " (stage cap hit)" : "", Median(ms), a.repeat, Median(gen),
+        Median(ver));
   }
   // Valid images without a believable homography are an answer, not an error (exit 0), but
   // the requested file is missing, so say so where a script's log will show it.
@@ -359,13 +359,13 @@ int RunEvalHomogr(const EvalArgs& a, const RansacOptions& opt, Executor& ex,
                {"median_of_pair_medians_px", NumOrNull(overall)}});
     return kExitOk;
   }
-  std::printf("%s: validation-point error (px) over seeds %llu..%llu, threshold %g px, "
-              "confidence %g\n",
-              a.dir.c_str(), static_cast<unsigned long long>(opt.seed),
-              static_cast<unsigned long long>(opt.seed + a.seeds - 1), opt.threshold_px,
-              opt.confidence);
-  std::printf("  %-14s %5s %5s %8s %8s %8s %8s %8s\n", "pair", "n", "lost", "median", "min",
-              "p90", "max", "ms");
+  std::printf(
+      "%s: validation-point error (px) over seeds %llu..%llu, threshold %g px, "
+      "confidence %g\n",
+      a.dir.c_str(), static_cast<unsigned long long>(opt.seed),
+      static_cast<unsigned long long>(opt.seed + a.seeds - 1), opt.threshold_px, opt.confidence);
+  std::printf("  %-14s %5s %5s %8s %8s %8s %8s %8s\n", "pair", "n", "lost", "median", "min", "p90",
+              "max", "ms");
   auto num = [](const Json& j) { return j.is_null() ? std::nan("") : j.get<double>(); };
   for (const auto& p : pairs) {
     std::printf("  %-14s %5d %5d %8.3f %8.3f %8.3f %8.3f %8.3f\n",
@@ -373,11 +373,12 @@ int RunEvalHomogr(const EvalArgs& a, const RansacOptions& opt, Executor& ex,
                 p["lost"].get<int>(), num(p["median_error_px"]), num(p["min_error_px"]),
                 num(p["p90_error_px"]), num(p["max_error_px"]), num(p["median_ms"]));
   }
-  std::printf("  lost models %lld of %lld runs; stage cap hit %lld; median of pair medians "
-              "%.3f px\n",
-              static_cast<long long>(lost_total),
-              static_cast<long long>(a.seeds) * static_cast<long long>(dirs.size()),
-              static_cast<long long>(capped_total), overall);
+  std::printf(
+      "  lost models %lld of %lld runs; stage cap hit %lld; median of pair medians "
+      "%.3f px\n",
+      static_cast<long long>(lost_total),
+      static_cast<long long>(a.seeds) * static_cast<long long>(dirs.size()),
+      static_cast<long long>(capped_total), overall);
   return kExitOk;
 }
 
@@ -385,8 +386,8 @@ int RunEvalHomography(const EvalArgs& a) {
   auto opt = MakeOptions(a.r);
   if (!opt.ok()) return Fail(opt.status());
   if (a.seeds < 1 || a.seeds > 100000) {
-    return Fail(InvalidArgumentError("--seeds must be in [1, 100000], got " +
-                                     std::to_string(a.seeds)));
+    return Fail(
+        InvalidArgumentError("--seeds must be in [1, 100000], got " + std::to_string(a.seeds)));
   }
   auto ex = MakeExecutor(a.r.threads);
   if (!ex.ok()) return Fail(ex.status());

@@ -77,7 +77,7 @@ struct RansacOptions {
   uint64_t seed = 0;           // random stream of hypothesis k is a function of (seed, k)
   int min_inliers = 4;         // fewer inliers = no consensus (found = false), >= 4
   bool local_optimisation = true;  // LO-RANSAC on each new best model (the contract)
-  bool refine = true;          // final Levenberg-Marquardt refinement on the inliers
+  bool refine = true;              // final Levenberg-Marquardt refinement on the inliers
 };
 
 // Why EstimateHomography answered found = false (kNone when it found a homography).
