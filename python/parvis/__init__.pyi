@@ -59,7 +59,7 @@ def harris(image: Image, *, window: int = 3, k: float = 0.04, threshold: float =
 def homography(pts1: npt.NDArray[np.floating[Any]], pts2: npt.NDArray[np.floating[Any]], *,
                threshold_px: float = 3.0, confidence: float = 0.995,
                stage_hypotheses: int = 192, max_stages: int = 100, seed: int = 0,
-               min_inliers: int = 4, refine: bool = True,
+               min_inliers: int = 4, refine: bool = False,
                executor: Optional[Executor] = None
                ) -> tuple[Optional[npt.NDArray[np.float64]], npt.NDArray[np.bool_], dict[str, Any]]: ...
 
@@ -67,7 +67,7 @@ def register_images(image1: Image, image2: Image, *, max_features: int = 2000, l
                     scale_factor: float = 1.2, ratio: float = 0.8, mutual: bool = False,
                     threshold_px: float = 3.0, confidence: float = 0.995,
                     stage_hypotheses: int = 192, max_stages: int = 100, seed: int = 0,
-                    min_inliers: int = 8, refine: bool = True, alpha: float = 8.0,
+                    min_inliers: int = 8, refine: bool = False, alpha: float = 8.0,
                     beta: float = 0.3, check_geometry: bool = True, color: Color = "rgb",
                     executor: Optional[Executor] = None
                     ) -> tuple[Optional[npt.NDArray[np.float64]], npt.NDArray[np.bool_], dict[str, Any]]: ...

@@ -42,7 +42,8 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
   const auto levels = hn::Set(di, kMsacLevels);
   size_t count = 0;
   int64_t total = 0;
-  HWY_ALIGN float lanes[hn::MaxLanes(d)];
+  const hn::Rebind<uint8_t, decltype(di)> du8;
+  const auto one = hn::Set(di, 1);
   HWY_ALIGN int32_t acc_lanes[hn::MaxLanes(di)];
   auto acc = hn::Zero(di);
   size_t since_flush = 0;
@@ -68,8 +69,8 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
     acc = hn::Add(acc, hn::IfThenElseZero(hn::RebindMask(di, in), hn::Sub(levels, q)));
     if (++since_flush == static_cast<size_t>(kMsacFlushVectors)) flush();
     if (mask) {
-      hn::Store(hn::IfThenElseZero(in, hn::Set(d, 1.0f)), d, lanes);
-      for (size_t j = 0; j < N; ++j) mask[i + j] = lanes[j] != 0.0f;
+      hn::StoreU(hn::DemoteTo(du8, hn::IfThenElseZero(hn::RebindMask(di, in), one)), du8,
+                 mask + i);
     }
   }
   flush();

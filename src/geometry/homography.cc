@@ -77,19 +77,19 @@ struct Padded {
     return Status::Ok();
   }
 
-  ModelScore Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
-                   std::vector<uint8_t>& scratch) const {
+  // The mask is written in place (padded length, then cut to n): no copy.
+  ModelScore Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask) const {
     const std::array<float, 9> h = ToFloatModel(H);
     uint8_t* out = nullptr;
     if (mask) {
-      scratch.resize(padded);
-      out = scratch.data();
+      mask->resize(padded);
+      out = mask->data();
     }
     ModelScore s;
-    s.inliers =
-        HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(), padded,
-                                         threshold2, MsacScale(threshold2), out, &s.gain);
-    if (mask) mask->assign(scratch.begin(), scratch.begin() + static_cast<ptrdiff_t>(n));
+    s.inliers = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(),
+                                                 y2.get(), padded, threshold2,
+                                                 MsacScale(threshold2), out, &s.gain);
+    if (mask) mask->resize(n);
     return s;
   }
 };
@@ -103,7 +103,6 @@ struct HomographyWorkspace::Impl {
   std::vector<uint8_t> valid;
   std::vector<ModelScore> scores;
   std::vector<double> gen_s, ver_s;  // per task, seconds
-  std::vector<uint8_t> scratch;      // the padded mask of the final scoring
   std::vector<int> orig;             // FirstOccurrences
 };
 
@@ -142,9 +141,8 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   Homography best{};
   ModelScore best_score;
   bool have_model = false;
-  std::vector<uint8_t>& scratch = W.scratch;
   const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask) {
-    return pts.Score(H, t2, mask, scratch);
+    return pts.Score(H, t2, mask);
   };
   int stages_needed = o.max_stages;
   while (est.stages < stages_needed) {
@@ -164,9 +162,8 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
             DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
       }
       const auto b = Clock::now();
-      std::vector<uint8_t> unused;
       for (int j = begin; j < end; ++j) {
-        scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, unused) : ModelScore{};
+        scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr) : ModelScore{};
       }
       gen_s[t] = std::chrono::duration<double>(b - a).count();
       ver_s[t] = std::chrono::duration<double>(Clock::now() - b).count();
@@ -190,7 +187,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     }
     if (improved && o.local_optimisation) {
       const auto l0 = Clock::now();
-      LocalOptimise(matches, W.orig, o.threshold_px, LoStream(o.seed, est.stages), score, best,
+      LocalOptimise(matches, o.threshold_px, LoStream(o.seed, est.stages), score, best,
                     best_score);
       ++est.local_optimisations;
       est.refinement_ms += Ms(l0, Clock::now());

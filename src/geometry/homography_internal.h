@@ -95,12 +95,13 @@ using ScoreFn =
 // Local optimisation of a new best-so-far model (LO-RANSAC: Chum, Matas, Kittler, DAGM 2003;
 // the fixed version LO+ of Lebeda, Matas, Chum, BMVC 2012), run serially between stages, so its
 // result does not depend on the worker count: iterative least squares from `H` (the inliers
-// re-selected at a shrinking threshold, i.e. 0/1 re-weighting), then an inner RANSAC of
-// kLoInnerIterations non-minimal samples of its inliers, each followed by the same iteration.
+// re-selected at a shrinking threshold, i.e. 0/1 re-weighting, at most 7 m of them per fit),
+// then an inner RANSAC of kLoInnerIterations non-minimal samples of its inliers, and the same
+// iteration from the best of them. Repeated correspondences are left out by `score`'s masks.
 // `rng_state` seeds the inner samples (a function of the seed and the stage). Replaces H and s when
 // a model with a higher gain is found.
-void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig, double threshold_px,
-                   uint64_t rng_state, const ScoreFn& score, Homography& H, ModelScore& s);
+void LocalOptimise(const PointCorrespondences& m, double threshold_px, uint64_t rng_state,
+                   const ScoreFn& score, Homography& H, ModelScore& s);
 
 // orig[i] = the first correspondence with exactly the coordinates (x1, y1, x2, y2) of i (i itself
 // when it is the first). A correspondence listed twice (a detector's keypoint at two
@@ -110,8 +111,8 @@ void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig, 
 // number of distinct correspondences.
 int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig);
 
-// After the stages: optional Levenberg-Marquardt refinement of `best` on its inliers (kept only
-// if it raises the gain), then fills H, found, inliers, inlier_mask of `est`. `best` has
+// After the stages: least squares on all inliers of `best`, optional Levenberg-Marquardt
+// refinement on them (each kept only if it raises the gain), then fills H, found, inliers, inlier_mask of `est`. `best` has
 // passed the sample tests, so a model is always returned when s.inliers >= min_inliers.
 void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const RansacOptions& o,
             const Homography& best, const ScoreFn& score, HomographyEstimate& est);

@@ -86,7 +86,7 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
       }
     }
     if (improved && o.local_optimisation) {
-      LocalOptimise(m, orig, o.threshold_px, LoStream(o.seed, est.stages), score, best, best_score);
+      LocalOptimise(m, o.threshold_px, LoStream(o.seed, est.stages), score, best, best_score);
       ++est.local_optimisations;
     }
     est.hypotheses += o.stage_hypotheses;

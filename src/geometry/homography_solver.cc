@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 
 #include "geometry/homography_internal.h"
@@ -336,54 +337,53 @@ bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const doubl
 // The local optimisation's constants, from the literature (never tuned on an evaluation set):
 // kLoInnerIterations = 10 inner RANSAC repetitions and the inner sample size min(|I| / 2, 12) for
 // homographies: Chum, Matas, Kittler (DAGM 2003), as in their reference implementation and as
-// Lebeda, Matas, Chum (BMVC 2012) keep them in LO+; kLoSteps = 4 re-weighting steps with the
+// Lebeda, Matas, Chum (BMVC 2012) keep them in LO+; kLoSteps = 4 least-squares steps with the
 // threshold shrinking linearly from kLoThresholdMultiplier = 3 times the threshold to the
-// threshold: LO+'s iterative least squares (Lebeda et al. 2012, section 3): each step re-selects
-// the inliers of the previous fit (0/1 weights) at its threshold and refits them by least squares.
+// threshold, each fit on at most kLoLsqMax = 7 m = 28 of the inliers (m = 4, the minimal sample):
+// LO+'s iterative least squares and its cap on the least-squares points, which keeps the cost of
+// one LO independent of the number of inliers (Lebeda et al. 2012, section 3; OpenCV's USAC has
+// the same cap, lo_iter_sample_size = 30). Each step re-selects the inliers of the previous fit
+// (0/1 weights) at its threshold.
 // (Tukey-biweight and sigma-marginalised weights were tried and dropped: commit message.)
 constexpr int kLoInnerIterations = 10;
 constexpr int kLoInnerSampleMax = 12;
 constexpr int kLoSteps = 4;
 constexpr double kLoThresholdMultiplier = 3.0;
+constexpr int kLoLsqMax = 28;
 
 namespace {
 
-// Squared forward transfer errors of all points under H, double precision.
-void TransferErrors2(const PointCorrespondences& m, const std::vector<int>& orig,
-                     const Homography& H, std::vector<double>& e2) {
-  e2.resize(m.size());
-  for (size_t i = 0; i < m.size(); ++i) {
-    if (orig[i] != static_cast<int>(i)) {  // a repeat counts once
-      e2[i] = INFINITY;
-      continue;
-    }
-    const double x = m.x1[i], y = m.y1[i];
-    const double w = H[6] * x + H[7] * y + H[8];
-    const double ex = (H[0] * x + H[1] * y + H[2]) / w - m.x2[i];
-    const double ey = (H[3] * x + H[4] * y + H[5]) / w - m.y2[i];
-    const double d = ex * ex + ey * ey;
-    e2[i] = std::isfinite(d) ? d : INFINITY;
+// `count` distinct entries of `pool` (partial Fisher-Yates with `rng`; pool is permuted) into out.
+void SampleFrom(std::vector<int>& pool, int count, SplitMix64& rng, std::vector<int>& out) {
+  out.resize(count);
+  for (int j = 0; j < count; ++j) {
+    const int r = j + static_cast<int>(rng.Below(static_cast<uint32_t>(pool.size() - j)));
+    std::swap(pool[j], pool[r]);
+    out[j] = pool[j];
   }
 }
 
-// Iterative least squares from `start`: kLoSteps DLTs on the inliers of the previous fit at the
-// shrinking thresholds; each result is scored and the best (highest gain) kept in H / s.
-void IterateLeastSquares(const PointCorrespondences& m, const std::vector<int>& orig,
-                         double threshold_px, float t2, const ScoreFn& score, Homography start,
-                         Homography& H, ModelScore& s, std::vector<int>& sel,
-                         std::vector<double>& e2) {
+// Iterative least squares from `start`: kLoSteps DLTs on (at most kLoLsqMax of) the inliers of
+// the previous fit at the shrinking thresholds; each result is scored and the best (highest gain)
+// kept in H / s.
+void IterateLeastSquares(const PointCorrespondences& m, double threshold_px, float t2,
+                         const ScoreFn& score, SplitMix64& rng, Homography start, Homography& H,
+                         ModelScore& s, std::vector<uint8_t>& mask, std::vector<int>& pool,
+                         std::vector<int>& sel) {
   for (int step = 0; step < kLoSteps; ++step) {
     const double mult =
         kLoThresholdMultiplier - (kLoThresholdMultiplier - 1) * step / (kLoSteps - 1);
-    const double tk2 = mult * mult * threshold_px * threshold_px;
-    TransferErrors2(m, orig, start, e2);
-    sel.clear();
-    for (size_t i = 0; i < m.size(); ++i) {
-      if (e2[i] < tk2) {
-        sel.push_back(static_cast<int>(i));
-      }
+    score(start, static_cast<float>(mult * mult * threshold_px * threshold_px), &mask);
+    pool.clear();
+    for (size_t i = 0; i < mask.size(); ++i) {
+      if (mask[i]) pool.push_back(static_cast<int>(i));
     }
-    if (sel.size() < 5) return;  // 4 would only reproduce a minimal model
+    if (pool.size() < 5) return;  // 4 would only reproduce a minimal model
+    if (pool.size() > static_cast<size_t>(kLoLsqMax)) {
+      SampleFrom(pool, kLoLsqMax, rng, sel);
+    } else {
+      sel = pool;
+    }
     Homography fit;
     if (!Dlt(m, sel, nullptr, fit)) return;
     const ModelScore fs = score(fit, t2, nullptr);
@@ -395,53 +395,72 @@ void IterateLeastSquares(const PointCorrespondences& m, const std::vector<int>& 
 }  // namespace
 
 int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig) {
+  // Open addressing over a power-of-two table of at least 2n slots, inserted in index order, so
+  // the first occurrence owns its slot: O(n), ~3 us for 1024 points (a sort took ~25 us).
   const size_t n = m.size();
   orig.resize(n);
-  std::vector<int> order(n);
-  for (size_t i = 0; i < n; ++i) order[i] = static_cast<int>(i), orig[i] = static_cast<int>(i);
-  auto key = [&](int i) { return std::array<float, 4>{m.x1[i], m.y1[i], m.x2[i], m.y2[i]}; };
-  // Stable: equal keys keep the index order, so the first occurrence leads its run.
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return key(a) < key(b); });
-  int64_t distinct = n > 0 ? 1 : 0;
-  for (size_t k = 1; k < n; ++k) {
-    if (key(order[k]) == key(order[k - 1])) {
-      orig[order[k]] = orig[order[k - 1]];
-    } else {
-      ++distinct;
+  size_t slots = 16;
+  while (slots < 2 * n) slots *= 2;
+  std::vector<int> table(slots, -1);
+  auto bits = [](float v) {
+    uint32_t u;
+    v += 0.0f;  // -0 -> +0: equal values hash alike
+    std::memcpy(&u, &v, sizeof u);
+    return static_cast<uint64_t>(u);
+  };
+  int64_t distinct = 0;
+  for (size_t i = 0; i < n; ++i) {
+    uint64_t h = (bits(m.x1[i]) | bits(m.y1[i]) << 32) * 0x9E3779B97F4A7C15ull;
+    h ^= (bits(m.x2[i]) | bits(m.y2[i]) << 32) * 0xC2B2AE3D27D4EB4Full;
+    h ^= h >> 29;
+    size_t slot = static_cast<size_t>(h) & (slots - 1);
+    orig[i] = static_cast<int>(i);
+    for (;;) {
+      const int j = table[slot];
+      if (j < 0) {
+        table[slot] = static_cast<int>(i);
+        ++distinct;
+        break;
+      }
+      if (m.x1[j] == m.x1[i] && m.y1[j] == m.y1[i] && m.x2[j] == m.x2[i] && m.y2[j] == m.y2[i]) {
+        orig[i] = j;
+        break;
+      }
+      slot = (slot + 1) & (slots - 1);
     }
   }
   return distinct;
 }
 
-void LocalOptimise(const PointCorrespondences& m, const std::vector<int>& orig, double threshold_px,
-                   uint64_t rng_state, const ScoreFn& score, Homography& H, ModelScore& s) {
+void LocalOptimise(const PointCorrespondences& m, double threshold_px, uint64_t rng_state,
+                   const ScoreFn& score, Homography& H, ModelScore& s) {
   const float t2 = static_cast<float>(threshold_px * threshold_px);
-  std::vector<int> sel;
-  std::vector<double> e2;
-  IterateLeastSquares(m, orig, threshold_px, t2, score, H, H, s, sel, e2);
+  SplitMix64 rng(rng_state);
   std::vector<uint8_t> mask;
+  std::vector<int> pool, sel, inliers, sample;
+  IterateLeastSquares(m, threshold_px, t2, score, rng, H, H, s, mask, pool, sel);
   score(H, t2, &mask);
-  std::vector<int> inliers;
   for (size_t i = 0; i < mask.size(); ++i) {
     if (mask[i]) inliers.push_back(static_cast<int>(i));
   }
   const int sample_size = std::min<int>(static_cast<int>(inliers.size()) / 2, kLoInnerSampleMax);
   if (sample_size < 5) return;  // too few inliers for a non-minimal sample
-  SplitMix64 rng(rng_state);
-  std::vector<int> sample(sample_size);
+  // Inner RANSAC; the iterative least squares then runs from its best sample (one run instead of
+  // one per sample: the samples are cheap, the iterations are not).
+  Homography inner_best{};
+  ModelScore inner_score;
+  bool have_inner = false;
   for (int it = 0; it < kLoInnerIterations; ++it) {
-    // Partial Fisher-Yates: sample_size distinct inliers.
-    for (int j = 0; j < sample_size; ++j) {
-      const int r = j + static_cast<int>(rng.Below(static_cast<uint32_t>(inliers.size() - j)));
-      std::swap(inliers[j], inliers[r]);
-      sample[j] = inliers[j];
-    }
+    SampleFrom(inliers, sample_size, rng, sample);
     Homography fit;
     if (!Dlt(m, sample, nullptr, fit)) continue;
     const ModelScore fs = score(fit, t2, nullptr);
-    if (fs.gain > s.gain) H = fit, s = fs;
-    IterateLeastSquares(m, orig, threshold_px, t2, score, fit, H, s, sel, e2);
+    if (!have_inner || fs.gain > inner_score.gain) inner_best = fit, inner_score = fs;
+    have_inner = true;
   }
+  if (!have_inner) return;
+  if (inner_score.gain > s.gain) H = inner_best, s = inner_score;
+  IterateLeastSquares(m, threshold_px, t2, score, rng, inner_best, H, s, mask, pool, sel);
 }
 
 void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const RansacOptions& o,
@@ -450,6 +469,18 @@ void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const R
   Homography H = best;
   std::vector<uint8_t> mask;
   ModelScore s = score(H, t2, &mask);
+  // Least squares on all the inliers (the LO fits use at most kLoLsqMax of them), kept when it
+  // raises the gain: OpenCV USAC's least-squares polisher.
+  std::vector<int> sel;
+  for (size_t i = 0; i < mask.size(); ++i) {
+    if (mask[i]) sel.push_back(static_cast<int>(i));
+  }
+  Homography fit;
+  if (sel.size() >= 5 && Dlt(m, sel, nullptr, fit)) {
+    std::vector<uint8_t> mask2;
+    const ModelScore s2 = score(fit, t2, &mask2);
+    if (s2.gain > s.gain) H = fit, mask = std::move(mask2), s = s2;
+  }
   if (o.refine && s.inliers >= 5) {
     Homography r = H;
     Refine(m, mask, r);

@@ -30,7 +30,7 @@ struct RansacArgs {
   double threshold_px = 3.0;
   double confidence = 0.995;
   uint64_t seed = 0;
-  bool refine = true;
+  bool refine = false;
   int min_inliers = 4;
   int threads = 0;
 };
@@ -65,7 +65,7 @@ void AddRansacOptions(CLI::App* cmd, RansacArgs& r) {
       ->check(UnsignedInteger());
   cmd->add_flag("--refine,!--no-refine", r.refine,
                 "Final Levenberg-Marquardt refinement of the transfer error on the inliers "
-                "(default on)");
+                "(default off)");
   cmd->add_option("--min-inliers", r.min_inliers,
                   "Fewest inliers of an accepted model, >= 4 (default 4: any non-degenerate "
                   "sample's model)")

@@ -30,8 +30,12 @@
 //  - After each stage: stages_needed = ceil(log(1 - confidence) / log(1 - w^4) / M), w = best
 //    inliers / n; it stops when stages >= stages_needed or stages == max_stages (the hard cap:
 //    stage_cap_hit says when it ended there without the confidence).
-//  - Then (refine, the default) a Levenberg-Marquardt refinement of the transfer error on the
-//    inliers, kept when it raises the gain.
+//  - Then least squares (normalised DLT) on all the inliers, and (refine, off by default: it
+//    did not pay, docs/homography.md) a Levenberg-Marquardt refinement of the transfer error on
+//    them; each kept when it raises the gain.
+//  - A correspondence repeated exactly (same x1, y1, x2, y2 as an earlier one) is one
+//    observation: scored, optimised and refined once; in the mask it is an inlier iff its first
+//    occurrence is, and `inliers` counts it.
 //  - found is true whenever some hypothesis had a non-degenerate sample and the best model has
 //    at least min_inliers inliers (the default 4: any non-degenerate sample's model). Otherwise
 //    found is false, H all zero, inliers 0, and failure / failure_reason say why: never a
@@ -77,7 +81,7 @@ struct RansacOptions {
   uint64_t seed = 0;           // random stream of hypothesis k is a function of (seed, k)
   int min_inliers = 4;         // fewer inliers = no consensus (found = false), >= 4
   bool local_optimisation = true;  // LO-RANSAC on each new best model (the contract)
-  bool refine = true;              // final Levenberg-Marquardt refinement on the inliers
+  bool refine = false;             // final Levenberg-Marquardt refinement on the inliers
 };
 
 // Why EstimateHomography answered found = false (kNone when it found a homography).
