@@ -271,8 +271,8 @@ double Median(std::vector<double> v) {
 }
 
 // CMP homogr pairs (../shared/data/homogr, issue 21): the tentative matches (flag 0) in, the mean
-// distance over the validation points (flag 1) out, parvis (defaults: LO + MSAC + refinement;
-// and without the final refinement) against cv::findHomography RANSAC, USAC_DEFAULT and
+// distance over the validation points (flag 1) out, parvis (defaults: MSAC + LO, no final
+// Levenberg-Marquardt; and with it, +LM) against cv::findHomography RANSAC, USAC_DEFAULT and
 // USAC_MAGSAC, all at 3 px and confidence 0.995 (OpenCV: maxIters 2000, its default; parvis:
 // its cap of 100 stages of 192), medians over seeds 0 .. PARVIS_HOMOGR_SEEDS - 1 (default 100;
 // OpenCV is seeded with cv::setRNGSeed(seed) before each call). "lost": runs without a model.
@@ -299,7 +299,7 @@ void Homogr() {
       "runs without a model; 3 px, confidence 0.995, 2 threads\n",
       seeds - 1);
   std::printf("%-14s %5s | %8s %5s %8s %8s | %8s %8s %8s %8s | %8s %8s\n", "pair", "n", "parvis",
-              "lost", "no-LM", "ms", "RANSAC", "USAC_DEF", "MAGSAC", "best", "margin", "USAC ms");
+              "lost", "+LM", "ms", "RANSAC", "USAC_DEF", "MAGSAC", "best", "margin", "USAC ms");
   HomographyWorkspace ws;
   std::vector<double> med_ours, med_best;
   int64_t lost_total = 0;
@@ -317,11 +317,11 @@ void Homogr() {
       auto e = MeanTransferErrorPx(H, data->validation);
       return e.ok() ? *e : INFINITY;
     };
-    std::vector<double> ours, ours_nolm, ms, cv_err[3], cv_ms;
+    std::vector<double> ours, ours_lm, ms, cv_err[3], cv_ms;
     int lost = 0;
     const int methods[3] = {cv::RANSAC, cv::USAC_DEFAULT, cv::USAC_MAGSAC};
     for (int seed = 0; seed < seeds; ++seed) {
-      for (bool refine : {true, false}) {
+      for (bool refine : {false, true}) {
         HomographyEstimate est;
         const auto t0 = std::chrono::steady_clock::now();
         const RansacOptions o{.threshold_px = 3.0,
@@ -330,14 +330,14 @@ void Homogr() {
                               .refine = refine};
         if (Status st = EstimateHomography(t, o, **ex, est, ws); !st.ok()) Die(st);
         const double e = est.found ? err(est.H) : INFINITY;
-        if (refine) {
+        if (!refine) {  // the defaults
           ms.push_back(
               std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                   .count());
           lost += !est.found;
           if (est.found) ours.push_back(e);
         } else if (est.found) {
-          ours_nolm.push_back(e);
+          ours_lm.push_back(e);
         }
       }
       for (int k = 0; k < 3; ++k) {
@@ -358,7 +358,7 @@ void Homogr() {
     med_ours.push_back(mo), med_best.push_back(best);
     lost_total += lost;
     std::printf("%-14s %5zu | %8.3f %5d %8.3f %8.3f | %8.3f %8.3f %8.3f %8.3f | %+8.3f %8.3f\n",
-                dir.filename().string().c_str(), t.size(), mo, lost, Median(ours_nolm), Median(ms),
+                dir.filename().string().c_str(), t.size(), mo, lost, Median(ours_lm), Median(ms),
                 Median(cv_err[0]), Median(cv_err[1]), Median(cv_err[2]), best, mo - best,
                 Median(cv_ms));
   }
