@@ -69,8 +69,7 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
     acc = hn::Add(acc, hn::IfThenElseZero(hn::RebindMask(di, in), hn::Sub(levels, q)));
     if (++since_flush == static_cast<size_t>(kMsacFlushVectors)) flush();
     if (mask) {
-      hn::StoreU(hn::DemoteTo(du8, hn::IfThenElseZero(hn::RebindMask(di, in), one)), du8,
-                 mask + i);
+      hn::StoreU(hn::DemoteTo(du8, hn::IfThenElseZero(hn::RebindMask(di, in), one)), du8, mask + i);
     }
   }
   flush();

@@ -86,9 +86,9 @@ struct Padded {
       out = mask->data();
     }
     ModelScore s;
-    s.inliers = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(),
-                                                 y2.get(), padded, threshold2,
-                                                 MsacScale(threshold2), out, &s.gain);
+    s.inliers =
+        HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(), padded,
+                                         threshold2, MsacScale(threshold2), out, &s.gain);
     if (mask) mask->resize(n);
     return s;
   }
@@ -187,8 +187,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     }
     if (improved && o.local_optimisation) {
       const auto l0 = Clock::now();
-      LocalOptimise(matches, o.threshold_px, LoStream(o.seed, est.stages), score, best,
-                    best_score);
+      LocalOptimise(matches, o.threshold_px, LoStream(o.seed, est.stages), score, best, best_score);
       ++est.local_optimisations;
       est.refinement_ms += Ms(l0, Clock::now());
     }

@@ -112,8 +112,9 @@ void LocalOptimise(const PointCorrespondences& m, double threshold_px, uint64_t 
 int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig);
 
 // After the stages: least squares on all inliers of `best`, optional Levenberg-Marquardt
-// refinement on them (each kept only if it raises the gain), then fills H, found, inliers, inlier_mask of `est`. `best` has
-// passed the sample tests, so a model is always returned when s.inliers >= min_inliers.
+// refinement on them (each kept only if it raises the gain), then fills H, found, inliers,
+// inlier_mask of `est`. `best` has passed the sample tests, so a model is always returned when
+// s.inliers >= min_inliers.
 void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const RansacOptions& o,
             const Homography& best, const ScoreFn& score, HomographyEstimate& est);
 
