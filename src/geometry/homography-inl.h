@@ -27,10 +27,12 @@ int64_t CompiledTarget() { return HWY_TARGET; }
 
 // x1..y2: padded_n floats each, padded_n a multiple of 64 (>= any vector length), aligned;
 // padding lanes hold NaN and never count. h: the float model, row-major. mask (may be null):
-// 1 per inlier, padded_n bytes. Returns the inlier count; *gain gets the MSAC gain
+// padded_n bytes, 1 where e2 < mask_threshold2 (the local optimisation asks for the inliers at the
+// next, wider threshold of its least-squares iteration in the same pass as the gain at threshold2). Returns the inlier count; *gain gets the MSAC gain
 // (homography_internal.h: integer per point, so the lane order of the sum does not matter).
 int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2, const float* y2,
-               size_t padded_n, float threshold2, float msac_scale, uint8_t* mask, int64_t* gain) {
+               size_t padded_n, float threshold2, float msac_scale, uint8_t* mask,
+               float mask_threshold2, int64_t* gain) {
   const hn::ScalableTag<float> d;
   const hn::RebindToSigned<decltype(d)> di;
   const size_t N = hn::Lanes(d);
@@ -38,6 +40,7 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
   const auto h3 = hn::Set(d, h[3]), h4 = hn::Set(d, h[4]), h5 = hn::Set(d, h[5]);
   const auto h6 = hn::Set(d, h[6]), h7 = hn::Set(d, h[7]), h8 = hn::Set(d, h[8]);
   const auto t2 = hn::Set(d, threshold2);
+  const auto tm = hn::Set(d, mask_threshold2);
   const auto scale = hn::Set(d, msac_scale);
   const auto levels = hn::Set(di, kMsacLevels);
   size_t count = 0;
@@ -69,7 +72,8 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
     acc = hn::Add(acc, hn::IfThenElseZero(hn::RebindMask(di, in), hn::Sub(levels, q)));
     if (++since_flush == static_cast<size_t>(kMsacFlushVectors)) flush();
     if (mask) {
-      hn::StoreU(hn::DemoteTo(du8, hn::IfThenElseZero(hn::RebindMask(di, in), one)), du8, mask + i);
+      const auto in_mask = hn::RebindMask(di, hn::Lt(e2, tm));
+      hn::StoreU(hn::DemoteTo(du8, hn::IfThenElseZero(in_mask, one)), du8, mask + i);
     }
   }
   flush();

@@ -37,6 +37,16 @@ using Clock = std::chrono::steady_clock;
 // ~1 us and scoring 1024 points ~0.5 us (AVX2), so 8 per task keeps the task counter out of
 // the profile while a 192-hypothesis stage still gives 24 tasks to balance over the workers.
 constexpr int kChunk = 8;
+// A stage of fewer point tests than this (hypotheses x distinct correspondences) runs on the
+// calling thread alone. The executor's caller waits until every woken worker has checked in,
+// even when the caller has already run all the tasks (core/executor.cc, Dispatch), so a worker
+// that the OS schedules late costs its whole wake-up latency: on the 2-vCPU test VM under load
+// (3-6) the 2-worker estimate of the 1024-point case (one stage of 192 x 1024 tests, ~0.04 ms of
+// work) took longer than the 1-worker one (issue 21's measurements: 0.53-1.36 x USAC at 2
+// threads vs 0.47-0.84 at 1). 2^18 tests are ~0.05 ms at the ~0.2 ns per test of AVX2 scoring,
+// the order of one futex wake-up under that load. The result does not depend on it: tasks
+// write only their own slots, whichever thread runs them.
+constexpr int64_t kSerialStageWork = int64_t{1} << 18;
 // Padding of the SoA copy: a multiple of every Highway vector length (AVX-512: 16 floats).
 constexpr size_t kPad = 64;
 
@@ -78,7 +88,8 @@ struct Padded {
   }
 
   // The mask is written in place (padded length, then cut to n): no copy.
-  ModelScore Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask) const {
+  ModelScore Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
+                   float mask_threshold2) const {
     const std::array<float, 9> h = ToFloatModel(H);
     uint8_t* out = nullptr;
     if (mask) {
@@ -88,7 +99,8 @@ struct Padded {
     ModelScore s;
     s.inliers =
         HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(), padded,
-                                         threshold2, MsacScale(threshold2), out, &s.gain);
+                                         threshold2, MsacScale(threshold2), out, mask_threshold2,
+                                         &s.gain);
     if (mask) mask->resize(n);
     return s;
   }
@@ -141,8 +153,8 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   Homography best{};
   ModelScore best_score;
   bool have_model = false;
-  const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask) {
-    return pts.Score(H, t2, mask);
+  const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask,
+                            float mask_t2) { return pts.Score(H, t2, mask, mask_t2);
   };
   int stages_needed = o.max_stages;
   while (est.stages < stages_needed) {
@@ -152,7 +164,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     // it. Two loops (all generation, then all verification) cost a second wake-up of the
     // workers per stage: on the 2-vCPU test machine under load that doubled the 2-worker time
     // (0.24 ms vs 0.13 ms for 1024 points, one stage).
-    executor.ParallelFor(0, tasks, [&](int64_t t, int) {
+    auto task = [&](int64_t t) {
       const int begin = static_cast<int>(t) * kChunk;
       const int end = std::min<int>(M, begin + kChunk);
       const auto a = Clock::now();
@@ -163,11 +175,16 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       }
       const auto b = Clock::now();
       for (int j = begin; j < end; ++j) {
-        scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr) : ModelScore{};
+        scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, 0) : ModelScore{};
       }
       gen_s[t] = std::chrono::duration<double>(b - a).count();
       ver_s[t] = std::chrono::duration<double>(Clock::now() - b).count();
-    });
+    };
+    if (static_cast<int64_t>(M) * n < kSerialStageWork) {
+      for (int64_t t = 0; t < tasks; ++t) task(t);
+    } else {
+      executor.ParallelFor(0, tasks, [&](int64_t t, int) { task(t); });
+    }
     // The stage's wall time, split in proportion to the time the workers spent in each phase.
     const double wall_ms = Ms(t0, Clock::now());
     double g = 0, v = 0;

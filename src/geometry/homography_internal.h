@@ -86,11 +86,13 @@ struct ModelScore {
 };
 
 // Scores H at the squared threshold t2 (the contract's test) over the first occurrences
-// (FirstOccurrences): inliers and gain, and the mask when mask != nullptr (resized to n; 0 for a
-// repeated correspondence). The fast path scores in SIMD, ref:: in a loop; both
-// give the same numbers bit for bit.
-using ScoreFn =
-    std::function<ModelScore(const Homography& H, float t2, std::vector<uint8_t>* mask)>;
+// (FirstOccurrences): inliers and gain, and the mask when mask != nullptr (resized to n; 1 where
+// e2 < mask_t2, 0 for a repeated correspondence; mask_t2 = t2 gives the inliers). One pass gives
+// the gain at t2 and the inliers at another threshold: the local optimisation's least-squares
+// step scores its fit and selects the next step's points (at a wider threshold) at once. The fast
+// path scores in SIMD, ref:: in a loop; both give the same numbers bit for bit.
+using ScoreFn = std::function<ModelScore(const Homography& H, float t2, std::vector<uint8_t>* mask,
+                                         float mask_t2)>;
 
 // Local optimisation of a new best-so-far model (LO-RANSAC: Chum, Matas, Kittler, DAGM 2003;
 // the fixed version LO+ of Lebeda, Matas, Chum, BMVC 2012), run serially between stages, so its

@@ -16,7 +16,8 @@ namespace {
 // The contract's inlier test and the MSAC gain on checked arguments.
 // orig: FirstOccurrences (null: every correspondence counts).
 homography_internal::ModelScore Count(const PointCorrespondences& m, const std::vector<int>* orig,
-                                      const Homography& H, float t2, std::vector<uint8_t>* mask) {
+                                      const Homography& H, float t2, std::vector<uint8_t>* mask,
+                                      float mask_t2) {
   const std::array<float, 9> h = homography_internal::ToFloatModel(H);
   const float scale = homography_internal::MsacScale(t2);
   if (mask) mask->assign(m.size(), 0);
@@ -33,7 +34,7 @@ homography_internal::ModelScore Count(const PointCorrespondences& m, const std::
     const bool in = e2 < t2;
     s.inliers += in;
     if (in) s.gain += homography_internal::kMsacLevels - static_cast<int32_t>(e2 * scale);
-    if (mask) (*mask)[i] = in;
+    if (mask) (*mask)[i] = e2 < mask_t2;
   }
   return s;
 }
@@ -52,7 +53,9 @@ Result<int> CountInliers(const PointCorrespondences& m, const Homography& H, dou
     return InvalidArgumentError("CountInliers: threshold_px must be in (0, 10000], got " +
                                 std::to_string(threshold_px));
   }
-  return Count(m, nullptr, H, static_cast<float>(threshold_px * threshold_px), mask).inliers;
+  return Count(m, nullptr, H, static_cast<float>(threshold_px * threshold_px), mask,
+               static_cast<float>(threshold_px * threshold_px))
+      .inliers;
 }
 
 Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
@@ -66,8 +69,8 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
   bool have_model = false;
   std::vector<int> orig;
   const int64_t n = FirstOccurrences(m, orig);  // distinct correspondences
-  const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask) {
-    return Count(m, &orig, H, t2, mask);
+  const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask,
+                            float mask_t2) { return Count(m, &orig, H, t2, mask, mask_t2);
   };
   const float t2 = static_cast<float>(o.threshold_px * o.threshold_px);
   int stages_needed = o.max_stages;
@@ -80,7 +83,7 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
         ++est.degenerate;
         continue;
       }
-      const ModelScore c = Count(m, &orig, H, t2, nullptr);
+      const ModelScore c = Count(m, &orig, H, t2, nullptr, 0);
       if (!have_model || c.gain > best_score.gain) {
         best_score = c, best = H, have_model = improved = true;
       }

@@ -365,15 +365,19 @@ void SampleFrom(std::vector<int>& pool, int count, SplitMix64& rng, std::vector<
 
 // Iterative least squares from `start`: kLoSteps DLTs on (at most kLoLsqMax of) the inliers of
 // the previous fit at the shrinking thresholds; each result is scored and the best (highest gain)
-// kept in H / s.
+// kept in H / s. A fit's scoring pass also selects the next step's points (the mask at the next
+// step's threshold, ScoreFn), so a step costs one pass over the points, not two.
 void IterateLeastSquares(const PointCorrespondences& m, double threshold_px, float t2,
-                         const ScoreFn& score, SplitMix64& rng, Homography start, Homography& H,
-                         ModelScore& s, std::vector<uint8_t>& mask, std::vector<int>& pool,
-                         std::vector<int>& sel) {
-  for (int step = 0; step < kLoSteps; ++step) {
+                         const ScoreFn& score, SplitMix64& rng, const Homography& start,
+                         Homography& H, ModelScore& s, std::vector<uint8_t>& mask,
+                         std::vector<int>& pool, std::vector<int>& sel) {
+  auto step_t2 = [&](int step) {
     const double mult =
         kLoThresholdMultiplier - (kLoThresholdMultiplier - 1) * step / (kLoSteps - 1);
-    score(start, static_cast<float>(mult * mult * threshold_px * threshold_px), &mask);
+    return static_cast<float>(mult * mult * threshold_px * threshold_px);
+  };
+  score(start, t2, &mask, step_t2(0));
+  for (int step = 0; step < kLoSteps; ++step) {
     pool.clear();
     for (size_t i = 0; i < mask.size(); ++i) {
       if (mask[i]) pool.push_back(static_cast<int>(i));
@@ -386,9 +390,9 @@ void IterateLeastSquares(const PointCorrespondences& m, double threshold_px, flo
     }
     Homography fit;
     if (!Dlt(m, sel, nullptr, fit)) return;
-    const ModelScore fs = score(fit, t2, nullptr);
+    const bool last = step + 1 == kLoSteps;
+    const ModelScore fs = score(fit, t2, last ? nullptr : &mask, last ? t2 : step_t2(step + 1));
     if (fs.gain > s.gain) H = fit, s = fs;
-    start = fit;
   }
 }
 
@@ -438,8 +442,8 @@ void LocalOptimise(const PointCorrespondences& m, double threshold_px, uint64_t 
   SplitMix64 rng(rng_state);
   std::vector<uint8_t> mask;
   std::vector<int> pool, sel, inliers, sample;
-  IterateLeastSquares(m, threshold_px, t2, score, rng, H, H, s, mask, pool, sel);
-  score(H, t2, &mask);
+  IterateLeastSquares(m, threshold_px, t2, score, rng, Homography(H), H, s, mask, pool, sel);
+  score(H, t2, &mask, t2);
   for (size_t i = 0; i < mask.size(); ++i) {
     if (mask[i]) inliers.push_back(static_cast<int>(i));
   }
@@ -454,7 +458,7 @@ void LocalOptimise(const PointCorrespondences& m, double threshold_px, uint64_t 
     SampleFrom(inliers, sample_size, rng, sample);
     Homography fit;
     if (!Dlt(m, sample, nullptr, fit)) continue;
-    const ModelScore fs = score(fit, t2, nullptr);
+    const ModelScore fs = score(fit, t2, nullptr, t2);
     if (!have_inner || fs.gain > inner_score.gain) inner_best = fit, inner_score = fs;
     have_inner = true;
   }
@@ -468,7 +472,7 @@ void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const R
   const float t2 = static_cast<float>(o.threshold_px * o.threshold_px);
   Homography H = best;
   std::vector<uint8_t> mask;
-  ModelScore s = score(H, t2, &mask);
+  ModelScore s = score(H, t2, &mask, t2);
   // Least squares on all the inliers (the LO fits use at most kLoLsqMax of them), kept when it
   // raises the gain: OpenCV USAC's least-squares polisher.
   std::vector<int> sel;
@@ -478,7 +482,7 @@ void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const R
   Homography fit;
   if (sel.size() >= 5 && Dlt(m, sel, nullptr, fit)) {
     std::vector<uint8_t> mask2;
-    const ModelScore s2 = score(fit, t2, &mask2);
+    const ModelScore s2 = score(fit, t2, &mask2, t2);
     if (s2.gain > s.gain) H = fit, mask = std::move(mask2), s = s2;
   }
   if (o.refine && s.inliers >= 5) {
@@ -486,7 +490,7 @@ void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const R
     Refine(m, mask, r);
     if (NormaliseH(r)) {
       std::vector<uint8_t> mask2;
-      const ModelScore s2 = score(r, t2, &mask2);
+      const ModelScore s2 = score(r, t2, &mask2, t2);
       if (s2.gain > s.gain) H = r, mask = std::move(mask2), s = s2;
     }
   }
