@@ -71,23 +71,28 @@ void ExpectSame(const HomographyEstimate& a, const HomographyEstimate& b, const 
 
 TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
   HomographyWorkspace ws;
-  const PointCorrespondences m = Synthetic(301, 0.6, 0.5, 7, TrueH());
-  for (uint64_t seed : {0ull, 12345ull}) {
-    const RansacOptions o{.seed = seed, .refine = seed != 0};
-    HomographyEstimate want;
-    ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
-    ASSERT_TRUE(want.found);
-    for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
-      hwy::SetSupportedTargetsForTest(target);
-      for (int workers : {1, 2, 4}) {
-        auto ex = MakeEx(workers);
-        HomographyEstimate got;
-        ASSERT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
-        ExpectSame(want, got, std::string(hwy::TargetName(target)) + " workers " +
-                                  std::to_string(workers) + " seed " + std::to_string(seed));
+  // 301 points: stages of 192 x 301 point tests run on the calling thread; 1500: 192 x 1500 is
+  // above homography.cc's kSerialStageWork (2^18), so the stages go through the executor.
+  for (int n : {301, 1500}) {
+    const PointCorrespondences m = Synthetic(n, 0.6, 0.5, 7, TrueH());
+    for (uint64_t seed : {0ull, 12345ull}) {
+      const RansacOptions o{.seed = seed, .refine = seed != 0};
+      HomographyEstimate want;
+      ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
+      ASSERT_TRUE(want.found);
+      for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+        hwy::SetSupportedTargetsForTest(target);
+        for (int workers : {1, 2, 4}) {
+          auto ex = MakeEx(workers);
+          HomographyEstimate got;
+          ASSERT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
+          ExpectSame(want, got,
+                     std::string(hwy::TargetName(target)) + " workers " + std::to_string(workers) +
+                         " seed " + std::to_string(seed) + " n " + std::to_string(n));
+        }
       }
+      hwy::SetSupportedTargetsForTest(0);
     }
-    hwy::SetSupportedTargetsForTest(0);
   }
 }
 
