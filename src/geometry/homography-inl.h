@@ -28,8 +28,9 @@ int64_t CompiledTarget() { return HWY_TARGET; }
 // x1..y2: padded_n floats each, padded_n a multiple of 64 (>= any vector length), aligned;
 // padding lanes hold NaN and never count. h: the float model, row-major. mask (may be null):
 // padded_n bytes, 1 where e2 < mask_threshold2 (the local optimisation asks for the inliers at the
-// next, wider threshold of its least-squares iteration in the same pass as the gain at threshold2). Returns the inlier count; *gain gets the MSAC gain
-// (homography_internal.h: integer per point, so the lane order of the sum does not matter).
+// next, wider threshold of its least-squares iteration in the same pass as the gain at threshold2).
+// Returns the inlier count; *gain gets the MSAC gain (homography_internal.h: integer per point, so
+// the lane order of the sum does not matter).
 int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2, const float* y2,
                size_t padded_n, float threshold2, float msac_scale, uint8_t* mask,
                float mask_threshold2, int64_t* gain) {

@@ -97,10 +97,9 @@ struct Padded {
       out = mask->data();
     }
     ModelScore s;
-    s.inliers =
-        HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(), padded,
-                                         threshold2, MsacScale(threshold2), out, mask_threshold2,
-                                         &s.gain);
+    s.inliers = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(),
+                                                 padded, threshold2, MsacScale(threshold2), out,
+                                                 mask_threshold2, &s.gain);
     if (mask) mask->resize(n);
     return s;
   }
@@ -154,8 +153,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   ModelScore best_score;
   bool have_model = false;
   const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask,
-                            float mask_t2) { return pts.Score(H, t2, mask, mask_t2);
-  };
+                            float mask_t2) { return pts.Score(H, t2, mask, mask_t2); };
   int stages_needed = o.max_stages;
   while (est.stages < stages_needed) {
     const int64_t k0 = est.hypotheses;

@@ -70,8 +70,7 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
   std::vector<int> orig;
   const int64_t n = FirstOccurrences(m, orig);  // distinct correspondences
   const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask,
-                            float mask_t2) { return Count(m, &orig, H, t2, mask, mask_t2);
-  };
+                            float mask_t2) { return Count(m, &orig, H, t2, mask, mask_t2); };
   const float t2 = static_cast<float>(o.threshold_px * o.threshold_px);
   int stages_needed = o.max_stages;
   while (est.stages < stages_needed) {
