@@ -162,26 +162,35 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     // it. Two loops (all generation, then all verification) cost a second wake-up of the
     // workers per stage: on the 2-vCPU test machine under load that doubled the 2-worker time
     // (0.24 ms vs 0.13 ms for 1024 points, one stage).
-    auto task = [&](int64_t t) {
-      const int begin = static_cast<int>(t) * kChunk;
-      const int end = std::min<int>(M, begin + kChunk);
-      const auto a = Clock::now();
-      for (int j = begin; j < end; ++j) {
-        std::array<int, 4> idx;
-        valid[j] =
-            DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
-      }
-      const auto b = Clock::now();
-      for (int j = begin; j < end; ++j) {
-        scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, 0) : ModelScore{};
-      }
-      gen_s[t] = std::chrono::duration<double>(b - a).count();
-      ver_s[t] = std::chrono::duration<double>(Clock::now() - b).count();
+    auto generate = [&](int j) {
+      std::array<int, 4> idx;
+      valid[j] = DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
+    };
+    auto verify = [&](int j) {
+      scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, 0) : ModelScore{};
     };
     if (static_cast<int64_t>(M) * n < kSerialStageWork) {
-      for (int64_t t = 0; t < tasks; ++t) task(t);
+      // On the calling thread: all generation, then all verification (3 clock reads a stage
+      // instead of 3 a task).
+      const auto a = Clock::now();
+      for (int j = 0; j < M; ++j) generate(j);
+      const auto b = Clock::now();
+      for (int j = 0; j < M; ++j) verify(j);
+      std::fill(gen_s.begin(), gen_s.end(), 0.0);
+      std::fill(ver_s.begin(), ver_s.end(), 0.0);
+      gen_s[0] = std::chrono::duration<double>(b - a).count();
+      ver_s[0] = std::chrono::duration<double>(Clock::now() - b).count();
     } else {
-      executor.ParallelFor(0, tasks, [&](int64_t t, int) { task(t); });
+      executor.ParallelFor(0, tasks, [&](int64_t t, int) {
+        const int begin = static_cast<int>(t) * kChunk;
+        const int end = std::min<int>(M, begin + kChunk);
+        const auto a = Clock::now();
+        for (int j = begin; j < end; ++j) generate(j);
+        const auto b = Clock::now();
+        for (int j = begin; j < end; ++j) verify(j);
+        gen_s[t] = std::chrono::duration<double>(b - a).count();
+        ver_s[t] = std::chrono::duration<double>(Clock::now() - b).count();
+      });
     }
     // The stage's wall time, split in proportion to the time the workers spent in each phase.
     const double wall_ms = Ms(t0, Clock::now());
