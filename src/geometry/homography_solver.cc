@@ -371,6 +371,18 @@ constexpr int kLoLsqMax = 28;
 
 namespace {
 
+// The indices i with mask[i] != 0 (mask holds 0 or 1), in increasing order; branch-free (the
+// masks of the local optimisation are ~half ones, a branch per point mispredicts).
+void MaskIndices(const std::vector<uint8_t>& mask, std::vector<int>& out) {
+  out.resize(mask.size());
+  size_t c = 0;
+  for (size_t i = 0; i < mask.size(); ++i) {
+    out[c] = static_cast<int>(i);
+    c += mask[i];
+  }
+  out.resize(c);
+}
+
 // `count` distinct entries of `pool` (partial Fisher-Yates with `rng`; pool is permuted) into out.
 void SampleFrom(std::vector<int>& pool, int count, SplitMix64& rng, std::vector<int>& out) {
   out.resize(count);
@@ -396,10 +408,7 @@ void IterateLeastSquares(const PointCorrespondences& m, double threshold_px, flo
   };
   score(start, t2, &mask, step_t2(0));
   for (int step = 0; step < kLoSteps; ++step) {
-    pool.clear();
-    for (size_t i = 0; i < mask.size(); ++i) {
-      if (mask[i]) pool.push_back(static_cast<int>(i));
-    }
+    MaskIndices(mask, pool);
     if (pool.size() < 5) return;  // 4 would only reproduce a minimal model
     if (pool.size() > static_cast<size_t>(kLoLsqMax)) {
       SampleFrom(pool, kLoLsqMax, rng, sel);
@@ -462,9 +471,7 @@ void LocalOptimise(const PointCorrespondences& m, double threshold_px, uint64_t 
   std::vector<int> pool, sel, inliers, sample;
   IterateLeastSquares(m, threshold_px, t2, score, rng, Homography(H), H, s, mask, pool, sel);
   score(H, t2, &mask, t2);
-  for (size_t i = 0; i < mask.size(); ++i) {
-    if (mask[i]) inliers.push_back(static_cast<int>(i));
-  }
+  MaskIndices(mask, inliers);
   const int sample_size = std::min<int>(static_cast<int>(inliers.size()) / 2, kLoInnerSampleMax);
   if (sample_size < 5) return;  // too few inliers for a non-minimal sample
   // Inner RANSAC; the iterative least squares then runs from its best sample (one run instead of
@@ -494,9 +501,7 @@ void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const R
   // Least squares on all the inliers (the LO fits use at most kLoLsqMax of them), kept when it
   // raises the gain: OpenCV USAC's least-squares polisher.
   std::vector<int> sel;
-  for (size_t i = 0; i < mask.size(); ++i) {
-    if (mask[i]) sel.push_back(static_cast<int>(i));
-  }
+  MaskIndices(mask, sel);
   Homography fit;
   if (sel.size() >= 5 && Dlt(m, sel, nullptr, fit)) {
     std::vector<uint8_t> mask2;
