@@ -292,27 +292,9 @@ bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const doubl
   double p[2][6] = {};  // (-xu, -yu) and (-xv, -yv) times x, y, 1
   double q[3] = {};     // (6,6), (7,6), (7,7)
   double b[8] = {};
-  if (!w) {
-    // Unweighted (every caller today): the loop below with wi = 1, whose products by 1 are
-    // exact, so the sums are the same bit for bit, without its 13 multiplications per point.
-    for (int j = 0; j < k; ++j) {
-      const int i = sel[j];
-      const double x = t1.s * m.x1[i] + t1.tx, y = t1.s * m.y1[i] + t1.ty;
-      const double u = t2.s * m.x2[i] + t2.tx, v = t2.s * m.y2[i] + t2.ty;
-      sxx += x * x, sxy += x * y, sx += x, syy += y * y, sy += y, s1 += 1.0;
-      const double au = -x * u, bu = -y * u, av = -x * v, bv = -y * v;
-      p[0][0] += au * x, p[0][1] += au * y, p[0][2] += au;
-      p[0][3] += bu * x, p[0][4] += bu * y, p[0][5] += bu;
-      p[1][0] += av * x, p[1][1] += av * y, p[1][2] += av;
-      p[1][3] += bv * x, p[1][4] += bv * y, p[1][5] += bv;
-      q[0] += au * au + av * av, q[1] += au * bu + av * bv, q[2] += bu * bu + bv * bv;
-      b[0] += x * u, b[1] += y * u, b[2] += u, b[3] += x * v, b[4] += y * v, b[5] += v;
-      b[6] += au * u + av * v, b[7] += bu * u + bv * v;
-    }
-  }
-  for (int j = 0; w && j < k; ++j) {
+  for (int j = 0; j < k; ++j) {
     const int i = sel[j];
-    const double wi = w[j];
+    const double wi = w ? w[j] : 1.0;
     const double x = t1.s * m.x1[i] + t1.tx, y = t1.s * m.y1[i] + t1.ty;
     const double u = t2.s * m.x2[i] + t2.tx, v = t2.s * m.y2[i] + t2.ty;
     sxx += wi * x * x, sxy += wi * x * y, sx += wi * x, syy += wi * y * y, sy += wi * y, s1 += wi;
