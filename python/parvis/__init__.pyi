@@ -59,7 +59,7 @@ def harris(image: Image, *, window: int = 3, k: float = 0.04, threshold: float =
 def homography(pts1: npt.NDArray[np.floating[Any]], pts2: npt.NDArray[np.floating[Any]], *,
                threshold_px: float = 3.0, confidence: float = 0.995,
                stage_hypotheses: int = 192, max_stages: int = 100, seed: int = 0,
-               min_inliers: int = 8, refine: bool = False,
+               min_inliers: int = 4, refine: bool = False,
                executor: Optional[Executor] = None
                ) -> tuple[Optional[npt.NDArray[np.float64]], npt.NDArray[np.bool_], dict[str, Any]]: ...
 

@@ -37,6 +37,16 @@ using Clock = std::chrono::steady_clock;
 // ~1 us and scoring 1024 points ~0.5 us (AVX2), so 8 per task keeps the task counter out of
 // the profile while a 192-hypothesis stage still gives 24 tasks to balance over the workers.
 constexpr int kChunk = 8;
+// A stage of fewer point tests than this (hypotheses x distinct correspondences) runs on the
+// calling thread alone. The executor's caller waits until every woken worker has checked in,
+// even when the caller has already run all the tasks (core/executor.cc, Dispatch), so a worker
+// that the OS schedules late costs its whole wake-up latency: on the 2-vCPU test VM under load
+// (3-6) the 2-worker estimate of the 1024-point case (one stage of 192 x 1024 tests, ~0.04 ms of
+// work) took longer than the 1-worker one (issue 21's measurements: 0.53-1.36 x USAC at 2
+// threads vs 0.47-0.84 at 1). 2^18 tests are ~0.05 ms at the ~0.2 ns per test of AVX2 scoring,
+// the order of one futex wake-up under that load. The result does not depend on it: tasks
+// write only their own slots, whichever thread runs them.
+constexpr int64_t kSerialStageWork = int64_t{1} << 18;
 // Padding of the SoA copy: a multiple of every Highway vector length (AVX-512: 16 floats).
 constexpr size_t kPad = 64;
 
@@ -50,7 +60,8 @@ struct Padded {
 
   // The SoA copy of `m`, padded with NaN (never an inlier); the arrays are reallocated only
   // when they must grow. Internal when memory runs out (the copy is then empty).
-  Status Init(const PointCorrespondences& m) {
+  // Repeated correspondences (orig[i] != i) get x1 = NaN: never scored (FirstOccurrences).
+  Status Init(const PointCorrespondences& m, const std::vector<int>& orig) {
     n = m.size();
     padded = (n + kPad - 1) / kPad * kPad;
     if (padded > capacity) {
@@ -70,21 +81,27 @@ struct Padded {
     copy(m.y1, &y1);
     copy(m.x2, &x2);
     copy(m.y2, &y2);
+    for (size_t i = 0; i < n; ++i) {
+      if (orig[i] != static_cast<int>(i)) x1[i] = nan;
+    }
     return Status::Ok();
   }
 
-  int Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
-            std::vector<uint8_t>& scratch) const {
+  // The mask is written in place (padded length, then cut to n): no copy.
+  ModelScore Score(const Homography& H, float threshold2, std::vector<uint8_t>* mask,
+                   float mask_threshold2) const {
     const std::array<float, 9> h = ToFloatModel(H);
     uint8_t* out = nullptr;
     if (mask) {
-      scratch.resize(padded);
-      out = scratch.data();
+      mask->resize(padded);
+      out = mask->data();
     }
-    const int c = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(),
-                                                   padded, threshold2, out);
-    if (mask) mask->assign(scratch.begin(), scratch.begin() + static_cast<ptrdiff_t>(n));
-    return c;
+    ModelScore s;
+    s.inliers = HWY_DYNAMIC_DISPATCH(ScoreModel)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(),
+                                                 padded, threshold2, MsacScale(threshold2), out,
+                                                 mask_threshold2, &s.gain);
+    if (mask) mask->resize(n);
+    return s;
   }
 };
 
@@ -95,9 +112,9 @@ struct HomographyWorkspace::Impl {
   Padded pts;
   std::vector<Homography> models;
   std::vector<uint8_t> valid;
-  std::vector<int> counts;
+  std::vector<ModelScore> scores;
   std::vector<double> gen_s, ver_s;  // per task, seconds
-  std::vector<uint8_t> scratch;      // the padded mask of the final scoring
+  std::vector<int> orig;             // FirstOccurrences
 };
 
 HomographyWorkspace::HomographyWorkspace() : impl_(std::make_unique<Impl>()) {}
@@ -117,23 +134,26 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   if (DegenerateInput(matches, est)) return Status::Ok();
   HomographyWorkspace::Impl& W = WorkspaceImpl(workspace);
   Padded& pts = W.pts;
-  PARVIS_RETURN_IF_ERROR(pts.Init(matches));
-  const int64_t n = static_cast<int64_t>(matches.size());
+  const int64_t n = FirstOccurrences(matches, W.orig);  // distinct correspondences
+  PARVIS_RETURN_IF_ERROR(pts.Init(matches, W.orig));
   const float threshold2 = static_cast<float>(o.threshold_px * o.threshold_px);
   const int M = o.stage_hypotheses;
   const int64_t tasks = (M + kChunk - 1) / kChunk;
   std::vector<Homography>& models = W.models;
   std::vector<uint8_t>& valid = W.valid;
-  std::vector<int>& counts = W.counts;
+  std::vector<ModelScore>& scores = W.scores;
   std::vector<double>&gen_s = W.gen_s, &ver_s = W.ver_s;
   models.resize(M);
   valid.resize(M);
-  counts.resize(M);
+  scores.resize(M);
   gen_s.resize(tasks);
   ver_s.resize(tasks);
 
   Homography best{};
-  int best_count = -1;
+  ModelScore best_score;
+  bool have_model = false;
+  const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask,
+                            float mask_t2) { return pts.Score(H, t2, mask, mask_t2); };
   int stages_needed = o.max_stages;
   while (est.stages < stages_needed) {
     const int64_t k0 = est.hypotheses;
@@ -142,23 +162,36 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     // it. Two loops (all generation, then all verification) cost a second wake-up of the
     // workers per stage: on the 2-vCPU test machine under load that doubled the 2-worker time
     // (0.24 ms vs 0.13 ms for 1024 points, one stage).
-    executor.ParallelFor(0, tasks, [&](int64_t t, int) {
-      const int begin = static_cast<int>(t) * kChunk;
-      const int end = std::min<int>(M, begin + kChunk);
+    auto generate = [&](int j) {
+      std::array<int, 4> idx;
+      valid[j] = DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
+    };
+    auto verify = [&](int j) {
+      scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, 0) : ModelScore{};
+    };
+    if (static_cast<int64_t>(M) * n < kSerialStageWork) {
+      // On the calling thread: all generation, then all verification (3 clock reads a stage
+      // instead of 3 a task).
       const auto a = Clock::now();
-      for (int j = begin; j < end; ++j) {
-        std::array<int, 4> idx;
-        valid[j] = DrawSample(matches, o.seed, k0 + j, o.threshold_px, idx) &&
-                   SolveMinimal(matches, idx, models[j]);
-      }
+      for (int j = 0; j < M; ++j) generate(j);
       const auto b = Clock::now();
-      std::vector<uint8_t> unused;
-      for (int j = begin; j < end; ++j) {
-        counts[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, unused) : -1;
-      }
-      gen_s[t] = std::chrono::duration<double>(b - a).count();
-      ver_s[t] = std::chrono::duration<double>(Clock::now() - b).count();
-    });
+      for (int j = 0; j < M; ++j) verify(j);
+      std::fill(gen_s.begin(), gen_s.end(), 0.0);
+      std::fill(ver_s.begin(), ver_s.end(), 0.0);
+      gen_s[0] = std::chrono::duration<double>(b - a).count();
+      ver_s[0] = std::chrono::duration<double>(Clock::now() - b).count();
+    } else {
+      executor.ParallelFor(0, tasks, [&](int64_t t, int) {
+        const int begin = static_cast<int>(t) * kChunk;
+        const int end = std::min<int>(M, begin + kChunk);
+        const auto a = Clock::now();
+        for (int j = begin; j < end; ++j) generate(j);
+        const auto b = Clock::now();
+        for (int j = begin; j < end; ++j) verify(j);
+        gen_s[t] = std::chrono::duration<double>(b - a).count();
+        ver_s[t] = std::chrono::duration<double>(Clock::now() - b).count();
+      });
+    }
     // The stage's wall time, split in proportion to the time the workers spent in each phase.
     const double wall_ms = Ms(t0, Clock::now());
     double g = 0, v = 0;
@@ -166,28 +199,35 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     const double share = g + v > 0 ? g / (g + v) : 0.5;
     est.generation_ms += wall_ms * share;
     est.verification_ms += wall_ms * (1 - share);
+    bool improved = false;
     for (int j = 0; j < M; ++j) {  // ties: the lower hypothesis index wins
-      if (!valid[j]) ++est.degenerate;
-      if (counts[j] > best_count) best_count = counts[j], best = models[j];
+      if (!valid[j]) {
+        ++est.degenerate;
+        continue;
+      }
+      if (!have_model || scores[j].gain > best_score.gain) {
+        best_score = scores[j], best = models[j], have_model = improved = true;
+      }
+    }
+    if (improved && o.local_optimisation) {
+      const auto l0 = Clock::now();
+      LocalOptimise(matches, o.threshold_px, LoStream(o.seed, est.stages), score, best, best_score);
+      ++est.local_optimisations;
+      est.refinement_ms += Ms(l0, Clock::now());
     }
     est.hypotheses += M;
     ++est.stages;
-    stages_needed = StagesNeeded(std::max(best_count, 0), n, o.confidence, M, o.max_stages);
+    stages_needed = StagesNeeded(best_score.inliers, n, o.confidence, M, o.max_stages);
   }
-  est.ransac_inliers = std::max(best_count, 0);
+  est.ransac_inliers = best_score.inliers;
+  est.stage_cap_hit = HitStageCap(best_score.inliers, n, o, est.stages);
   const auto t3 = Clock::now();
-  if (best_count >= o.min_inliers) {
-    std::vector<uint8_t>& scratch = W.scratch;
-    Finish(
-        matches, o, best,
-        [&](const Homography& H, std::vector<uint8_t>* mask) {
-          return pts.Score(H, threshold2, mask, scratch);
-        },
-        est);
+  if (have_model) {
+    Finish(matches, W.orig, o, best, score, est);
   } else {
-    NoConsensus(o, n, est);
+    NoConsensus(o, static_cast<int64_t>(matches.size()), est);
   }
-  est.refinement_ms = Ms(t3, Clock::now());
+  est.refinement_ms += Ms(t3, Clock::now());
   return Status::Ok();
 }
 
