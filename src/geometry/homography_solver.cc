@@ -577,8 +577,6 @@ const char* HomographyFailureName(HomographyFailure f) {
       return "identical_points";
     case HomographyFailure::kNoConsensus:
       return "no_consensus";
-    case HomographyFailure::kDegenerateRefit:
-      return "degenerate_refit";
     case HomographyFailure::kDegenerateSamples:
       return "degenerate_samples";
   }

@@ -93,7 +93,6 @@ Status RegisterImages(ImageView<const uint8_t> image1, ImageView<const uint8_t> 
                           r.estimate.failure_reason;
       return Status::Ok();
     case HomographyFailure::kNoConsensus:
-    case HomographyFailure::kDegenerateRefit:
     case HomographyFailure::kDegenerateSamples:
       r.rejection = RegistrationRejection::kNoConsensus;
       r.rejected_reason =

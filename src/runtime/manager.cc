@@ -228,8 +228,7 @@ Status Manager::Observe(const Knobs& ran, const FrameMeasurement& m) {
 
 Status Manager::Refit() {
   std::vector<TrainingSample> all;
-  const std::vector<TrainingSample> trained = SettledSamples();
-  stats_.settle_ms = SettleMs(2);
+  const std::vector<TrainingSample> trained = SettledSamples(&stats_.settle_ms);
   for (const TrainingSample& t : trained) {
     const bool seen = std::any_of(observed_.begin(), observed_.end(),
                                   [&](const PointSums& p) { return p.knobs == t.knobs; });
@@ -318,12 +317,16 @@ double Manager::SettleMs(int kind) const {
   return std::max(0.0, internal::EmpiricalQuantile(ms, 0.5));
 }
 
-std::vector<TrainingSample> Manager::SettledSamples() const {
+std::vector<TrainingSample> Manager::SettledSamples(double* both_ms) const {
+  // One estimate per kind of change, not one per training frame: each sorts the differences.
+  const std::array<double, 3> settle = {SettleMs(0), SettleMs(1), SettleMs(2)};
+  if (both_ms) *both_ms = settle[2];
   std::vector<TrainingSample> out = samples_;
   for (size_t i = 0; i < out.size() && i < sample_change_.size(); ++i) {
+    if (sample_change_[i] < 0) continue;
     // Never more than half a frame: a settling estimate is a median of differences, and a frame
     // is at least its own work.
-    out[i].latency_ms -= std::min(SettleMs(sample_change_[i]), 0.5 * out[i].latency_ms);
+    out[i].latency_ms -= std::min(settle[sample_change_[i]], 0.5 * out[i].latency_ms);
   }
   return out;
 }

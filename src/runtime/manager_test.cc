@@ -376,7 +376,9 @@ TEST(RtmManager, DeadlineModeProbesAreHeldToTheDeadlineRule) {
   EXPECT_GT(probes_checked, 0);
 }
 
-// A platform whose knob changes cost time: every training frame is the first at its point, so
+// A platform whose knob changes cost time (simulated: ModelWorkload adds settle_ms to the
+// latency it reports; no clock is read, so the 60 ms asserted below is the injected cost, not a
+// speed): every training frame is the first at its point, so
 // each looks slower by the settling cost, and a fit on them thinks the cheap points too slow.
 // The manager learns the cost from its own changes after training and takes it off the
 // training frames: once the estimate stands, it runs the true optimum of each target.

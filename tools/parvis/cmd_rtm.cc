@@ -76,10 +76,7 @@ int RunSimulate(const SimulateArgs& a) {
   }
   auto model = LoadModel(a);
   if (!model.ok()) return Fail(model.status());
-  if (!(a.deadline_quantile == 0 || (a.deadline_quantile >= 0.5 && a.deadline_quantile <= 0.999))) {
-    return Fail(InvalidArgumentError("--deadline-quantile must be 0 (mean mode) or in [0.5, "
-                                     "0.999], got " + NumText(a.deadline_quantile, 6)));
-  }
+  if (Status s = CheckDeadlineQuantileFlag(a.deadline_quantile); !s.ok()) return Fail(s);
   rtm::ManagerOptions options;
   options.use_gradient = a.gradient;
   options.deadline_quantile = a.deadline_quantile;

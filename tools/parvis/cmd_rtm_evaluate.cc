@@ -303,24 +303,15 @@ void PrintRow(const Summary& s, bool deadline_mode) {
     std::printf(" %s | %s |", SpreadText(s.mean_mode_miss, 1).c_str(),
                 SpreadText(s.deadline_power_cost, 1).c_str());
   }
-  std::printf(" %s |\n", s.recovery_s
-                             ? (SpreadText(s.recovery_s, 1) +
-                                (s.not_recovered > 0
-                                     ? " (" + std::to_string(s.not_recovered) + " not recovered)"
-                                     : ""))
-                                   .c_str()
-                             : "-");
+  std::string recovery = SpreadText(s.recovery_s, 1);
+  if (s.not_recovered > 0) recovery += " (" + std::to_string(s.not_recovered) + " not recovered)";
+  std::printf(" %s |\n", recovery.c_str());
 }
 
 int RunEvaluate(const EvaluateArgs& a) {
   auto seeds = ParseSeeds(a.seeds);
   if (!seeds.ok()) return Fail(seeds.status());
-  if (!(a.deadline_quantile == 0 || (a.deadline_quantile >= 0.5 && a.deadline_quantile <= 0.999))) {
-    return Fail(
-        InvalidArgumentError("--deadline-quantile must be 0 (mean mode) or in [0.5, "
-                             "0.999], got " +
-                             NumText(a.deadline_quantile, 6)));
-  }
+  if (Status s = CheckDeadlineQuantileFlag(a.deadline_quantile); !s.ok()) return Fail(s);
   std::vector<rtm::PlatformModel> models;
   for (const std::string& f : a.files) {
     auto m = rtm::LoadPlatformModel(f);

@@ -1,5 +1,7 @@
 #include "rtm_scenario.h"
 
+#include "parvis/core/message_text.h"
+
 namespace parvis::cli {
 
 Result<ScaledScenario> PlatformFig9Scenario(const rtm::PlatformModel& model, uint64_t seed) {
@@ -11,6 +13,12 @@ Result<ScaledScenario> PlatformFig9Scenario(const rtm::PlatformModel& model, uin
   s.max_fps = 0.9 * scale;
   s.scenario = rtm::PaperFig9Scenario(seed, s.min_fps, s.max_fps);
   return s;
+}
+
+Status CheckDeadlineQuantileFlag(double q) {
+  if (q == 0 || (q >= 0.5 && q <= 0.999)) return Status::Ok();
+  return InvalidArgumentError("--deadline-quantile must be 0 (mean mode) or in [0.5, 0.999], got " +
+                              NumText(q, 6));
 }
 
 Result<rtm::RunResult> RunOnPlatform(const rtm::PlatformModel& model, uint64_t seed,

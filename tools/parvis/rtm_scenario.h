@@ -23,6 +23,10 @@ struct ScaledScenario {
 // every target throughout the run.
 Result<ScaledScenario> PlatformFig9Scenario(const rtm::PlatformModel& model, uint64_t seed);
 
+// --deadline-quantile of `rtm simulate` and `rtm evaluate`: 0 (the mean mode) or [0.5, 0.999];
+// InvalidArgument naming the flag, the rule and the value otherwise.
+Status CheckDeadlineQuantileFlag(double q);
+
 // Runs `scenario` under `policy` on a new SimulatedPlatform of `model` seeded with `seed` (every
 // policy gets the same noise sequence). The oracle's truth is the platform's current state
 // (SimulatedPlatform::TruePointNow), refreshed when an event applies.

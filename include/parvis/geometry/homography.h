@@ -90,12 +90,10 @@ enum class HomographyFailure : uint8_t {
   kTooFewCorrespondences,  // fewer than the 4 a homography needs (no stage run)
   kIdenticalPoints,        // the points of image 1 or of image 2 all identical (no stage run)
   kNoConsensus,            // the best hypothesis has fewer than min_inliers inliers
-  kDegenerateRefit,        // no longer produced (the best minimal model is the fallback)
   kDegenerateSamples,      // every hypothesis' sample was degenerate (e.g. collinear points)
 };
 
-// "none", "too_few_correspondences", "identical_points", "no_consensus", "degenerate_refit",
-// "degenerate_samples".
+// "none", "too_few_correspondences", "identical_points", "no_consensus", "degenerate_samples".
 PARVIS_API const char* HomographyFailureName(HomographyFailure failure);
 
 // The result and the statistics of one estimation (the stats struct of the kernel).

@@ -195,7 +195,7 @@ enum class RegistrationRejection : uint8_t {
   kNone = 0,
   kTooFewMatches,   // fewer than 4 matches, or the matches of one image all at one point
                     // (HomographyFailure kTooFewCorrespondences, kIdenticalPoints)
-  kNoConsensus,     // EstimateHomography found no model (kNoConsensus, kDegenerateRefit)
+  kNoConsensus,     // EstimateHomography found no model (kNoConsensus, kDegenerateSamples)
   kInlierCount,     // inliers <= alpha + beta * matches in the overlap (Brown & Lowe)
   kOutline,         // image 1's outline maps through infinity, folded, or mirrored
   kInliersOnALine,  // the inliers of one image lie within a strip narrower than threshold_px

@@ -170,7 +170,8 @@ class PARVIS_API Manager {
   std::array<size_t, 3> settle_next_{};
   void ObserveSettling(const Knobs& ran, bool steady, int change, double latency_ms);
   double SettleMs(int kind) const;  // 0 until the estimate is significant
-  std::vector<TrainingSample> SettledSamples() const;
+  // both_ms (optional): the estimate for a change of both knobs (ManagerStats::settle_ms).
+  std::vector<TrainingSample> SettledSamples(double* both_ms = nullptr) const;
   // Observed steady frames after training, per operating point: the last window_frames of
   // them (a ring), for its means and spread.
   struct PointSums {
