@@ -68,8 +68,13 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
     const auto in = hn::Lt(e2, t2);  // NaN (padding, w = 0) compares false
     count += hn::CountTrue(d, in);
     // Zero the outliers before the conversion (NaN has no integer value); inliers have
-    // 0 <= e2 * scale <= kMsacLevels, so the truncation is exact and target-independent.
-    const auto q = hn::ConvertTo(di, hn::Mul(hn::IfThenElseZero(in, e2), scale));
+    // 0 <= e2 * scale <= kMsacLevels, so the truncation is exact and target-independent. For
+    // such values trunc = floor, and floor(q) + 2^23 is exact with the integer in its low
+    // mantissa bits: two exact operations instead of ConvertTo's conversion and its fix-up of
+    // out-of-range lanes (five more instructions per vector on AVX-512).
+    const auto magic = hn::Set(d, 8388608.0f);  // 2^23
+    const auto qf = hn::Floor(hn::Mul(hn::IfThenElseZero(in, e2), scale));
+    const auto q = hn::Sub(hn::BitCast(di, hn::Add(qf, magic)), hn::BitCast(di, magic));
     acc = hn::Add(acc, hn::IfThenElseZero(hn::RebindMask(di, in), hn::Sub(levels, q)));
     if (++since_flush == static_cast<size_t>(kMsacFlushVectors)) flush();
     if (mask) {

@@ -115,6 +115,12 @@ struct HomographyWorkspace::Impl {
   std::vector<ModelScore> scores;
   std::vector<double> gen_s, ver_s;  // per task, seconds
   std::vector<int> orig;             // FirstOccurrences
+  // Preemptive verification (homography_internal.h): the subset, its padded copy, the
+  // hypotheses that pass it.
+  std::vector<int> subset, subset_pool, subset_orig, candidates;
+  PointCorrespondences subset_points;
+  Padded sub;
+  std::vector<uint8_t> kept;
 };
 
 HomographyWorkspace::HomographyWorkspace() : impl_(std::make_unique<Impl>()) {}
@@ -136,6 +142,16 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   Padded& pts = W.pts;
   const int64_t n = FirstOccurrences(matches, W.orig);  // distinct correspondences
   PARVIS_RETURN_IF_ERROR(pts.Init(matches, W.orig));
+  PreemptSubset(W.orig, n, o.seed, W.subset_pool, W.subset);
+  const bool preempt = !W.subset.empty();
+  if (preempt) {
+    PointCorrespondences& c = W.subset_points;
+    for (auto* v : {&c.x1, &c.y1, &c.x2, &c.y2}) v->clear();
+    for (int i : W.subset) c.Add(matches.x1[i], matches.y1[i], matches.x2[i], matches.y2[i]);
+    W.subset_orig.resize(W.subset.size());
+    for (size_t i = 0; i < W.subset.size(); ++i) W.subset_orig[i] = static_cast<int>(i);
+    PARVIS_RETURN_IF_ERROR(W.sub.Init(c, W.subset_orig));
+  }
   const float threshold2 = static_cast<float>(o.threshold_px * o.threshold_px);
   const int M = o.stage_hypotheses;
   const int64_t tasks = (M + kChunk - 1) / kChunk;
@@ -143,6 +159,9 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   std::vector<uint8_t>& valid = W.valid;
   std::vector<ModelScore>& scores = W.scores;
   std::vector<double>&gen_s = W.gen_s, &ver_s = W.ver_s;
+  std::vector<uint8_t>& kept = W.kept;
+  std::vector<int>& candidates = W.candidates;
+  kept.resize(M);
   models.resize(M);
   valid.resize(M);
   scores.resize(M);
@@ -166,8 +185,11 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       std::array<int, 4> idx;
       valid[j] = DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
     };
+    // With preemption, the stage's loop scores on the subset only (scores[j].inliers is then the
+    // subset count), and the survivors get their full score below.
+    const Padded& first_pass = preempt ? W.sub : pts;
     auto verify = [&](int j) {
-      scores[j] = valid[j] ? pts.Score(models[j], threshold2, nullptr, 0) : ModelScore{};
+      scores[j] = valid[j] ? first_pass.Score(models[j], threshold2, nullptr, 0) : ModelScore{};
     };
     if (static_cast<int64_t>(M) * n < kSerialStageWork) {
       // On the calling thread: all generation, then all verification (3 clock reads a stage
@@ -199,12 +221,36 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     const double share = g + v > 0 ? g / (g + v) : 0.5;
     est.generation_ms += wall_ms * share;
     est.verification_ms += wall_ms * (1 - share);
+    if (preempt) {
+      const auto p0 = Clock::now();
+      int sub_best = 0;
+      for (int j = 0; j < M; ++j) {
+        if (valid[j]) sub_best = std::max(sub_best, scores[j].inliers);
+      }
+      candidates.clear();
+      for (int j = 0; j < M; ++j) {
+        kept[j] = valid[j] && PassPreempt(scores[j].inliers, sub_best);
+        if (kept[j]) candidates.push_back(j);
+      }
+      const int64_t c = static_cast<int64_t>(candidates.size());
+      auto full = [&](int64_t t) {
+        const int j = candidates[t];
+        scores[j] = pts.Score(models[j], threshold2, nullptr, 0);
+      };
+      if (c * n < kSerialStageWork) {
+        for (int64_t t = 0; t < c; ++t) full(t);
+      } else {
+        executor.ParallelFor(0, c, [&](int64_t t, int) { full(t); });
+      }
+      est.verification_ms += Ms(p0, Clock::now());
+    }
     bool improved = false;
     for (int j = 0; j < M; ++j) {  // ties: the lower hypothesis index wins
       if (!valid[j]) {
         ++est.degenerate;
         continue;
       }
+      if (preempt && !kept[j]) continue;
       if (!have_model || scores[j].gain > best_score.gain) {
         best_score = scores[j], best = models[j], have_model = improved = true;
       }

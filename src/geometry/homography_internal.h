@@ -94,6 +94,31 @@ struct ModelScore {
 using ScoreFn = std::function<ModelScore(const Homography& H, float t2, std::vector<uint8_t>* mask,
                                          float mask_t2)>;
 
+// Preemptive verification (Nistér, "Preemptive RANSAC for live structure and motion
+// estimation", ICCV 2003, in its breadth-first form): with at least kPreemptMinDistinct distinct
+// correspondences, every hypothesis of a stage is first scored on the same kPreemptPoints of them
+// (PreemptSubset), and only those that PassPreempt against the stage's best count there go on to
+// the full scoring; the others cannot become the best. Decided after the whole stage's subset
+// scores, so the result does not depend on the worker count. The full scoring of the ~1/16 of
+// hypotheses that survive with 50 % outliers is what a stage of 1024 points then costs.
+inline constexpr int kPreemptPoints = 128;
+inline constexpr int64_t kPreemptMinDistinct = 4 * kPreemptPoints;
+
+// kPreemptPoints distinct first occurrences (orig[i] == i), uniformly drawn from a stream of
+// `seed`, in increasing order; empty when n_distinct < kPreemptMinDistinct. `pool` is scratch
+// (reused from call to call by the fast path's workspace).
+void PreemptSubset(const std::vector<int>& orig, int64_t n_distinct, uint64_t seed,
+                   std::vector<int>& pool, std::vector<int>& subset);
+
+// A hypothesis with `inliers` on the subset is fully scored when it is within 4 sqrt(best) of the
+// stage's best subset count `best`: sqrt(best) bounds the binomial standard deviation
+// sqrt(P e (1 - e)) of a model with inlier ratio e ~ best / P, so a model as good as the best is
+// dropped only by a 4-sigma fluctuation (integer test: the same verdict everywhere).
+inline bool PassPreempt(int inliers, int best) {
+  const int64_t gap = static_cast<int64_t>(best) - inliers;
+  return gap <= 0 || gap * gap <= 16 * static_cast<int64_t>(best);
+}
+
 // Local optimisation of a new best-so-far model (LO-RANSAC: Chum, Matas, Kittler, DAGM 2003;
 // the fixed version LO+ of Lebeda, Matas, Chum, BMVC 2012), run serially between stages, so its
 // result does not depend on the worker count: iterative least squares from `H` (the inliers
@@ -120,10 +145,9 @@ int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig);
 void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const RansacOptions& o,
             const Homography& best, const ScoreFn& score, HomographyEstimate& est);
 
-// Weighted normalised DLT (Hartley normalisation; h33 = 1 in normalised coordinates) on the
-// correspondences sel (at least 4), weights w[j] for sel[j] (null: all 1). False when degenerate.
-bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const double* w,
-         Homography& H);
+// Normalised DLT (Hartley normalisation; h33 = 1 in normalised coordinates) on the
+// correspondences sel (at least 4). False when degenerate.
+bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, Homography& H);
 
 // Valid input with no homography to find: fewer than 4 correspondences, or the points of one
 // image all identical. True: `est` gets that failure and its reason (found stays false).

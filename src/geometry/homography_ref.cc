@@ -73,18 +73,34 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
                             float mask_t2) { return Count(m, &orig, H, t2, mask, mask_t2); };
   const float t2 = static_cast<float>(o.threshold_px * o.threshold_px);
   int stages_needed = o.max_stages;
+  std::vector<int> pool, subset;
+  PreemptSubset(orig, n, o.seed, pool, subset);
+  const PointCorrespondences sub = [&] {
+    PointCorrespondences c;
+    for (int i : subset) c.Add(m.x1[i], m.y1[i], m.x2[i], m.y2[i]);
+    return c;
+  }();
   while (est.stages < stages_needed) {
-    bool improved = false;
+    std::vector<Homography> models(o.stage_hypotheses);
+    std::vector<uint8_t> valid(o.stage_hypotheses);
+    std::vector<int> sub_inliers(o.stage_hypotheses, 0);
+    int sub_best = 0;
     for (int j = 0; j < o.stage_hypotheses; ++j) {
       std::array<int, 4> idx;
-      Homography H;
-      if (!DrawSample(m, o.seed, est.hypotheses + j, idx) || !SolveMinimal(m, idx, H)) {
+      valid[j] = DrawSample(m, o.seed, est.hypotheses + j, idx) && SolveMinimal(m, idx, models[j]);
+      if (!valid[j]) {
         ++est.degenerate;
-        continue;
+      } else if (!subset.empty()) {
+        sub_inliers[j] = Count(sub, nullptr, models[j], t2, nullptr, 0).inliers;
+        sub_best = std::max(sub_best, sub_inliers[j]);
       }
-      const ModelScore c = Count(m, &orig, H, t2, nullptr, 0);
+    }
+    bool improved = false;
+    for (int j = 0; j < o.stage_hypotheses; ++j) {
+      if (!valid[j] || (!subset.empty() && !PassPreempt(sub_inliers[j], sub_best))) continue;
+      const ModelScore c = Count(m, &orig, models[j], t2, nullptr, 0);
       if (!have_model || c.gain > best_score.gain) {
-        best_score = c, best = H, have_model = improved = true;
+        best_score = c, best = models[j], have_model = improved = true;
       }
     }
     if (improved && o.local_optimisation) {

@@ -2,6 +2,7 @@
 // CheckHomographyInput, FitHomography and MeanCornerErrorPx.
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -19,8 +20,11 @@ double Cross(double ax, double ay, double bx, double by, double cx, double cy) {
   return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
 }
 
-// Similarity T (centroid to 0, mean distance to sqrt(2)) of n points, Hartley's normalisation:
-// it makes the DLT's normal equations well conditioned for pixel coordinates.
+// Similarity T (centroid to 0, root-mean-square distance to sqrt(2)) of n points: Hartley's
+// normalisation, which makes the DLT's normal equations well conditioned for pixel coordinates,
+// with the RMS distance in place of the mean distance (the same conditioning, Hartley, "In
+// defence of the 8-point algorithm", PAMI 1997, section 6: the exact scale does not matter)
+// because it needs one square root instead of one per point.
 struct Similarity {
   double s = 1, tx = 0, ty = 0;  // x' = s x + tx
 };
@@ -33,14 +37,14 @@ bool Normaliser(int n, Get get, Similarity& t) {
     cx += x, cy += y;
   }
   cx /= n, cy /= n;
-  double d = 0;
+  double d2 = 0;
   for (int i = 0; i < n; ++i) {
     auto [x, y] = get(i);
-    d += std::sqrt((x - cx) * (x - cx) + (y - cy) * (y - cy));
+    d2 += (x - cx) * (x - cx) + (y - cy) * (y - cy);
   }
-  d /= n;
-  if (!(d > 0) || !std::isfinite(d)) return false;
-  t.s = std::sqrt(2.0) / d;
+  d2 /= n;
+  if (!(d2 > 0) || !std::isfinite(d2)) return false;
+  t.s = std::sqrt(2.0 / d2);
   t.tx = -t.s * cx, t.ty = -t.s * cy;
   return true;
 }
@@ -190,11 +194,10 @@ bool NormaliseH(Homography& H) {
   norm = std::sqrt(norm);
   if (!(norm > 0) || !std::isfinite(norm)) return false;
   const double d = std::abs(H[8]) > 1e-10 * norm ? H[8] : norm;
-  for (double& v : H) v /= d;
-  for (double v : H) {
-    if (!std::isfinite(v)) return false;
-  }
-  return true;
+  const double inv = 1 / d;  // one division instead of nine: this runs for every hypothesis
+  bool finite = true;
+  for (double& v : H) v *= inv, finite = finite && std::isfinite(v);
+  return finite;
 }
 
 namespace {
@@ -271,8 +274,54 @@ int StagesNeeded(int64_t inliers, int64_t n, double confidence, int stage_hypoth
   return std::max(1, static_cast<int>(stages));
 }
 
-bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const double* w,
-         Homography& H) {
+namespace {
+
+// A pair of the moment accumulation (a GCC/Clang vector extension: one SSE2 or NEON register, the
+// baseline of both; a 4-wide type spills through the stack on SSE2 and was slower than scalar
+// code). Its lanes are different moments, never different points, so every sum is added in point
+// order whatever the vector width: the same bits on every machine.
+typedef double Moments2 __attribute__((vector_size(2 * sizeof(double))));
+
+// Solves a x = b for the symmetric 8x8 `a` (lower triangle read and overwritten) by LDL^T without
+// pivoting: the normal matrix is positive semi-definite, so no pivot is needed for stability
+// (Higham, "Accuracy and Stability of Numerical Algorithms", 2002, section 10.1). False when a
+// pivot is not above 1e-12 times the largest: the points do not pin the homography down. (~80 ns
+// against ~300 ns for Eigen's pivoting LDLT with its permutations, AMD EPYC, -O2.)
+bool SolveNormal8(double a[8][8], const double b[8], double x[8]) {
+  // Right-looking (outer-product) order: the updates of the trailing block are independent of
+  // each other, so they overlap in the pipeline; the dot-product order chains every operation of
+  // a column on the previous one and took ~3x longer.
+  double d[8];
+  double d_max = 0;
+  for (int j = 0; j < 8; ++j) {
+    const double dj = a[j][j];
+    if (!(dj > 0)) return false;
+    d[j] = dj;
+    d_max = std::max(d_max, dj);
+    const double inv_dj = 1 / dj;
+    double col[8];  // column j below the diagonal, before scaling
+    for (int i = j + 1; i < 8; ++i) col[i] = a[i][j], a[i][j] *= inv_dj;
+    for (int i = j + 1; i < 8; ++i)
+      for (int c = j + 1; c <= i; ++c) a[i][c] -= a[i][j] * col[c];
+  }
+  for (int j = 0; j < 8; ++j) {
+    if (!(d[j] > 1e-12 * d_max)) return false;
+  }
+  for (int i = 0; i < 8; ++i) x[i] = b[i];
+  for (int k = 0; k < 8; ++k)  // L y = b, column by column
+    for (int i = k + 1; i < 8; ++i) x[i] -= a[i][k] * x[k];
+  for (int i = 0; i < 8; ++i) x[i] /= d[i];
+  for (int k = 7; k >= 0; --k)  // L^T x = y
+    for (int i = 0; i < k; ++i) x[i] -= a[k][i] * x[k];
+  for (int i = 0; i < 8; ++i) {
+    if (!std::isfinite(x[i])) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, Homography& H) {
   const int k = static_cast<int>(sel.size());
   Similarity t1, t2;
   if (!Normaliser(
@@ -283,52 +332,45 @@ bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, const doubl
   }
   // Normal equations of the DLT with h33 = 1 in normalised coordinates (the minimal solver's
   // parametrisation; the normalised origin is the centroid of image 1's points, which a
-  // homography of these points never sends to infinity). An 8x8 LDLT instead of the 9x9
-  // eigen-decomposition of A^T A (~10 us of the 20 us per refit of 512 points, AMD EPYC, -O2).
-  // Rows r1 = [x y 1 0 0 0 -xu -yu] (rhs u), r2 = [0 0 0 x y 1 -xv -yv] (rhs v): A^T A needs
-  // only these 6 + 12 + 3 moments and A^T b 8 sums (30 operations per point instead of 128 for
-  // the dense rank updates; Eigen's rankUpdate took 22 us for 512 points).
-  double sxx = 0, sxy = 0, sx = 0, syy = 0, sy = 0, s1 = 0;  // [x y 1] block, both rows
-  double p[2][6] = {};  // (-xu, -yu) and (-xv, -yv) times x, y, 1
-  double q[3] = {};     // (6,6), (7,6), (7,7)
-  double b[8] = {};
+  // homography of these points never sends to infinity), solved as an 8x8 system instead of the
+  // 9x9 eigen-decomposition of A^T A. Rows r1 = [x y 1 0 0 0 -xu -yu] (rhs u) and
+  // r2 = [0 0 0 x y 1 -xv -yv] (rhs v): every entry of A^T A and A^T b is a sum of
+  // f g with f in (x^2, xy, y^2, x, y, 1) and g in (1, u, v, u^2 + v^2), so one 6x4 block of
+  // sums holds them all: 6 vector multiply-adds per point (a dense rank update of the rows costs
+  // 128 operations per point).
+  Moments2 lo[6] = {}, hi[6] = {};  // lanes (1, u) and (v, u^2 + v^2) of each f
   for (int j = 0; j < k; ++j) {
     const int i = sel[j];
-    const double wi = w ? w[j] : 1.0;
     const double x = t1.s * m.x1[i] + t1.tx, y = t1.s * m.y1[i] + t1.ty;
     const double u = t2.s * m.x2[i] + t2.tx, v = t2.s * m.y2[i] + t2.ty;
-    sxx += wi * x * x, sxy += wi * x * y, sx += wi * x, syy += wi * y * y, sy += wi * y, s1 += wi;
-    const double au = -x * u, bu = -y * u, av = -x * v, bv = -y * v;
-    // sqrt(w) scales both rows of the point: every product below picks up w once.
-    const double wx = wi * x, wy = wi * y, wau = wi * au, wbu = wi * bu, wav = wi * av,
-                 wbv = wi * bv;
-    p[0][0] += wau * x, p[0][1] += wau * y, p[0][2] += wau;
-    p[0][3] += wbu * x, p[0][4] += wbu * y, p[0][5] += wbu;
-    p[1][0] += wav * x, p[1][1] += wav * y, p[1][2] += wav;
-    p[1][3] += wbv * x, p[1][4] += wbv * y, p[1][5] += wbv;
-    q[0] += wau * au + wav * av, q[1] += wau * bu + wav * bv, q[2] += wbu * bu + wbv * bv;
-    b[0] += wx * u, b[1] += wy * u, b[2] += wi * u, b[3] += wx * v, b[4] += wy * v, b[5] += wi * v;
-    b[6] += wau * u + wav * v, b[7] += wbu * u + wbv * v;
+    const Moments2 g_lo = {1.0, u}, g_hi = {v, u * u + v * v};
+    const double f[6] = {x * x, x * y, y * y, x, y, 1.0};
+    for (int r = 0; r < 6; ++r) lo[r] += f[r] * g_lo, hi[r] += f[r] * g_hi;
   }
-  Eigen::Matrix<double, 8, 8> ata = Eigen::Matrix<double, 8, 8>::Zero();
-  const double blk[3][3] = {{sxx, sxy, sx}, {sxy, syy, sy}, {sx, sy, s1}};
+  double acc[6][4];
+  for (int r = 0; r < 6; ++r)
+    acc[r][0] = lo[r][0], acc[r][1] = lo[r][1], acc[r][2] = hi[r][0], acc[r][3] = hi[r][1];
+  enum { kXX, kXY, kYY, kX, kY, k1 };  // rows of acc
+  enum { g1, gU, gV, gR2 };            // lanes
+  double ata[8][8];
+  const double blk[3][3] = {{acc[kXX][g1], acc[kXY][g1], acc[kX][g1]},
+                            {acc[kXY][g1], acc[kYY][g1], acc[kY][g1]},
+                            {acc[kX][g1], acc[kY][g1], acc[k1][g1]}};
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) ata(r, c) = ata(3 + r, 3 + c) = blk[r][c];
+    for (int c = 0; c < 3; ++c) ata[r][c] = ata[3 + r][3 + c] = blk[r][c];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) ata[3 + r][c] = 0;
+  // Rows 6, 7 (the -xu, -yu and -xv, -yv columns) against the first six: -(f x, f y, f) g.
+  const int fx[3] = {kXX, kXY, kX}, fy[3] = {kXY, kYY, kY};
   for (int c = 0; c < 3; ++c) {
-    ata(6, c) = p[0][c], ata(7, c) = p[0][3 + c];
-    ata(6, 3 + c) = p[1][c], ata(7, 3 + c) = p[1][3 + c];
+    ata[6][c] = -acc[fx[c]][gU], ata[7][c] = -acc[fy[c]][gU];
+    ata[6][3 + c] = -acc[fx[c]][gV], ata[7][3 + c] = -acc[fy[c]][gV];
   }
-  ata(6, 6) = q[0], ata(7, 6) = q[1], ata(7, 7) = q[2];
-  const Eigen::Matrix<double, 8, 1> atb = Eigen::Map<const Eigen::Matrix<double, 8, 1>>(b);
-  const Eigen::LDLT<Eigen::Matrix<double, 8, 8>, Eigen::Lower> ldlt(ata);
-  // A (near) zero pivot: the points do not pin the homography down.
-  const auto d = ldlt.vectorD();
-  if (ldlt.info() != Eigen::Success || !(d.minCoeff() > 1e-12 * d.maxCoeff())) {
-    return false;
-  }
-  const Eigen::Matrix<double, 8, 1> sol = ldlt.solve(atb);
+  ata[6][6] = acc[kXX][gR2], ata[7][6] = acc[kXY][gR2], ata[7][7] = acc[kYY][gR2];
+  const double atb[8] = {acc[kX][gU], acc[kY][gU], acc[k1][gU],   acc[kX][gV],
+                         acc[kY][gV], acc[k1][gV], -acc[kX][gR2], -acc[kY][gR2]};
   double h[9];
-  for (int j = 0; j < 8; ++j) h[j] = sol[j];
+  if (!SolveNormal8(ata, atb, h)) return false;
   h[8] = 1;
   H = Denormalise(h, t1, t2);
   return NormaliseH(H);
@@ -398,7 +440,7 @@ void IterateLeastSquares(const PointCorrespondences& m, double threshold_px, flo
       sel = pool;
     }
     Homography fit;
-    if (!Dlt(m, sel, nullptr, fit)) return;
+    if (!Dlt(m, sel, fit)) return;
     const bool last = step + 1 == kLoSteps;
     const ModelScore fs = score(fit, t2, last ? nullptr : &mask, last ? t2 : step_t2(step + 1));
     if (fs.gain > s.gain) H = fit, s = fs;
@@ -406,6 +448,23 @@ void IterateLeastSquares(const PointCorrespondences& m, double threshold_px, flo
 }
 
 }  // namespace
+
+void PreemptSubset(const std::vector<int>& orig, int64_t n_distinct, uint64_t seed,
+                   std::vector<int>& pool, std::vector<int>& subset) {
+  subset.clear();
+  if (n_distinct < kPreemptMinDistinct) return;
+  pool.resize(orig.size());
+  size_t c = 0;
+  for (size_t i = 0; i < orig.size(); ++i) {  // branch-free: the first occurrences
+    pool[c] = static_cast<int>(i);
+    c += orig[i] == static_cast<int>(i);
+  }
+  pool.resize(c);
+  SplitMix64 rng(seed ^ 0x707265656d707421ull);  // a constant apart from the other streams
+  rng.Next();
+  SampleFrom(pool, kPreemptPoints, rng, subset);
+  std::sort(subset.begin(), subset.end());  // memory order for the copy
+}
 
 int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig) {
   // Open addressing over a power-of-two table of at least 2n slots, inserted in index order, so
@@ -464,7 +523,7 @@ void LocalOptimise(const PointCorrespondences& m, double threshold_px, uint64_t 
   for (int it = 0; it < kLoInnerIterations; ++it) {
     SampleFrom(inliers, sample_size, rng, sample);
     Homography fit;
-    if (!Dlt(m, sample, nullptr, fit)) continue;
+    if (!Dlt(m, sample, fit)) continue;
     const ModelScore fs = score(fit, t2, nullptr, t2);
     if (!have_inner || fs.gain > inner_score.gain) inner_best = fit, inner_score = fs;
     have_inner = true;
@@ -485,7 +544,7 @@ void Finish(const PointCorrespondences& m, const std::vector<int>& orig, const R
   std::vector<int> sel;
   MaskIndices(mask, sel);
   Homography fit;
-  if (sel.size() >= 5 && Dlt(m, sel, nullptr, fit)) {
+  if (sel.size() >= 5 && Dlt(m, sel, fit)) {
     std::vector<uint8_t> mask2;
     const ModelScore s2 = score(fit, t2, &mask2, t2);
     if (s2.gain > s.gain) H = fit, mask = std::move(mask2), s = s2;
@@ -620,7 +679,14 @@ Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& 
   if (n > (size_t{1} << 30)) {
     return InvalidArgumentError(fn + "at most 2^30 correspondences, got " + std::to_string(n));
   }
+  // One branch-free pass first (a float is finite iff |v| <= FLT_MAX; NaN compares false): the
+  // search for the offending index runs only on bad input.
+  bool all_finite = true;
   for (size_t i = 0; i < n; ++i) {
+    all_finite &= std::abs(m.x1[i]) <= FLT_MAX && std::abs(m.y1[i]) <= FLT_MAX &&
+                  std::abs(m.x2[i]) <= FLT_MAX && std::abs(m.y2[i]) <= FLT_MAX;
+  }
+  for (size_t i = 0; i < n && !all_finite; ++i) {
     if (!std::isfinite(m.x1[i]) || !std::isfinite(m.y1[i]) || !std::isfinite(m.x2[i]) ||
         !std::isfinite(m.y2[i])) {
       return InvalidArgumentError(fn + "coordinates must be finite, correspondence " +
@@ -658,7 +724,7 @@ Result<Homography> FitHomography(const PointCorrespondences& m, const std::vecto
     }
   }
   Homography H;
-  if (!homography_internal::Dlt(m, sel, nullptr, H)) {
+  if (!homography_internal::Dlt(m, sel, H)) {
     return InvalidArgumentError("FitHomography: degenerate points");
   }
   return H;

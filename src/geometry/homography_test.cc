@@ -96,6 +96,54 @@ TEST(Homography, FastPathEqualsReferenceForEveryTargetAndWorkerCount) {
   }
 }
 
+TEST(Homography, PreemptiveSubsetAndVerdicts) {
+  using namespace homography_internal;
+  PointCorrespondences m = Synthetic(700, 0.5, 0.5, 3, TrueH());
+  for (int i = 0; i < 200; ++i) m.Add(m.x1[i], m.y1[i], m.x2[i], m.y2[i]);  // 200 repeats
+  std::vector<int> orig, pool, a, b, c;
+  const int64_t distinct = FirstOccurrences(m, orig);
+  ASSERT_EQ(distinct, 700);
+  PreemptSubset(orig, distinct, 9, pool, a);
+  PreemptSubset(orig, distinct, 9, pool, b);
+  PreemptSubset(orig, distinct, 10, pool, c);
+  ASSERT_EQ(a.size(), static_cast<size_t>(kPreemptPoints));
+  EXPECT_EQ(a, b);  // a function of the seed
+  EXPECT_NE(a, c);
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(orig[a[i]], a[i]) << "a repeat in the subset";
+    if (i > 0) {
+      EXPECT_LT(a[i - 1], a[i]) << "not increasing, or a duplicate";
+    }
+  }
+  PreemptSubset(orig, kPreemptMinDistinct - 1, 9, pool, a);
+  EXPECT_TRUE(a.empty());
+  // 4 sqrt(b) below the stage's best: b = 64 keeps 32, drops 31; the best and above always pass.
+  EXPECT_TRUE(PassPreempt(32, 64));
+  EXPECT_FALSE(PassPreempt(31, 64));
+  EXPECT_TRUE(PassPreempt(64, 64));
+  EXPECT_TRUE(PassPreempt(0, 0));
+  EXPECT_TRUE(PassPreempt(0, 16));
+  EXPECT_FALSE(PassPreempt(0, 17));
+}
+
+TEST(Homography, EveryHypothesisSurvivingPreemptionStaysIdentical) {
+  // No outliers: every hypothesis passes the subset test, so the full scoring of the survivors
+  // (192 x 2000 > 2^18 point tests) goes through the executor too.
+  HomographyWorkspace ws;
+  const PointCorrespondences m = Synthetic(2000, 0.0, 0.5, 17, TrueH());
+  const RansacOptions o{.seed = 3};
+  HomographyEstimate want;
+  ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
+  ASSERT_TRUE(want.found);
+  EXPECT_LT(*MeanCornerErrorPx(want.H, TrueH(), 640, 480), 0.3);
+  for (int workers : {1, 2, 4}) {
+    auto ex = MakeEx(workers);
+    HomographyEstimate got;
+    ASSERT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
+    ExpectSame(want, got, "workers " + std::to_string(workers));
+  }
+}
+
 TEST(Homography, SeveralStagesAtALowInlierRatioStayIdentical) {
   HomographyWorkspace ws;
   // 25 % inliers: log(0.005) / log(1 - 0.25^4) = 1354 hypotheses, 8 stages of 192.
