@@ -283,14 +283,15 @@ namespace {
 typedef double Moments2 __attribute__((vector_size(2 * sizeof(double))));
 
 // Solves a x = b for the symmetric 8x8 `a` (lower triangle read and overwritten) by LDL^T without
-// pivoting: the normal matrix is positive semi-definite, so no pivot is needed for stability
-// (Higham, "Accuracy and Stability of Numerical Algorithms", 2002, section 10.1). False when a
-// pivot is not above 1e-12 times the largest: the points do not pin the homography down. (~80 ns
-// against ~300 ns for Eigen's pivoting LDLT with its permutations, AMD EPYC, -O2.)
+// pivoting: the normal matrix is positive definite when the points determine H, and Cholesky-type
+// factorisations of such matrices are stable without pivoting (Higham, "Accuracy and Stability
+// of Numerical Algorithms", 2002, chapter 10); Eigen's pivoting LDLT spent its time on the
+// permutations. False when a pivot is not above 1e-12 times the largest: the points do not pin
+// the homography down.
 bool SolveNormal8(double a[8][8], const double b[8], double x[8]) {
   // Right-looking (outer-product) order: the updates of the trailing block are independent of
-  // each other, so they overlap in the pipeline; the dot-product order chains every operation of
-  // a column on the previous one and took ~3x longer.
+  // each other, so they overlap in the pipeline, where the dot-product order chains every
+  // operation of a column on the previous one.
   double d[8];
   double d_max = 0;
   for (int j = 0; j < 8; ++j) {
