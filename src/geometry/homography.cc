@@ -174,6 +174,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
   const ScoreFn score = [&](const Homography& H, float t2, std::vector<uint8_t>* mask,
                             float mask_t2) { return pts.Score(H, t2, mask, mask_t2); };
   int stages_needed = o.max_stages;
+  int best_sub_inliers = 0;
   while (est.stages < stages_needed) {
     const int64_t k0 = est.hypotheses;
     const auto t0 = Clock::now();
@@ -223,7 +224,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
     est.verification_ms += wall_ms * (1 - share);
     if (preempt) {
       const auto p0 = Clock::now();
-      int sub_best = 0;
+      int sub_best = best_sub_inliers;  // the best so far, on the subset (0 before any model)
       for (int j = 0; j < M; ++j) {
         if (valid[j]) sub_best = std::max(sub_best, scores[j].inliers);
       }
@@ -261,6 +262,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       ++est.local_optimisations;
       est.refinement_ms += Ms(l0, Clock::now());
     }
+    if (preempt && improved) best_sub_inliers = W.sub.Score(best, threshold2, nullptr, 0).inliers;
     est.hypotheses += M;
     ++est.stages;
     stages_needed = StagesNeeded(best_score.inliers, n, o.confidence, M, o.max_stages);

@@ -97,8 +97,9 @@ using ScoreFn = std::function<ModelScore(const Homography& H, float t2, std::vec
 // Preemptive verification (Nistér, "Preemptive RANSAC for live structure and motion
 // estimation", ICCV 2003, in its breadth-first form): with at least kPreemptMinDistinct distinct
 // correspondences, every hypothesis of a stage is first scored on the same kPreemptPoints of them
-// (PreemptSubset), and only those that PassPreempt against the stage's best count there go on to
-// the full scoring; the others cannot become the best. Decided after the whole stage's subset
+// (PreemptSubset), and only those that PassPreempt against the best count there (of the stage's
+// hypotheses and of the best model so far) go on to the full scoring; the others cannot become
+// the best. Decided after the whole stage's subset
 // scores, so the result does not depend on the worker count. The full scoring of the ~1/16 of
 // hypotheses that survive with 50 % outliers is what a stage of 1024 points then costs.
 inline constexpr int kPreemptPoints = 128;
@@ -111,9 +112,10 @@ void PreemptSubset(const std::vector<int>& orig, int64_t n_distinct, uint64_t se
                    std::vector<int>& pool, std::vector<int>& subset);
 
 // A hypothesis with `inliers` on the subset is fully scored when it is within 4 sqrt(best) of the
-// stage's best subset count `best`: sqrt(best) bounds the binomial standard deviation
-// sqrt(P e (1 - e)) of a model with inlier ratio e ~ best / P, so a model as good as the best is
-// dropped only by a 4-sigma fluctuation (integer test: the same verdict everywhere).
+// best subset count `best` (the stage's and the best model's so far): sqrt(best) bounds the
+// binomial standard deviation sqrt(P e (1 - e)) of a model with inlier ratio e ~ best / P, so a
+// model as good as the best is dropped only by a 4-sigma fluctuation (integer test: the same
+// verdict everywhere).
 inline bool PassPreempt(int inliers, int best) {
   const int64_t gap = static_cast<int64_t>(best) - inliers;
   return gap <= 0 || gap * gap <= 16 * static_cast<int64_t>(best);

@@ -80,11 +80,12 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
     for (int i : subset) c.Add(m.x1[i], m.y1[i], m.x2[i], m.y2[i]);
     return c;
   }();
+  int best_sub_inliers = 0;
   while (est.stages < stages_needed) {
     std::vector<Homography> models(o.stage_hypotheses);
     std::vector<uint8_t> valid(o.stage_hypotheses);
     std::vector<int> sub_inliers(o.stage_hypotheses, 0);
-    int sub_best = 0;
+    int sub_best = best_sub_inliers;
     for (int j = 0; j < o.stage_hypotheses; ++j) {
       std::array<int, 4> idx;
       valid[j] = DrawSample(m, o.seed, est.hypotheses + j, idx) && SolveMinimal(m, idx, models[j]);
@@ -107,6 +108,8 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
       LocalOptimise(m, o.threshold_px, LoStream(o.seed, est.stages), score, best, best_score);
       ++est.local_optimisations;
     }
+    if (!subset.empty() && improved)
+      best_sub_inliers = Count(sub, nullptr, best, t2, nullptr, 0).inliers;
     est.hypotheses += o.stage_hypotheses;
     ++est.stages;
     stages_needed =

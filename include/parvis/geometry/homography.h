@@ -26,8 +26,9 @@
 //    same for any summation order); ties go to the lower hypothesis index.
 //  - With >= 512 distinct correspondences, a stage's hypotheses are first scored on the same
 //    128 of them (drawn from a stream of seed); only those within 4 sqrt(b) inliers of the
-//    stage's best count b there get the full score (preemptive verification; the others are
-//    never selected). Decided after the whole stage, so it does not depend on the worker count.
+//    best count b there (the stage's hypotheses' and the best model's so far) get the full score
+//    (preemptive verification; the others are never selected). Decided after the whole stage,
+//    so it does not depend on the worker count.
 //  - After each stage whose best hypothesis beats the best so far, local optimisation
 //    (LO-RANSAC, Lebeda et al. BMVC 2012), serial: iteratively re-weighted least squares and an
 //    inner RANSAC of non-minimal samples of the inliers; kept when it raises the gain.
