@@ -114,6 +114,7 @@ void BM_Parvis(benchmark::State& state) {
   state.counters["inliers"] = est.inliers;
   state.counters["stages"] = est.stages;
   state.counters["hypotheses"] = static_cast<double>(est.hypotheses);
+  state.counters["preempted"] = static_cast<double>(est.preempted);
   state.counters["gen_ms"] = gen / n;
   state.counters["ver_ms"] = ver / n;
   state.SetItemsProcessed(state.iterations() * est.hypotheses);

@@ -79,6 +79,7 @@ py::dict EstimateDict(const HomographyEstimate& e) {
   d["degenerate"] = e.degenerate;
   d["ransac_inliers"] = e.ransac_inliers;
   d["local_optimisations"] = e.local_optimisations;
+  d["preempted"] = e.preempted;
   d["stage_cap_hit"] = e.stage_cap_hit;
   d["generation_ms"] = e.generation_ms;
   d["verification_ms"] = e.verification_ms;

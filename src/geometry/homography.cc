@@ -251,7 +251,10 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
         ++est.degenerate;
         continue;
       }
-      if (preempt && !kept[j]) continue;
+      if (preempt && !kept[j]) {
+        ++est.preempted;
+        continue;
+      }
       if (!have_model || scores[j].gain > best_score.gain) {
         best_score = scores[j], best = models[j], have_model = improved = true;
       }

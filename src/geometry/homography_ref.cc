@@ -98,7 +98,11 @@ Status EstimateHomography(const PointCorrespondences& m, const RansacOptions& o,
     }
     bool improved = false;
     for (int j = 0; j < o.stage_hypotheses; ++j) {
-      if (!valid[j] || (!subset.empty() && !PassPreempt(sub_inliers[j], sub_best))) continue;
+      if (!valid[j]) continue;
+      if (!subset.empty() && !PassPreempt(sub_inliers[j], sub_best)) {
+        ++est.preempted;
+        continue;
+      }
       const ModelScore c = Count(m, &orig, models[j], t2, nullptr, 0);
       if (!have_model || c.gain > best_score.gain) {
         best_score = c, best = models[j], have_model = improved = true;

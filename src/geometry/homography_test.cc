@@ -66,6 +66,7 @@ void ExpectSame(const HomographyEstimate& a, const HomographyEstimate& b, const 
   EXPECT_EQ(a.failure, b.failure) << what;
   EXPECT_EQ(a.failure_reason, b.failure_reason) << what;
   EXPECT_EQ(a.local_optimisations, b.local_optimisations) << what;
+  EXPECT_EQ(a.preempted, b.preempted) << what;
   EXPECT_EQ(a.stage_cap_hit, b.stage_cap_hit) << what;
 }
 
@@ -126,41 +127,50 @@ TEST(Homography, PreemptiveSubsetAndVerdicts) {
   EXPECT_FALSE(PassPreempt(0, 17));
 }
 
-TEST(Homography, EveryHypothesisSurvivingPreemptionStaysIdentical) {
-  // No outliers: every hypothesis passes the subset test, so the full scoring of the survivors
-  // (192 x 2000 > 2^18 point tests) goes through the executor too.
-  HomographyWorkspace ws;
-  const PointCorrespondences m = Synthetic(2000, 0.0, 0.5, 17, TrueH());
-  const RansacOptions o{.seed = 3};
+// ref::EstimateHomography's result, after checking the fast path gives it for 1, 2, 4 workers.
+HomographyEstimate RefMatchedByEveryWorkerCount(const PointCorrespondences& m,
+                                                const RansacOptions& o, HomographyWorkspace& ws) {
   HomographyEstimate want;
-  ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
-  ASSERT_TRUE(want.found);
-  EXPECT_LT(*MeanCornerErrorPx(want.H, TrueH(), 640, 480), 0.3);
+  EXPECT_TRUE(ref::EstimateHomography(m, o, want).ok());
   for (int workers : {1, 2, 4}) {
     auto ex = MakeEx(workers);
     HomographyEstimate got;
-    ASSERT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
+    EXPECT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
     ExpectSame(want, got, "workers " + std::to_string(workers));
   }
+  return want;
+}
+
+TEST(Homography, PreemptedStagesStayIdentical) {
+  HomographyWorkspace ws;
+  // No outliers: most hypotheses pass the subset test (models from clustered samples
+  // extrapolate badly and fail it), enough that the full scoring of the survivors (over 2^18 point
+  // tests) goes through the executor too.
+  const int n = 4000;
+  const HomographyEstimate all = RefMatchedByEveryWorkerCount(
+      Synthetic(n, 0.0, 0.5, 17, TrueH()), {.seed = 3}, ws);
+  ASSERT_TRUE(all.found);
+  ASSERT_GE((all.hypotheses - all.degenerate - all.preempted) * n, int64_t{1} << 18);
+  EXPECT_LT(*MeanCornerErrorPx(all.H, TrueH(), 640, 480), 0.3);
+  // 20 % inliers over 700 points: many stages, where the best model so far sets the cut.
+  const HomographyEstimate few =
+      RefMatchedByEveryWorkerCount(Synthetic(700, 0.8, 0.5, 23, TrueH()), {.seed = 8}, ws);
+  ASSERT_TRUE(few.found);
+  EXPECT_GE(few.stages, 5);
+  // Most valid hypotheses of a stage without a good sample fall below the best model's cut.
+  EXPECT_GT(few.preempted, (few.hypotheses - few.degenerate) / 2);
+  EXPECT_LT(*MeanCornerErrorPx(few.H, TrueH(), 640, 480), 0.5);
 }
 
 TEST(Homography, SeveralStagesAtALowInlierRatioStayIdentical) {
   HomographyWorkspace ws;
   // 25 % inliers: log(0.005) / log(1 - 0.25^4) = 1354 hypotheses, 8 stages of 192.
   const PointCorrespondences m = Synthetic(400, 0.75, 0.5, 21, TrueH());
-  const RansacOptions o{.seed = 5};
-  HomographyEstimate want;
-  ASSERT_TRUE(ref::EstimateHomography(m, o, want).ok());
+  const HomographyEstimate want = RefMatchedByEveryWorkerCount(m, {.seed = 5}, ws);
   ASSERT_TRUE(want.found);
   EXPECT_GE(want.stages, 5);
   EXPECT_LE(want.stages, 12);
   EXPECT_LT(*MeanCornerErrorPx(want.H, TrueH(), 640, 480), 0.5);
-  for (int workers : {1, 2, 4}) {
-    auto ex = MakeEx(workers);
-    HomographyEstimate got;
-    ASSERT_TRUE(EstimateHomography(m, o, *ex, got, ws).ok());
-    ExpectSame(want, got, "workers " + std::to_string(workers));
-  }
   // A smaller stage: the same sampling streams, more checks.
   HomographyEstimate small;
   auto ex = MakeEx(2);

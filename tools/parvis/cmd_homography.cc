@@ -214,6 +214,7 @@ int RunHomography(const HomographyArgs& a) {
         {"hypotheses", est.hypotheses},
         {"stage_cap_hit", est.stage_cap_hit},
         {"local_optimisations", est.local_optimisations},
+        {"preempted", est.preempted},
         {"median_ms", Median(ms)},
         {"generation_ms", Median(gen)},
         {"verification_ms", Median(ver)},

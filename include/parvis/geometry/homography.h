@@ -111,6 +111,7 @@ struct HomographyEstimate {
   int64_t degenerate = 0;         // hypotheses whose sample was degenerate (no model)
   int ransac_inliers = 0;         // inliers of the best model of the stages (after LO)
   int local_optimisations = 0;    // LO runs (one per stage that improved the best)
+  int64_t preempted = 0;          // valid hypotheses dropped by the subset test (not fully scored)
   bool stage_cap_hit = false;     // stopped at max_stages before reaching the confidence
   // Wall-clock time of the stages, split between the phases in proportion to the time the
   // workers spent in each (they run in one parallel loop per stage).
