@@ -183,12 +183,16 @@ void BM_CvfParvis(benchmark::State& state, int which) {
   CvfWorkspace ws;
   const CvfOptions opt{.num_disparities = p.num_disparities};
   // One untimed frame: the first one sizes the workspace (and faults its pages in).
-  (void)StereoCvf(p.left.cview(), p.right.cview(), opt, **ex, disp.view(), ws);
+  CvfStats stats;
+  (void)StereoCvf(p.left.cview(), p.right.cview(), opt, **ex, disp.view(), ws, &stats);
   for (auto _ : state) {
     Status st = StereoCvf(p.left.cview(), p.right.cview(), opt, **ex, disp.view(), ws);
     if (!st.ok()) state.SkipWithError(st.ToString().c_str());
   }
   SetCounters(state, p);
+  // Workspace bytes per pixel of the image: CvfStats::peak_workspace_bytes / (W * H).
+  state.counters["ws_B_per_px"] = static_cast<double>(stats.peak_workspace_bytes) /
+                                  (static_cast<double>(p.left.width()) * p.left.height());
 }
 
 void RunOpenCv(benchmark::State& state, int which, bool reuse_guide) {

@@ -69,6 +69,7 @@ py::object StereoCvfPy(const py::handle& left_obj, const py::handle& right_obj,
   if (!return_stats) return result;
   py::dict d;
   d["inconsistent_pixels"] = stats.inconsistent_pixels;
+  d["peak_workspace_bytes"] = stats.peak_workspace_bytes;
   return py::make_tuple(result, d);
 }
 

@@ -21,7 +21,7 @@ Status CvfKernel::Run(const FrameView& frame, Executor& executor) {
   auto right = RgbOf(frame.right, rgb_[1]);
   if (!right.ok()) return right.status();
   PARVIS_RETURN_IF_ERROR(
-      StereoCvf(*left, *right, options_, executor, disparity_.view(), workspace_));
+      StereoCvf(*left, *right, options_, executor, disparity_.view(), workspace_, &stats_));
   have_frame_ = true;
   return Status::Ok();
 }

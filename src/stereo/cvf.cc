@@ -96,8 +96,10 @@ class ViewBuilder {
       if (!CheckedMulSize({static_cast<size_t>(mstride), static_cast<size_t>(h), 4}, &floats)) {
         return SizeOverflow("margin planes");
       }
+      mstorage_floats_ = 0;
       PARVIS_RETURN_IF_ERROR(
           AllocateAlignedChecked(floats, "StereoCvf: margin planes", &v.mstorage));
+      mstorage_floats_ = floats;
       v.margin = new_margin;
       v.mstride = mstride;
       for (int c = 0; c < 4; ++c) v.mc[c] = v.mstorage.get() + static_cast<size_t>(v.mstride) * h * c;
@@ -115,7 +117,9 @@ class ViewBuilder {
           !internal::CheckedAddSize(floats, slack, &floats)) {
         return SizeOverflow("guide planes");
       }
+      storage_floats_ = 0;
       PARVIS_RETURN_IF_ERROR(ZeroedArray<float>(floats, "StereoCvf: guide planes", &v.storage));
+      storage_floats_ = floats;
       v.stride = stride;
       float* p = v.storage.get();
       for (auto& c : v.c) c = p, p += plane;
@@ -133,6 +137,13 @@ class ViewBuilder {
   }
   // Forgets the sizes, so the next Prepare rebuilds every buffer (frees nothing, cannot fail).
   void Reset() { v_.w = v_.h = v_.margin = lanes_ = 0; }
+  // Bytes of the buffers held now.
+  size_t Bytes() const {
+    size_t n = (storage_floats_ + mstorage_floats_) * sizeof(float);
+    for (const auto& c : rgb_) n += c.capacity() * sizeof(double);
+    for (const auto& m : stats_) n += m.capacity() * sizeof(double);
+    return n;
+  }
   const ViewPlanes& planes() const { return v_; }
 
   // Task 0: colour and gradient planes (needed by every other task).
@@ -220,6 +231,7 @@ class ViewBuilder {
   double eps_ = 0;
   int lanes_ = 0;  // the vector width the planes are padded for
   ViewPlanes v_;
+  size_t storage_floats_ = 0, mstorage_floats_ = 0;
   std::vector<double> rgb_[3];
   std::vector<double> stats_[9];
 };
@@ -232,6 +244,8 @@ struct WorkerState {
   // Whether this frame's winner planes of view v hold anything yet: the first group a worker
   // filters overwrites them, which saves clearing them every frame.
   bool touched[2] = {false, false};
+  size_t floats = 0;  // held by lanes.storage and planes
+  std::vector<float> median;  // the weighted median's histograms and window weights
 };
 
 Status AllocateWorker(int w, int h, int r, int N, WorkerState& ws) {
@@ -265,6 +279,7 @@ Status AllocateWorker(int w, int h, int r, int N, WorkerState& ws) {
   l.q = q;
   PARVIS_RETURN_IF_ERROR(
       AllocateAlignedChecked(planes, "StereoCvf: per-worker winner planes", &ws.planes));
+  ws.floats = lane_floats + planes;
   for (int v = 0; v < 2; ++v) {
     ws.best[v] = ws.planes.get() + plane * (2 * v);
     ws.best_d[v] = ws.planes.get() + plane * (2 * v + 1);
@@ -321,6 +336,16 @@ struct CvfWorkspace::Impl {
       }
     }
     return Status::Ok();
+  }
+
+  // Bytes of every buffer held now.
+  size_t Bytes() const {
+    size_t n = builders[0].Bytes() + builders[1].Bytes() + volume_floats * sizeof(float);
+    for (const WorkerState& s : workers) n += (s.floats + s.median.capacity()) * sizeof(float);
+    n += (icx.capacity() + icy.capacity() + spatial.capacity()) * sizeof(float);
+    n += (disp[0].capacity() + disp[1].capacity() + filled.capacity()) * sizeof(int);
+    n += ok.capacity() + bad_per_stripe.capacity() * sizeof(int64_t);
+    return n;
   }
 
   // After a failed frame: the next call rebuilds everything (frees nothing, cannot fail).
@@ -500,7 +525,10 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   if (!o.lr_check) {
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) disparity(x, y) = static_cast<float>(disp[0][y * w + x]);
-    if (stats) stats->inconsistent_pixels = 0;
+    if (stats) {
+      stats->inconsistent_pixels = 0;
+      stats->peak_workspace_bytes = static_cast<int64_t>(W.Bytes());
+    }
     return Status::Ok();
   }
 
@@ -536,10 +564,14 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   const cvf_internal::MedianArgs margs{
       vp[0],  filled.data(), D, mr, spatial.data(), spatial_stride,
       static_cast<float>(1.0 / (double{o.sigma_c} * o.sigma_c))};
-  ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
-    // One allocation per stripe: the histograms, then the window's weights.
-    const size_t hist_floats = static_cast<size_t>(cvf_internal::kMedianSlots) * D;
-    std::vector<float> scratch(hist_floats + cvf_internal::kMaxWindow + pad);
+  // Per worker: the histograms, then the window's weights.
+  const size_t hist_floats = static_cast<size_t>(cvf_internal::kMedianSlots) * D;
+  for (int k = 0; k < workers; ++k) {
+    ws[k].median.resize(hist_floats + cvf_internal::kMaxWindow + pad);
+  }
+  if (stats) stats->peak_workspace_bytes = static_cast<int64_t>(W.Bytes());
+  ex.ParallelForStripes(h, 16, [&](int y0, int y1, int worker) {
+    float* scratch = ws[worker].median.data();
     for (int y = y0; y < y1; ++y) {
       for (int x = 0; x < w; ++x) {
         const size_t i = static_cast<size_t>(y) * w + x;
@@ -547,7 +579,7 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
         if (!ok[i] && mr > 0) {
           out = static_cast<float>(
               HWY_DYNAMIC_DISPATCH(cvf_internal::WeightedMedian)(
-                  margs, x, y, scratch.data(), scratch.data() + hist_floats));
+                  margs, x, y, scratch, scratch + hist_floats));
         } else if (o.subpixel && ok[i]) {
           const int d = dl[i];
           if (d > 0 && d < D - 1) {

@@ -201,7 +201,7 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   if (!o.lr_check) {
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) disparity(x, y) = static_cast<float>(dl[y * w + x]);
-    if (stats) stats->inconsistent_pixels = 0;
+    if (stats) *stats = CvfStats{};
     return Status::Ok();
   }
   FilterAndSelect(rv, lv, +1, o, dr, nullptr);
@@ -215,7 +215,7 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
       bad += !ok[y * w + x];
     }
   }
-  if (stats) stats->inconsistent_pixels = bad;
+  if (stats) *stats = CvfStats{.inconsistent_pixels = bad};
 
   // Fill: the lower of the nearest consistent disparities to the left and right.
   std::vector<int> filled(dl);

@@ -866,6 +866,32 @@ TEST(CvfStats, InconsistentPixelsOnTsukubaCrop) {
   EXPECT_TRUE(StereoCvf(*left, *right, opt, *ex, disp.view(), nullptr).ok());
 }
 
+TEST(CvfStats, PeakWorkspaceBytes) {
+  const Image<Rgb8> left = RandomTexture(96, 64, 11);
+  const Image<Rgb8> right = RandomTexture(96, 64, 12);
+  auto ex = MakeExecutor(2);
+  Image<float> disp = NewDisparity(96, 64);
+  CvfWorkspace ws;
+  const CvfOptions opt{.num_disparities = 16};
+  CvfStats first{.peak_workspace_bytes = -1}, again{.peak_workspace_bytes = -1};
+  ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), opt, *ex, disp.view(), ws, &first).ok());
+  ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), opt, *ex, disp.view(), ws, &again).ok());
+  // At least the colour planes of both views (4 floats a pixel each); a reused workspace reports
+  // what it holds, the same as the frame that sized it.
+  EXPECT_GE(first.peak_workspace_bytes, int64_t{2 * 4 * 4} * 96 * 64);
+  EXPECT_EQ(again.peak_workspace_bytes, first.peak_workspace_bytes);
+  // Sub-pixel refinement keeps the filtered volume (D floats a pixel) besides.
+  CvfStats sub;
+  CvfOptions with_volume = opt;
+  with_volume.subpixel = true;
+  ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), with_volume, *ex, disp.view(), ws, &sub).ok());
+  EXPECT_GE(sub.peak_workspace_bytes - first.peak_workspace_bytes, int64_t{16 * 4} * 96 * 64);
+  // The reference has no workspace.
+  CvfStats ref_stats{.peak_workspace_bytes = -1};
+  ASSERT_TRUE(ref::StereoCvf(left.cview(), right.cview(), opt, disp.view(), &ref_stats).ok());
+  EXPECT_EQ(ref_stats.peak_workspace_bytes, 0);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Allocation failures: under an address-space cap (a death-test child, see memory_limit.h) the
 // workspace cannot be allocated; StereoCvf must return an error, not write through a null

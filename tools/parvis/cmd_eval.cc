@@ -56,11 +56,10 @@ int RunEvalStereo(const EvalStereoArgs& args) {
     auto disparity = Image<float>::Create(scene->left.width(), scene->left.height());
     if (!disparity.ok()) return Fail(disparity.status());
     const auto t0 = std::chrono::steady_clock::now();
-    Status st = (*method)->compute(scene->left.cview(), scene->right.cview(),
-                                   {.num_disparities = scene->num_disparities,
-                                    .window = params.window,
-                                    .fill = params.fill},
-                                   **ex, disparity->view());
+    Status st = (*method)->compute(
+        scene->left.cview(), scene->right.cview(),
+        {.num_disparities = scene->num_disparities, .window = params.window, .fill = params.fill},
+        **ex, disparity->view(), nullptr);
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!st.ok()) return Fail(st.WithContext(dir));

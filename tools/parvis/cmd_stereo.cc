@@ -294,13 +294,14 @@ int RunStereo(const StereoArgs& args, const StereoOptions& opts) {
   auto disparity = Image<float>::Create(width, height);
   if (!disparity.ok()) return Fail(disparity.status());
   const StereoFn run = (*method)->MakeRunner();
+  StereoRunInfo info;
   auto frame_ms = TimedRuns(args.repeat, [&](bool) {
     return run(left->cview(), right->cview(),
                {.num_disparities = args.max_disp,
                 .subpixel = args.subpixel,
                 .window = window,
                 .fill = args.fill},
-               **ex, disparity->view());
+               **ex, disparity->view(), &info);
   });
   if (!frame_ms.ok()) return Fail(frame_ms.status());
   const double median_ms = Median(*frame_ms);
@@ -358,6 +359,11 @@ int RunStereo(const StereoArgs& args, const StereoOptions& opts) {
               {"kernel_targets", KernelTargetsJson((*method)->kernels)},
               {"repeat", args.repeat}, {"median_ms", median_ms}, {"fps", fps},
               {"mpds", mpds},          {"outputs", written}};
+    if (info.peak_workspace_bytes >= 0) {
+      j["peak_workspace_bytes"] = info.peak_workspace_bytes;
+      j["workspace_bytes_per_pixel"] =
+          static_cast<double>(info.peak_workspace_bytes) / (static_cast<double>(width) * height);
+    }
     if (rectifier) {
       j["calib"] = args.calib;
       j["rectify_ms"] = rectify_ms;

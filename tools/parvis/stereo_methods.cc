@@ -57,8 +57,8 @@ struct KernelRunner {
   StereoParams params;
   int width = 0, height = 0;
 
-  Status Run(ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p,
-             Executor& ex, ImageView<float> out) {
+  Status Run(ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p, Executor& ex,
+             ImageView<float> out, StereoRunInfo* info) {
     const bool same = kernel && p.num_disparities == params.num_disparities &&
                       p.subpixel == params.subpixel && p.window == params.window &&
                       p.fill == params.fill;
@@ -79,6 +79,9 @@ struct KernelRunner {
                                   std::to_string(width) + "x" + std::to_string(height));
     }
     PARVIS_RETURN_IF_ERROR(kernel->Run(FrameView::Stereo(l, r), ex));
+    if (const auto* cvf = dynamic_cast<const CvfKernel*>(kernel.get()); cvf && info) {
+      info->peak_workspace_bytes = cvf->stats().peak_workspace_bytes;
+    }
     const ImageView<const float> d = static_cast<const DisparityKernel&>(*kernel).disparity();
     for (int y = 0; y < height; ++y) std::copy(d.Row(y), d.Row(y) + width, out.Row(y));
     return Status::Ok();
@@ -90,16 +93,17 @@ std::function<StereoFn()> RunnerFactory(KernelFactory factory) {
     auto runner = std::make_shared<KernelRunner>();
     runner->factory = factory;
     return [runner](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p,
-                    Executor& ex, ImageView<float> out) { return runner->Run(l, r, p, ex, out); };
+                    Executor& ex, ImageView<float> out,
+                    StereoRunInfo* info) { return runner->Run(l, r, p, ex, out, info); };
   };
 }
 
 // One-shot: a fresh runner per call (its scratch is freed on return).
 StereoFn OneShot(KernelFactory factory) {
   return [factory](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p,
-                   Executor& ex, ImageView<float> out) {
+                   Executor& ex, ImageView<float> out, StereoRunInfo* info) {
     KernelRunner runner{factory, nullptr, {}, 0, 0};
-    return runner.Run(l, r, p, ex, out);
+    return runner.Run(l, r, p, ex, out, info);
   };
 }
 
@@ -113,7 +117,8 @@ const std::vector<StereoMethod>& StereoMethods() {
        {Kernel::kCvf}},
       {"cvf-ref", "scalar double-precision reference of cvf (slow)",
        [](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p, Executor&,
-          ImageView<float> out) { return ref::StereoCvf(l, r, CvfParams(p), out); },
+          ImageView<float> out,
+          StereoRunInfo*) { return ref::StereoCvf(l, r, CvfParams(p), out); },
        nullptr, nullptr, /*supports_subpixel=*/true},
       {"ssd-lr",
        "SSD block matching with the left-right check; inconsistent pixels take the background "
@@ -132,13 +137,13 @@ const std::vector<StereoMethod>& StereoMethods() {
        /*supports_window=*/true, /*supports_fill=*/false, {Kernel::kSsd}},
       {"ref-ssd", "scalar reference block matching, SSD over w x w grey windows, winner-takes-all",
        [](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p, Executor&,
-          ImageView<float> out) {
+          ImageView<float> out, StereoRunInfo*) {
          return RefBlockMatch(ref::BlockCost::kSsd, l, r, p.num_disparities, p.window, out);
        },
        nullptr, nullptr, /*supports_subpixel=*/false, /*supports_window=*/true},
       {"ref-sad", "scalar reference block matching, SAD over w x w grey windows, winner-takes-all",
        [](ImageView<const Rgb8> l, ImageView<const Rgb8> r, const StereoParams& p, Executor&,
-          ImageView<float> out) {
+          ImageView<float> out, StereoRunInfo*) {
          return RefBlockMatch(ref::BlockCost::kSad, l, r, p.num_disparities, p.window, out);
        },
        nullptr, nullptr, /*supports_subpixel=*/false, /*supports_window=*/true},

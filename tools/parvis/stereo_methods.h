@@ -4,16 +4,17 @@
 // adapters (CvfKernel, SsdKernel); the references are one-shot calls.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "kernel_targets.h"
 #include "parvis/core/executor.h"
 #include "parvis/core/image.h"
 #include "parvis/core/status.h"
 #include "parvis/pipeline/kernel.h"
-#include "kernel_targets.h"
 
 namespace parvis::cli {
 
@@ -25,10 +26,16 @@ struct StereoParams {
   bool fill = true;         // fill inconsistent pixels (else NaN); only with supports_fill
 };
 
-// Left-view disparity in pixels (non-finite = invalid).
+// What a method reports about one call, beyond the disparity.
+struct StereoRunInfo {
+  int64_t peak_workspace_bytes = -1;  // CvfStats::peak_workspace_bytes; -1: not reported
+};
+
+// Left-view disparity in pixels (non-finite = invalid). info: null, or filled by the methods that
+// report (the cvf kernel).
 using StereoFn = std::function<Status(ImageView<const Rgb8> left, ImageView<const Rgb8> right,
                                       const StereoParams& params, Executor& ex,
-                                      ImageView<float> disparity)>;
+                                      ImageView<float> disparity, StereoRunInfo* info)>;
 
 struct StereoMethod {
   std::string name;

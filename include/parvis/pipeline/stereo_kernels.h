@@ -53,9 +53,12 @@ class PARVIS_API CvfKernel final : public DisparityKernel {
   Status Prepare(int width, int height) override;
   Status Run(const FrameView& frame, Executor& executor) override;
   const CvfOptions& options() const { return options_; }
+  // What the last successful Run reported (zeros before the first).
+  const CvfStats& stats() const { return stats_; }
 
  private:
   CvfOptions options_;
+  CvfStats stats_;
   CvfWorkspace workspace_;
   Image<Rgb8> rgb_[2];  // grey input replicated
 };

@@ -71,6 +71,12 @@ struct CvfOptions {
 
 struct CvfStats {
   int64_t inconsistent_pixels = 0;  // left pixels that failed the left-right check
+  // Bytes of scratch the workspace held during the call, at its highest: every buffer it owns
+  // (guide statistics, per-worker rows, winner planes, post-processing maps, the volume of
+  // `subpixel`), whether allocated by this call or kept from an earlier one. Excludes the
+  // caller's images and a few rows of temporaries. Divide by width * height for bytes per
+  // pixel. 0 from ref::StereoCvf, which has no workspace.
+  int64_t peak_workspace_bytes = 0;
 };
 
 // Buffers reused from frame to frame (guide statistics, per-worker rows and winner planes),
