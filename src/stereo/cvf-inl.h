@@ -1,8 +1,8 @@
 // Highway bodies of cost-volume filtering, compiled once per SIMD target (see cvf.cc).
 // A group of disparity slices (one per vector lane) is filtered in a single top-to-bottom
-// sweep: cost rows enter a vertical running sum, the guided filter's a and b rows enter a
-// second one, and the filtered row updates the winner-takes-all; nothing larger than a few
-// rows is written per slice.
+// sweep, run band by band: cost rows enter a vertical running sum, the guided filter's a and b
+// rows enter a second one, and the filtered row's winner over the group is written out; nothing
+// larger than a few rows is written per slice.
 
 #if defined(PARVIS_STEREO_CVF_INL_H_) == defined(HWY_TARGET_TOGGLE)
 #ifdef PARVIS_STEREO_CVF_INL_H_
@@ -32,23 +32,27 @@ int LanesPerGroup() {
   return static_cast<int>(hn::Lanes(df));
 }
 
-// Filters the slices d0 .. d0 + lanes - 1 of one view in one top-to-bottom sweep, slices in
-// vector lanes (see LaneScratch). Stage 1: box sums of p and I p; stage 2: the guided filter's
-// a and b; stage 3: box sums of a and b, the filtered cost q = mean(a) . I + mean(b), and the
-// winner-takes-all over the lanes.
+// Steps [t_begin, t_end) of the top-to-bottom sweep over the slices d0 .. d0 + lanes - 1 of
+// one view, slices in vector lanes (see LaneScratch); the sweep's state stays in the scratch
+// between calls, so a frame may be run in any split of its steps with the same result.
+// Stage 1: box sums of p and I p; stage 2: the guided filter's a and b; stage 3: box sums of
+// a and b, the filtered cost q = mean(a) . I + mean(b), and the winner-takes-all over the lanes.
 void FilterSliceLanes(const LaneArgs& a) {
   const hn::ScalableTag<float> df;
   const int N = static_cast<int>(hn::Lanes(df));
   const ViewPlanes& R = *a.ref;
   const ViewPlanes& O = *a.other;
+  const GuideRows& G = *a.guide;
   LaneScratch& s = *a.scratch;
   const CostParams& p = *a.cost;
   const int w = R.w, h = R.h, stride = R.stride, r = a.radius, ring = 2 * r + 2;
   const size_t row_floats = static_cast<size_t>(w) * N;         // one LI row of one channel
   const size_t vline = static_cast<size_t>(w + 2 * r) * N;      // one padded v channel
-  for (size_t i = 0; i < 4 * vline; i += N) {
-    hn::Store(hn::Zero(df), df, s.v1 + i);
-    hn::Store(hn::Zero(df), df, s.v2 + i);
+  if (a.t_begin == 0) {
+    for (size_t i = 0; i < 4 * vline; i += N) {
+      hn::Store(hn::Zero(df), df, s.v1 + i);
+      hn::Store(hn::Zero(df), df, s.v2 + i);
+    }
   }
   const auto lane = hn::Iota(df, 0.0f);
   const auto valid = hn::Lt(lane, hn::Set(df, static_cast<float>(a.count)));
@@ -72,7 +76,8 @@ void FilterSliceLanes(const LaneArgs& a) {
     float* out = s.cost_ring + static_cast<size_t>(y % ring) * row_floats;
     const size_t row = static_cast<size_t>(y) * stride;
     const float* oc[4];
-    for (int c = 0; c < 4; ++c) oc[c] = O.mc[c] + static_cast<size_t>(y) * O.mstride + O.margin;
+    for (int c = 0; c < 3; ++c) oc[c] = O.c[c] + static_cast<size_t>(y) * O.stride;
+    oc[3] = O.grad + static_cast<size_t>(y) * O.stride;
     for (int x = 0; x < w; ++x) {
       // Left view: matches x - d0 - k, k = 0..N-1, descend: load ascending and reverse.
       // Right view: matches x + d0 + k ascend.
@@ -159,7 +164,7 @@ void FilterSliceLanes(const LaneArgs& a) {
     }
   };
 
-  for (int t = 0; t <= h - 1 + 2 * r; ++t) {
+  for (int t = a.t_begin; t < a.t_end; ++t) {
     if (t < h) cost_row(t);
     {
       const int y_sub = t - 2 * r - 1;
@@ -168,24 +173,24 @@ void FilterSliceLanes(const LaneArgs& a) {
     const int yo = t - r;
     if (yo >= 0 && yo < h) {
       horizontal(s.v1);
-      const size_t row = static_cast<size_t>(yo) * stride;
+      const size_t row = static_cast<size_t>(yo % G.rows) * G.stride;
       const float icy = a.inv_count_y[yo];
       float* ab = s.ab_ring + static_cast<size_t>(yo % ring) * 4 * row_floats;
       for (int x = 0; x < w; ++x) {
         const size_t xi = static_cast<size_t>(x) * N;
         const auto ic = hn::Set(df, a.inv_count_x[x] * icy);
         const auto mp = hn::Mul(hn::Load(df, s.s + xi), ic);
-        const auto m0 = hn::Set(df, R.mean[0][row + x]);
-        const auto m1 = hn::Set(df, R.mean[1][row + x]);
-        const auto m2 = hn::Set(df, R.mean[2][row + x]);
+        const auto m0 = hn::Set(df, G.mean[0][row + x]);
+        const auto m1 = hn::Set(df, G.mean[1][row + x]);
+        const auto m2 = hn::Set(df, G.mean[2][row + x]);
         const auto cov0 = hn::NegMulAdd(m0, mp, hn::Mul(hn::Load(df, s.s + row_floats + xi), ic));
         const auto cov1 =
             hn::NegMulAdd(m1, mp, hn::Mul(hn::Load(df, s.s + 2 * row_floats + xi), ic));
         const auto cov2 =
             hn::NegMulAdd(m2, mp, hn::Mul(hn::Load(df, s.s + 3 * row_floats + xi), ic));
-        const auto i0 = hn::Set(df, R.inv[0][row + x]), i1 = hn::Set(df, R.inv[1][row + x]);
-        const auto i2 = hn::Set(df, R.inv[2][row + x]), i3 = hn::Set(df, R.inv[3][row + x]);
-        const auto i4 = hn::Set(df, R.inv[4][row + x]), i5 = hn::Set(df, R.inv[5][row + x]);
+        const auto i0 = hn::Set(df, G.inv[0][row + x]), i1 = hn::Set(df, G.inv[1][row + x]);
+        const auto i2 = hn::Set(df, G.inv[2][row + x]), i3 = hn::Set(df, G.inv[3][row + x]);
+        const auto i4 = hn::Set(df, G.inv[4][row + x]), i5 = hn::Set(df, G.inv[5][row + x]);
         const auto a0 = hn::MulAdd(i0, cov0, hn::MulAdd(i1, cov1, hn::Mul(i2, cov2)));
         const auto a1 = hn::MulAdd(i1, cov0, hn::MulAdd(i3, cov1, hn::Mul(i4, cov2)));
         const auto a2 = hn::MulAdd(i2, cov0, hn::MulAdd(i4, cov1, hn::Mul(i5, cov2)));
@@ -204,7 +209,10 @@ void FilterSliceLanes(const LaneArgs& a) {
     if (yq < 0 || yq >= h) continue;
     horizontal(s.v2);
     const size_t row = static_cast<size_t>(yq) * stride;
+    const size_t vrow = static_cast<size_t>(yq) * a.volume_stride;
     const float icy = a.inv_count_y[yq];
+    float* wta_cost = s.wta_cost + static_cast<size_t>(yq - a.wta_row0) * w;
+    int32_t* wta_d = s.wta_d + static_cast<size_t>(yq - a.wta_row0) * w;
     for (int x = 0; x < w; ++x) {
       const size_t xi = static_cast<size_t>(x) * N;
       auto q = hn::MulAdd(hn::Load(df, s.s + xi), hn::Set(df, R.c[0][row + x]),
@@ -214,16 +222,12 @@ void FilterSliceLanes(const LaneArgs& a) {
       q = hn::Mul(q, hn::Set(df, a.inv_count_x[x] * icy));
       q = hn::IfThenElse(valid, q, v_inf);
       const auto lowest = hn::MinOfLanes(df, q);
-      const float cost = hn::GetLane(lowest);
-      const intptr_t k = hn::FindFirstTrue(df, hn::Eq(q, lowest));
-      const float d = static_cast<float>(a.d0 + k);
-      float& best = a.best[row + x];
-      float& best_d = a.best_d[row + x];
-      if (a.first || cost < best || (cost == best && d < best_d)) best = cost, best_d = d;
+      wta_cost[x] = hn::GetLane(lowest);
+      wta_d[x] = a.d0 + static_cast<int32_t>(hn::FindFirstTrue(df, hn::Eq(q, lowest)));
       if (a.volume != nullptr) {
         hn::Store(q, df, s.q);
         for (int kk = 0; kk < a.count; ++kk) {
-          a.volume[a.volume_plane * (a.d0 + kk) + row + x] = s.q[kk];
+          a.volume[a.volume_plane * (a.d0 + kk) + vrow + x] = s.q[kk];
         }
       }
     }

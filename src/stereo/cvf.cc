@@ -1,5 +1,6 @@
 // Cost-volume filtering stereo: argument checks, per-frame guide statistics, threading over
-// disparity slices, and the post-processing (left-right check, fill, weighted median).
+// groups of disparity slices in bands of rows, and the post-processing (left-right check, fill,
+// weighted median).
 // The per-slice SIMD body is in cvf-inl.h.
 #include "parvis/stereo/cvf.h"
 
@@ -50,240 +51,217 @@ Status SizeOverflow(const std::string& what) {
   return InternalError("StereoCvf: the size of the " + what + " overflows size_t");
 }
 
-// Sum over the clipped (2r+1)^2 window, in double, by a separable running sum; divided by
-// the number of pixels inside. `value(x, y)` gives the input.
-template <typename F>
-void BoxMeanDouble(int w, int h, int r, F value, double* out) {
-  std::vector<double> col(w, 0.0);
-  std::vector<double> prefix(w + 1);
-  // col[x] = sum of value(x, y') for y' in the window of row y, updated row by row.
-  for (int y = 0; y < std::min(h, r + 1); ++y)
-    for (int x = 0; x < w; ++x) col[x] += value(x, y);
-  for (int y = 0; y < h; ++y) {
-    if (y > 0) {
-      if (y + r < h)
-        for (int x = 0; x < w; ++x) col[x] += value(x, y + r);
-      if (y - r - 1 >= 0)
-        for (int x = 0; x < w; ++x) col[x] -= value(x, y - r - 1);
-    }
-    prefix[0] = 0;
-    for (int x = 0; x < w; ++x) prefix[x + 1] = prefix[x] + col[x];
-    const int ny = std::min(h - 1, y + r) - std::max(0, y - r) + 1;
-    for (int x = 0; x < w; ++x) {
-      const int x0 = std::max(0, x - r), x1 = std::min(w - 1, x + r);
-      out[static_cast<size_t>(y) * w + x] = (prefix[x1 + 1] - prefix[x0]) / ((x1 - x0 + 1) * ny);
-    }
-  }
-}
-
-// Colour planes, gradient and guide statistics of one view, in double, stored as float.
-// Lives in the workspace: buffers are reallocated only when the image size changes.
-class ViewBuilder {
+// Colour and gradient planes of one view, with margins (ViewPlanes). Lives in the workspace:
+// reallocated only when the size, the margin or the vector width grows.
+class ColourPlanes {
  public:
-  // margin: columns each side of the margin planes (>= D + lanes); lanes: LanesPerGroup() of
-  // the dispatched target. A failure (out of memory; std::bad_alloc from the double planes)
-  // leaves the builder to be reset by Reset().
-  Status Prepare(ImageView<const Rgb8> img, int r, double eps, int margin, int lanes) {
-    img_ = img;
-    r_ = r;
-    eps_ = eps;
-    const int w = img.width(), h = img.height();
-    ViewPlanes& v = v_;
-    if (v.w != w || v.h != h || v.margin < margin || lanes != lanes_) {
-      const int new_margin = PaddedWidth(margin, lanes);
-      const int mstride = w + 2 * new_margin;
-      size_t floats = 0;
-      if (!CheckedMulSize({static_cast<size_t>(mstride), static_cast<size_t>(h), 4}, &floats)) {
-        return SizeOverflow("margin planes");
-      }
-      mstorage_floats_ = 0;
-      PARVIS_RETURN_IF_ERROR(
-          AllocateAlignedChecked(floats, "StereoCvf: margin planes", &v.mstorage));
-      mstorage_floats_ = floats;
-      v.margin = new_margin;
-      v.mstride = mstride;
-      for (int c = 0; c < 4; ++c) v.mc[c] = v.mstorage.get() + static_cast<size_t>(v.mstride) * h * c;
+  // margin: columns each side (>= D + lanes); lanes: LanesPerGroup() of the dispatched target.
+  Status Prepare(int w, int h, int margin, int lanes) {
+    if (v_.w == w && v_.h == h && v_.margin >= margin && lanes == lanes_) return Status::Ok();
+    v_.w = v_.h = 0;  // not ready until the buffer exists
+    lanes_ = 0;
+    floats_ = 0;
+    const int m = PaddedWidth(margin, lanes);
+    const int stride = w + 2 * m;
+    size_t plane = 0, floats = 0;
+    if (!CheckedMulSize({static_cast<size_t>(stride), static_cast<size_t>(h)}, &plane) ||
+        !CheckedMulSize({plane, 4}, &floats)) {
+      return SizeOverflow("colour planes");
     }
-    if (v.w != w || v.h != h || lanes != lanes_) {
-      v.w = v.h = 0;  // not ready until every buffer below exists
-      lanes_ = 0;
-      const int stride = PaddedWidth(w, lanes);
-      size_t plane = 0, floats = 0;
-      // Zeroed once: the padding past w must read as zero and is never written afterwards.
-      // Two vectors of slack at the end let the weighted median load whole vectors.
-      const size_t slack = 2 * static_cast<size_t>(cvf_internal::RowPadFloats(lanes));
-      if (!CheckedMulSize({static_cast<size_t>(stride), static_cast<size_t>(h)}, &plane) ||
-          !CheckedMulSize({plane, 13}, &floats) ||
-          !internal::CheckedAddSize(floats, slack, &floats)) {
-        return SizeOverflow("guide planes");
-      }
-      storage_floats_ = 0;
-      PARVIS_RETURN_IF_ERROR(ZeroedArray<float>(floats, "StereoCvf: guide planes", &v.storage));
-      storage_floats_ = floats;
-      v.stride = stride;
-      float* p = v.storage.get();
-      for (auto& c : v.c) c = p, p += plane;
-      v.grad = p, p += plane;
-      for (auto& m : v.mean) m = p, p += plane;
-      for (auto& i : v.inv) i = p, p += plane;
-      const size_t n = static_cast<size_t>(w) * h;
-      for (auto& c : rgb_) c.resize(n);
-      for (auto& m : stats_) m.resize(n);
-      v.w = w;
-      v.h = h;
-    }
+    PARVIS_RETURN_IF_ERROR(AllocateAlignedChecked(floats, "StereoCvf: colour planes", &v_.storage));
+    floats_ = floats;
+    v_.margin = m;
+    v_.stride = stride;
+    float* p = v_.storage.get() + m;
+    for (auto& c : v_.c) c = p, p += plane;
+    v_.grad = p;
+    v_.w = w, v_.h = h;
     lanes_ = lanes;
     return Status::Ok();
   }
-  // Forgets the sizes, so the next Prepare rebuilds every buffer (frees nothing, cannot fail).
+  // Forgets the sizes, so the next Prepare reallocates (frees nothing, cannot fail).
   void Reset() { v_.w = v_.h = v_.margin = lanes_ = 0; }
-  // Bytes of the buffers held now.
-  size_t Bytes() const {
-    size_t n = (storage_floats_ + mstorage_floats_) * sizeof(float);
-    for (const auto& c : rgb_) n += c.capacity() * sizeof(double);
-    for (const auto& m : stats_) n += m.capacity() * sizeof(double);
-    return n;
-  }
+  size_t Bytes() const { return floats_ * sizeof(float); }
   const ViewPlanes& planes() const { return v_; }
 
-  // Task 0: colour and gradient planes (needed by every other task).
-  void BuildColour() {
-    const int w = v_.w, h = v_.h;
+  // Colours in [0, 1] minus kColourShift and the grey x-gradient, computed in double; the
+  // margins replicate the edge values (the kReplicate border).
+  void Build(ImageView<const Rgb8> img) {
+    const int w = v_.w, h = v_.h, m = v_.margin;
     std::vector<double> grey(w);
     for (int y = 0; y < h; ++y) {
-      const Rgb8* row = img_.Row(y);
+      const Rgb8* row = img.Row(y);
+      const size_t o = static_cast<size_t>(y) * v_.stride;
       for (int x = 0; x < w; ++x) {
         const double rgb[3] = {row[x].r / 255.0, row[x].g / 255.0, row[x].b / 255.0};
         for (int c = 0; c < 3; ++c) {
-          rgb_[c][static_cast<size_t>(y) * w + x] = rgb[c];
-          v_.c[c][static_cast<size_t>(y) * v_.stride + x] =
-              static_cast<float>(rgb[c] - cvf_internal::kColourShift);
+          v_.c[c][o + x] = static_cast<float>(rgb[c] - cvf_internal::kColourShift);
         }
         grey[x] = 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2];
       }
       for (int x = 0; x < w; ++x) {
-        v_.grad[static_cast<size_t>(y) * v_.stride + x] =
+        v_.grad[o + x] =
             static_cast<float>(0.5 * (grey[std::min(x + 1, w - 1)] - grey[std::max(x - 1, 0)]));
       }
-      // Margin copies: the edge value replicated into the margins (the kReplicate border).
-      const float* src[4] = {v_.c[0], v_.c[1], v_.c[2], v_.grad};
-      for (int c = 0; c < 4; ++c) {
-        const float* in = src[c] + static_cast<size_t>(y) * v_.stride;
-        float* out = v_.mc[c] + static_cast<size_t>(y) * v_.mstride;
-        std::fill(out, out + v_.margin, in[0]);
-        std::copy(in, in + w, out + v_.margin);
-        std::fill(out + v_.margin + w, out + v_.mstride, in[w - 1]);
-      }
-    }
-  }
-
-  // Tasks 0..8: the box means of I_c (3) and I_i I_j (6).
-  void BuildStat(int k) {
-    static constexpr int kPairs[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
-    const int w = v_.w;
-    if (k < 3) {
-      const double* c = rgb_[k].data();
-      BoxMeanDouble(v_.w, v_.h, r_, [&](int x, int y) { return c[static_cast<size_t>(y) * w + x]; },
-                    stats_[k].data());
-    } else {
-      const double* a = rgb_[kPairs[k - 3][0]].data();
-      const double* b = rgb_[kPairs[k - 3][1]].data();
-      BoxMeanDouble(
-          v_.w, v_.h, r_,
-          [&](int x, int y) {
-            const size_t i = static_cast<size_t>(y) * w + x;
-            return a[i] * b[i];
-          },
-          stats_[k].data());
-    }
-  }
-
-  // Rows [y0, y1): means and the inverse of cov + eps I.
-  void BuildInverse(int y0, int y1) {
-    const int w = v_.w;
-    for (int y = y0; y < y1; ++y) {
-      for (int x = 0; x < w; ++x) {
-        const size_t i = static_cast<size_t>(y) * w + x;
-        const size_t o = static_cast<size_t>(y) * v_.stride + x;
-        const double m0 = stats_[0][i], m1 = stats_[1][i], m2 = stats_[2][i];
-        const double a = stats_[3][i] - m0 * m0 + eps_, b = stats_[4][i] - m0 * m1,
-                     c = stats_[5][i] - m0 * m2, d = stats_[6][i] - m1 * m1 + eps_,
-                     e = stats_[7][i] - m1 * m2, f = stats_[8][i] - m2 * m2 + eps_;
-        const double i00 = d * f - e * e, i01 = c * e - b * f, i02 = b * e - c * d;
-        const double i11 = a * f - c * c, i12 = b * c - a * e, i22 = a * d - b * b;
-        const double inv_det = 1.0 / (a * i00 + b * i01 + c * i02);
-        v_.mean[0][o] = static_cast<float>(m0 - cvf_internal::kColourShift);
-        v_.mean[1][o] = static_cast<float>(m1 - cvf_internal::kColourShift);
-        v_.mean[2][o] = static_cast<float>(m2 - cvf_internal::kColourShift);
-        v_.inv[0][o] = static_cast<float>(i00 * inv_det);
-        v_.inv[1][o] = static_cast<float>(i01 * inv_det);
-        v_.inv[2][o] = static_cast<float>(i02 * inv_det);
-        v_.inv[3][o] = static_cast<float>(i11 * inv_det);
-        v_.inv[4][o] = static_cast<float>(i12 * inv_det);
-        v_.inv[5][o] = static_cast<float>(i22 * inv_det);
+      for (float* plane : {v_.c[0], v_.c[1], v_.c[2], v_.grad}) {
+        float* out = plane + o;
+        std::fill(out - m, out, out[0]);
+        std::fill(out + w, out + w + m, out[w - 1]);
       }
     }
   }
 
  private:
-  ImageView<const Rgb8> img_;
-  int r_ = 0;
-  double eps_ = 0;
-  int lanes_ = 0;  // the vector width the planes are padded for
   ViewPlanes v_;
-  size_t storage_floats_ = 0, mstorage_floats_ = 0;
-  std::vector<double> rgb_[3];
-  std::vector<double> stats_[9];
+  int lanes_ = 0;  // the vector width the margins are sized for
+  size_t floats_ = 0;
 };
 
-struct WorkerState {
+// Box means of I_c (3) and I_i I_j (6) of one view over the clipped (2r+1)^2 window, in
+// double, produced row by row: each statistic keeps its column sums and carries them down the
+// image by adding the row entering the window and subtracting the row leaving it. The order of
+// those adds fixes the rounding, so a statistic's rows are produced in order from row 0; the
+// nine statistics are independent of each other. Then the means and the inverse of
+// cov + eps I, as float, into the band of guide rows.
+class GuideStream {
+ public:
+  // Vectors: may throw std::bad_alloc (StereoCvf catches it).
+  void Prepare(int w, int h, int r, int band) {
+    w_ = w, h_ = h, r_ = r, band_ = band;
+    for (int k = 0; k < 9; ++k) {
+      col_[k].resize(w);
+      prefix_[k].resize(static_cast<size_t>(w) + 1);
+      mean_[k].resize(static_cast<size_t>(w) * band);
+    }
+  }
+  size_t Bytes() const {
+    size_t n = 0;
+    for (int k = 0; k < 9; ++k)
+      n += col_[k].capacity() + prefix_[k].capacity() + mean_[k].capacity();
+    return n * sizeof(double);
+  }
+  void Begin(ImageView<const Rgb8> img, double eps) {
+    img_ = img;
+    eps_ = eps;
+  }
+
+  // Statistic k for rows [y0, y1), y0 the row after the last one produced (0 first), at
+  // most `band` rows; row y goes to band row y - y0.
+  void Produce(int k, int y0, int y1) {
+    double* col = col_[k].data();
+    double* prefix = prefix_[k].data();
+    const int w = w_, h = h_, r = r_;
+    for (int y = y0; y < y1; ++y) {
+      if (y == 0) {
+        std::fill(col, col + w, 0.0);
+        for (int yy = 0; yy < std::min(h, r + 1); ++yy) Add(k, yy, col, +1);
+      } else {
+        if (y + r < h) Add(k, y + r, col, +1);
+        if (y - r - 1 >= 0) Add(k, y - r - 1, col, -1);
+      }
+      prefix[0] = 0;
+      for (int x = 0; x < w; ++x) prefix[x + 1] = prefix[x] + col[x];
+      const int ny = std::min(h - 1, y + r) - std::max(0, y - r) + 1;
+      double* out = mean_[k].data() + static_cast<size_t>(y - y0) * w;
+      for (int x = 0; x < w; ++x) {
+        const int x0 = std::max(0, x - r), x1 = std::min(w - 1, x + r);
+        out[x] = (prefix[x1 + 1] - prefix[x0]) / ((x1 - x0 + 1) * ny);
+      }
+    }
+  }
+
+  // Row y of the rows [y0, ...) last produced: means and inverse into ring row y % g.rows.
+  void Inverse(int y, int y0, const cvf_internal::GuideRows& g) const {
+    const size_t b = static_cast<size_t>(y - y0) * w_;
+    const size_t o = static_cast<size_t>(y % g.rows) * g.stride;
+    const double eps = eps_;
+    for (int x = 0; x < w_; ++x) {
+      const size_t i = b + x;
+      const double m0 = mean_[0][i], m1 = mean_[1][i], m2 = mean_[2][i];
+      const double a = mean_[3][i] - m0 * m0 + eps, bb = mean_[4][i] - m0 * m1,
+                   c = mean_[5][i] - m0 * m2, d = mean_[6][i] - m1 * m1 + eps,
+                   e = mean_[7][i] - m1 * m2, f = mean_[8][i] - m2 * m2 + eps;
+      const double i00 = d * f - e * e, i01 = c * e - bb * f, i02 = bb * e - c * d;
+      const double i11 = a * f - c * c, i12 = bb * c - a * e, i22 = a * d - bb * bb;
+      const double inv_det = 1.0 / (a * i00 + bb * i01 + c * i02);
+      g.mean[0][o + x] = static_cast<float>(m0 - cvf_internal::kColourShift);
+      g.mean[1][o + x] = static_cast<float>(m1 - cvf_internal::kColourShift);
+      g.mean[2][o + x] = static_cast<float>(m2 - cvf_internal::kColourShift);
+      g.inv[0][o + x] = static_cast<float>(i00 * inv_det);
+      g.inv[1][o + x] = static_cast<float>(i01 * inv_det);
+      g.inv[2][o + x] = static_cast<float>(i02 * inv_det);
+      g.inv[3][o + x] = static_cast<float>(i11 * inv_det);
+      g.inv[4][o + x] = static_cast<float>(i12 * inv_det);
+      g.inv[5][o + x] = static_cast<float>(i22 * inv_det);
+    }
+  }
+
+ private:
+  // col[x] += sign * the value of statistic k at (x, y).
+  void Add(int k, int y, double* col, int sign) const {
+    static constexpr int kPairs[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+    const Rgb8* row = img_.Row(y);
+    auto channel = [row](int c, int x) {
+      return (c == 0 ? row[x].r : c == 1 ? row[x].g : row[x].b) / 255.0;
+    };
+    const int ca = k < 3 ? k : kPairs[k - 3][0], cb = k < 3 ? -1 : kPairs[k - 3][1];
+    for (int x = 0; x < w_; ++x) {
+      const double v = cb < 0 ? channel(ca, x) : channel(ca, x) * channel(cb, x);
+      if (sign > 0) {
+        col[x] += v;
+      } else {
+        col[x] -= v;
+      }
+    }
+  }
+
+  ImageView<const Rgb8> img_;
+  int w_ = 0, h_ = 0, r_ = 0, band_ = 0;
+  double eps_ = 0;
+  std::vector<double> col_[9], prefix_[9], mean_[9];
+};
+
+// Sweep steps per band (see LaneArgs): the guide statistics and the groups' winners are held
+// for this many rows only. Fewer rows cost more executor round trips per frame.
+constexpr int kBandRows = 32;
+
+struct GroupState {
   cvf_internal::LaneScratch lanes;
-  hwy::AlignedFreeUniquePtr<float[]> planes;  // best, best_d for the left and right views
-  float* best[2] = {};
-  float* best_d[2] = {};
-  // Whether this frame's winner planes of view v hold anything yet: the first group a worker
-  // filters overwrites them, which saves clearing them every frame.
-  bool touched[2] = {false, false};
-  size_t floats = 0;  // held by lanes.storage and planes
-  std::vector<float> median;  // the weighted median's histograms and window weights
+  size_t bytes = 0;
 };
 
-Status AllocateWorker(int w, int h, int r, int N, WorkerState& ws) {
-  const int stride = PaddedWidth(w, N);
+Status AllocateGroup(int w, int r, int N, int band, GroupState& gs) {
   const int ring = 2 * r + 2;
-  cvf_internal::LaneScratch& l = ws.lanes;
-  l.lanes = N, l.w = w, l.r = r;
+  cvf_internal::LaneScratch& l = gs.lanes;
+  l.lanes = N, l.w = w, l.r = r, l.band = band;
   const size_t n = static_cast<size_t>(N);
-  size_t row = 0, vline = 0, rings = 0, vlines = 0, rows = 0, lane_floats = 0, plane = 0,
-         planes = 0;
-  // row * ring * 5 + vline * 8 + row * 4 + N floats, each step checked.
+  size_t row = 0, vline = 0, rings = 0, vlines = 0, rows = 0, wta = 0, lane_floats = 0;
+  // row * ring * 5 + vline * 8 + row * 4 + N + band * w floats, each step checked.
   if (!CheckedMulSize({static_cast<size_t>(w), n}, &row) ||
       !CheckedMulSize({static_cast<size_t>(w) + 2 * static_cast<size_t>(r), n}, &vline) ||
       !CheckedMulSize({row, static_cast<size_t>(ring), 5}, &rings) ||
       !CheckedMulSize({vline, 8}, &vlines) || !CheckedMulSize({row, 4}, &rows) ||
+      !CheckedMulSize({static_cast<size_t>(w), static_cast<size_t>(band)}, &wta) ||
       !internal::CheckedAddSize(rings, vlines, &lane_floats) ||
       !internal::CheckedAddSize(lane_floats, rows, &lane_floats) ||
       !internal::CheckedAddSize(lane_floats, n, &lane_floats) ||
-      !CheckedMulSize({static_cast<size_t>(stride), static_cast<size_t>(h)}, &plane) ||
-      !CheckedMulSize({plane, 4}, &planes)) {
-    return SizeOverflow("per-worker scratch");
+      !internal::CheckedAddSize(lane_floats, wta, &lane_floats)) {
+    return SizeOverflow("per-group filter rows");
   }
   PARVIS_RETURN_IF_ERROR(
-      ZeroedArray<float>(lane_floats, "StereoCvf: per-worker filter rows", &l.storage));
+      ZeroedArray<float>(lane_floats, "StereoCvf: per-group filter rows", &l.storage));
+  PARVIS_RETURN_IF_ERROR(
+      AllocateAlignedChecked(wta, "StereoCvf: per-group winner rows", &l.d_storage));
   float* q = l.storage.get();
   l.cost_ring = q, q += row * ring;
   l.ab_ring = q, q += row * ring * 4;
   l.v1 = q, q += vline * 4;
   l.v2 = q, q += vline * 4;
   l.s = q, q += row * 4;
-  l.q = q;
-  PARVIS_RETURN_IF_ERROR(
-      AllocateAlignedChecked(planes, "StereoCvf: per-worker winner planes", &ws.planes));
-  ws.floats = lane_floats + planes;
-  for (int v = 0; v < 2; ++v) {
-    ws.best[v] = ws.planes.get() + plane * (2 * v);
-    ws.best_d[v] = ws.planes.get() + plane * (2 * v + 1);
-  }
+  l.q = q, q += n;
+  l.wta_cost = q;
+  l.wta_d = l.d_storage.get();
+  gs.bytes = lane_floats * sizeof(float) + wta * sizeof(int32_t);
   return Status::Ok();
 }
 
@@ -300,8 +278,13 @@ std::vector<float> InverseCounts(int n, int padded, int r) {
 // Everything StereoCvf needs between frames; sized on first use and on size changes.
 struct CvfWorkspace::Impl {
   int w = 0, h = 0, r = 0, lanes = 0;
-  ViewBuilder builders[2];
-  std::vector<WorkerState> workers;
+  ColourPlanes colour[2];
+  GuideStream stream;
+  hwy::AlignedFreeUniquePtr<float[]> guide_storage;
+  size_t guide_floats = 0;
+  cvf_internal::GuideRows guide;
+  std::vector<GroupState> groups;
+  std::vector<std::vector<float>> median;  // per worker: the weighted median's scratch
   std::vector<float> icx, icy;
   hwy::AlignedFreeUniquePtr<float[]> volume;
   size_t volume_floats = 0;
@@ -313,11 +296,25 @@ struct CvfWorkspace::Impl {
 
   // Vectors may throw std::bad_alloc; StereoCvf catches it and calls Reset(). lanes_:
   // LanesPerGroup() of the dispatched target (a test may switch targets between frames).
-  Status Prepare(int w_, int h_, int r_, int lanes_, int num_workers) {
+  Status Prepare(int w_, int h_, int r_, int lanes_, int num_groups, int num_workers) {
     if (w_ != w || h_ != h || r_ != r || lanes_ != lanes) {
       w = h = r = lanes = 0;  // not ready until every buffer below exists
-      workers.clear();
+      groups.clear();
+      guide_floats = 0;
       const int stride = PaddedWidth(w_, lanes_);
+      size_t plane = 0, floats = 0;
+      if (!CheckedMulSize({static_cast<size_t>(stride), size_t{kBandRows}}, &plane) ||
+          !CheckedMulSize({plane, 9}, &floats)) {
+        return SizeOverflow("guide rows");
+      }
+      PARVIS_RETURN_IF_ERROR(ZeroedArray<float>(floats, "StereoCvf: guide rows", &guide_storage));
+      guide_floats = floats;
+      guide.rows = kBandRows;
+      guide.stride = stride;
+      float* p = guide_storage.get();
+      for (auto& m : guide.mean) m = p, p += plane;
+      for (auto& i : guide.inv) i = p, p += plane;
+      stream.Prepare(w_, h_, r_, kBandRows);
       icx = InverseCounts(w_, stride, r_);
       icy = InverseCounts(h_, h_, r_);
       const size_t n = static_cast<size_t>(w_) * h_;
@@ -327,21 +324,24 @@ struct CvfWorkspace::Impl {
       bad_per_stripe.resize((h_ + 15) / 16);
       w = w_, h = h_, r = r_, lanes = lanes_;
     }
-    while (static_cast<int>(workers.size()) < num_workers) {
-      workers.emplace_back();
-      const Status s = AllocateWorker(w, h, r, lanes, workers.back());
+    while (static_cast<int>(groups.size()) < num_groups) {
+      groups.emplace_back();
+      const Status s = AllocateGroup(w, r, lanes, kBandRows, groups.back());
       if (!s.ok()) {
-        workers.pop_back();
+        groups.pop_back();
         return s;
       }
     }
+    if (static_cast<int>(median.size()) < num_workers) median.resize(num_workers);
     return Status::Ok();
   }
 
   // Bytes of every buffer held now.
   size_t Bytes() const {
-    size_t n = builders[0].Bytes() + builders[1].Bytes() + volume_floats * sizeof(float);
-    for (const WorkerState& s : workers) n += (s.floats + s.median.capacity()) * sizeof(float);
+    size_t n = colour[0].Bytes() + colour[1].Bytes() + stream.Bytes();
+    n += (guide_floats + volume_floats) * sizeof(float);
+    for (const GroupState& g : groups) n += g.bytes;
+    for (const auto& m : median) n += m.capacity() * sizeof(float);
     n += (icx.capacity() + icy.capacity() + spatial.capacity()) * sizeof(float);
     n += (disp[0].capacity() + disp[1].capacity() + filled.capacity()) * sizeof(int);
     n += ok.capacity() + bad_per_stripe.capacity() * sizeof(int64_t);
@@ -351,9 +351,9 @@ struct CvfWorkspace::Impl {
   // After a failed frame: the next call rebuilds everything (frees nothing, cannot fail).
   void Reset() {
     w = h = r = lanes = 0;
-    workers.clear();
-    builders[0].Reset();
-    builders[1].Reset();
+    groups.clear();
+    colour[0].Reset();
+    colour[1].Reset();
     volume_floats = 0;
   }
 };
@@ -440,25 +440,19 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
     W.Reset();
     return s;
   };
-  if (Status s = W.Prepare(w, h, r, lanes, workers); !s.ok()) return fail(std::move(s));
+  // Tasks are (group of `lanes` slices, one per vector lane); the winners do not depend on the
+  // grouping, so neither on the SIMD width nor on the worker count.
+  const int groups = (D + lanes - 1) / lanes;
+  if (Status s = W.Prepare(w, h, r, lanes, groups, workers); !s.ok()) return fail(std::move(s));
+  for (ColourPlanes& c : W.colour) {
+    if (Status s = c.Prepare(w, h, D + lanes, lanes); !s.ok()) return fail(std::move(s));
+  }
 
-  // 1. Guide statistics of both views, once per frame.
-  ViewBuilder& lb = W.builders[0];
-  ViewBuilder& rb = W.builders[1];
-  if (Status s = lb.Prepare(left, r, o.eps, D + lanes, lanes); !s.ok()) return fail(std::move(s));
-  if (Status s = rb.Prepare(right, r, o.eps, D + lanes, lanes); !s.ok()) return fail(std::move(s));
-  ViewBuilder* builders[2] = {&lb, &rb};
-  const ViewPlanes* vp[2] = {&lb.planes(), &rb.planes()};
-  ex.ParallelFor(0, 2, [&](int64_t v, int) { builders[v]->BuildColour(); });
-  ex.ParallelFor(0, 18, [&](int64_t t, int) { builders[t / 9]->BuildStat(static_cast<int>(t % 9)); });
-  ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
-    lb.BuildInverse(y0, y1);
-    rb.BuildInverse(y0, y1);
-  });
+  // 1. Colour and gradient planes of both views.
+  const ImageView<const Rgb8> images[2] = {left, right};
+  const ViewPlanes* vp[2] = {&W.colour[0].planes(), &W.colour[1].planes()};
+  ex.ParallelFor(0, 2, [&](int64_t v, int) { W.colour[v].Build(images[v]); });
 
-  // 2. Filter every slice of every view; each worker keeps its own winner-takes-all planes.
-  std::vector<WorkerState>& ws = W.workers;
-  for (WorkerState& s : ws) s.touched[0] = s.touched[1] = false;
   const std::vector<float>& icx = W.icx;
   const std::vector<float>& icy = W.icy;
   const CostParams cp{o.alpha, o.tc, o.tg,
@@ -478,50 +472,65 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
     W.volume_floats = volume_floats;
   }
   float* volume = W.volume.get();
-  // Tasks are (view, group of `lanes` slices, one per vector lane); the winners do not depend
-  // on the grouping, so neither on the SIMD width nor on the worker count.
-  const int groups = (D + lanes - 1) / lanes;
-  ex.ParallelFor(0, int64_t{views} * groups, [&](int64_t t, int worker) {
-    const int v = static_cast<int>(t % views), g = static_cast<int>(t / views);
-    const int d0 = g * lanes;
-    cvf_internal::LaneArgs args{vp[v],
-                                vp[1 - v],
-                                d0,
-                                std::min(lanes, D - d0),
-                                v == 0 ? -1 : +1,
-                                r,
-                                &cp,
-                                icx.data(),
-                                icy.data(),
-                                &ws[worker].lanes,
-                                ws[worker].best[v],
-                                ws[worker].best_d[v],
-                                !ws[worker].touched[v],
-                                (o.subpixel && v == 0) ? volume : nullptr,
-                                plane};
-    ws[worker].touched[v] = true;
-    HWY_DYNAMIC_DISPATCH(cvf_internal::FilterSliceLanes)(args);
-  });
 
-  // 3. Merge the workers' winners: the lowest (cost, d), so the grouping of slices onto
-  //    workers cannot change the result.
+  // 2. One view after the other, band by band of kBandRows sweep steps: the guide statistics
+  //    of the rows the band needs, every group's steps, then the winner over the groups of the
+  //    rows the band finished. Every group sweeps its slices in the same order whatever the
+  //    band split, and the lowest (cost, d) over the groups does not depend on which worker
+  //    filtered which group.
   std::vector<int>* disp = W.disp;
-  ex.ParallelForStripes(h, 16, [&](int y0, int y1, int) {
-    for (int v = 0; v < views; ++v) {
-      for (int y = y0; y < y1; ++y) {
-        for (int x = 0; x < w; ++x) {
-          const size_t i = static_cast<size_t>(y) * stride + x;
-          float bc = std::numeric_limits<float>::infinity(), bd = 0;
-          for (int k = 0; k < workers; ++k) {
-            if (!ws[k].touched[v]) continue;
-            const float c = ws[k].best[v][i], dd = ws[k].best_d[v][i];
-            if (c < bc || (c == bc && dd < bd)) bc = c, bd = dd;
-          }
-          disp[v][static_cast<size_t>(y) * w + x] = static_cast<int>(bd);
-        }
+  const int steps = h + 2 * r;
+  for (int v = 0; v < views; ++v) {
+    W.stream.Begin(images[v], o.eps);
+    for (int t0 = 0; t0 < steps; t0 += kBandRows) {
+      const int t1 = std::min(steps, t0 + kBandRows);
+      const int g0 = std::clamp(t0 - r, 0, h), g1 = std::clamp(t1 - r, 0, h);
+      if (g1 > g0) {
+        ex.ParallelFor(0, 9,
+                       [&](int64_t k, int) { W.stream.Produce(static_cast<int>(k), g0, g1); });
+        ex.ParallelFor(g0, g1,
+                       [&](int64_t y, int) { W.stream.Inverse(static_cast<int>(y), g0, W.guide); });
       }
+      ex.ParallelFor(0, groups, [&](int64_t g, int) {
+        const int d0 = static_cast<int>(g) * lanes;
+        const cvf_internal::LaneArgs args{vp[v],
+                                          vp[1 - v],
+                                          &W.guide,
+                                          d0,
+                                          std::min(lanes, D - d0),
+                                          v == 0 ? -1 : +1,
+                                          r,
+                                          &cp,
+                                          icx.data(),
+                                          icy.data(),
+                                          &W.groups[g].lanes,
+                                          t0,
+                                          t1,
+                                          t0 - 2 * r,
+                                          (o.subpixel && v == 0) ? volume : nullptr,
+                                          plane,
+                                          stride};
+        HWY_DYNAMIC_DISPATCH(cvf_internal::FilterSliceLanes)(args);
+      });
+      const int q0 = std::clamp(t0 - 2 * r, 0, h), q1 = std::clamp(t1 - 2 * r, 0, h);
+      ex.ParallelFor(q0, q1, [&](int64_t y, int) {
+        const size_t band_row = static_cast<size_t>(y - (t0 - 2 * r)) * w;
+        int* out = disp[v].data() + static_cast<size_t>(y) * w;
+        const float* c0 = W.groups[0].lanes.wta_cost + band_row;
+        const int32_t* d0 = W.groups[0].lanes.wta_d + band_row;
+        for (int x = 0; x < w; ++x) {
+          float bc = c0[x];
+          int bd = d0[x];
+          for (int g = 1; g < groups; ++g) {
+            const float c = W.groups[g].lanes.wta_cost[band_row + x];
+            const int d = W.groups[g].lanes.wta_d[band_row + x];
+            if (c < bc || (c == bc && d < bd)) bc = c, bd = d;
+          }
+          out[x] = bd;
+        }
+      });
     }
-  });
+  }
   if (!o.lr_check) {
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) disparity(x, y) = static_cast<float>(disp[0][y * w + x]);
@@ -566,12 +575,11 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
       static_cast<float>(1.0 / (double{o.sigma_c} * o.sigma_c))};
   // Per worker: the histograms, then the window's weights.
   const size_t hist_floats = static_cast<size_t>(cvf_internal::kMedianSlots) * D;
-  for (int k = 0; k < workers; ++k) {
-    ws[k].median.resize(hist_floats + cvf_internal::kMaxWindow + pad);
-  }
+  for (int k = 0; k < workers; ++k)
+    W.median[k].resize(hist_floats + cvf_internal::kMaxWindow + pad);
   if (stats) stats->peak_workspace_bytes = static_cast<int64_t>(W.Bytes());
   ex.ParallelForStripes(h, 16, [&](int y0, int y1, int worker) {
-    float* scratch = ws[worker].median.data();
+    float* scratch = W.median[worker].data();
     for (int y = y0; y < y1; ++y) {
       for (int x = 0; x < w; ++x) {
         const size_t i = static_cast<size_t>(y) * w + x;

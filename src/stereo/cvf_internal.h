@@ -1,9 +1,11 @@
 // Data shared by cvf.cc (checks, threading, post-processing) and cvf-inl.h (SIMD bodies).
 #pragma once
 
+#include <hwy/aligned_allocator.h>
+
 #include <algorithm>
 #include <cstddef>
-#include <hwy/aligned_allocator.h>
+#include <cstdint>
 
 namespace parvis::cvf_internal {
 
@@ -22,23 +24,25 @@ inline int PaddedWidth(int w, int lanes) {
   return (w + pad - 1) / pad * pad;
 }
 
-// Per-frame, per-view planes (row stride `stride` floats, zero past width).
+// Per-frame colour planes of one view. r, g, b in [0, 1] minus kColourShift and the x-gradient
+// of grey, each row with `margin` columns on both sides holding the edge values, so a vector
+// of matches x + sign * (d0 .. d0 + lanes - 1) can be loaded without a bounds check, and a
+// vector loaded anywhere in [0, w) stays inside the plane. Every use is shift-invariant
+// (absolute differences, covariances) except the guided filter's sums, which it keeps small.
 struct ViewPlanes {
-  int w = 0, h = 0, stride = 0;
+  int w = 0, h = 0;
+  int margin = 0, stride = 0;  // row y of plane c starts at c[.] + y * stride (column 0)
   hwy::AlignedFreeUniquePtr<float[]> storage;
-  // r, g, b in [0, 1] minus kColourShift; x-gradient of grey; guide means minus kColourShift;
-  // inverse of cov + eps I (rr, rg, rb, gg, gb, bb). Every use is shift-invariant (absolute
-  // differences, covariances) except the guided filter's sums, which it keeps small.
   float* c[3] = {};
   float* grad = nullptr;
+};
+
+// Guide means minus kColourShift and the inverse of cov + eps I (rr, rg, rb, gg, gb, bb) of
+// the reference view, for a band of `rows` rows: image row y lives in ring row y % rows.
+struct GuideRows {
+  int rows = 0, stride = 0;
   float* mean[3] = {};
   float* inv[6] = {};
-  // r, g, b, gradient again with `margin` columns on each side holding the edge values, so a
-  // vector of matches x + sign * (d0 .. d0 + lanes - 1) can be loaded without a bounds check;
-  // row m of plane c starts at mc[c] + m * mstride, column 0 at offset `margin`.
-  int margin = 0, mstride = 0;
-  hwy::AlignedFreeUniquePtr<float[]> mstorage;
-  float* mc[4] = {};
 };
 
 struct CostParams {
@@ -47,11 +51,12 @@ struct CostParams {
   bool truncated_border;
 };
 
-// Per-worker scratch of FilterSliceLanes: every row holds, for each x, one vector of the
-// group's slices (lane k = disparity d0 + k), so the horizontal box sum is a running sum along x
-// (2 vector ops per pixel for all slices) instead of log2(2r+1) passes per slice.
+// State of one group of slices across the bands of a frame: every row holds, for each x, one
+// vector of the group's slices (lane k = disparity d0 + k), so the horizontal box sum is a
+// running sum along x (2 vector ops per pixel for all slices) instead of log2(2r+1) passes per
+// slice.
 struct LaneScratch {
-  int lanes = 0, w = 0, r = 0;
+  int lanes = 0, w = 0, r = 0, band = 0;
   hwy::AlignedFreeUniquePtr<float[]> storage;
   float* cost_ring = nullptr;  // (2r + 2) rows x w x lanes
   float* ab_ring = nullptr;    // (2r + 2) rows x 4 channels x w x lanes
@@ -59,11 +64,15 @@ struct LaneScratch {
   float* v2 = nullptr;         // 4 channels x (w + 2r) x lanes, zero outside [r, r + w)
   float* s = nullptr;          // 4 channels x w x lanes: horizontal sums
   float* q = nullptr;          // lanes: one filtered pixel, for the volume
+  float* wta_cost = nullptr;   // band rows x w: the group's lowest filtered cost
+  hwy::AlignedFreeUniquePtr<int32_t[]> d_storage;
+  int32_t* wta_d = nullptr;  // band rows x w: its disparity
 };
 
 struct LaneArgs {
   const ViewPlanes* ref;
   const ViewPlanes* other;
+  const GuideRows* guide;  // of ref, holding rows t - r for every step t of [t_begin, t_end)
   int d0;     // first disparity of the group
   int count;  // valid lanes (disparities d0 .. d0 + count - 1)
   int sign;   // the matching pixel of ref x is other x + sign * d
@@ -72,11 +81,13 @@ struct LaneArgs {
   const float* inv_count_x;  // w
   const float* inv_count_y;  // h
   LaneScratch* scratch;
-  float* best;          // h x stride: lowest filtered cost so far
-  float* best_d;        // h x stride: its disparity
-  bool first;           // best/best_d hold nothing yet this frame: overwrite them
-  float* volume;        // D planes of h x stride, or null: filtered slices, for sub-pixel
+  // Sweep steps [t_begin, t_end) of 0 .. h + 2r - 1: step t brings cost row t in and puts out
+  // filtered row t - 2r, into scratch->wta_* row t - 2r - wta_row0. t_begin = 0 starts a frame.
+  int t_begin, t_end;
+  int wta_row0;
+  float* volume;        // D planes of h x volume_stride, or null: filtered slices, for sub-pixel
   size_t volume_plane;  // floats per volume plane
+  int volume_stride;    // floats per volume row
 };
 
 struct MedianArgs {

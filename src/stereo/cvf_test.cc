@@ -903,14 +903,15 @@ TEST(CvfOutOfMemory, EveryAllocationFailureIsAnError) {
     GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
   }
   GTEST_FLAG_SET(death_test_style, "threadsafe");
-  // About 360 bytes of workspace per pixel (guide planes in float and double, winner planes):
-  // 0.7 GB here, so each cap below fails at a different allocation (vectors and hwy buffers).
+  // About 55 bytes of workspace per pixel here (colour planes, disparity maps, one group of 16
+  // slices): 0.1 GB, so each cap below fails at a different allocation (vectors and hwy
+  // buffers).
   const int w = 1600, h = 1200;
   const Image<Rgb8> left = RandomTexture(w, h, 1);
   const Image<Rgb8> right = ShiftedCopy(left.cview(), 5, 2);
   Image<float> disp = std::move(*Image<float>::Create(w, h));
   auto ex = MakeExecutor(1);
-  for (const int cap_mib : {8, 24, 40, 64, 100, 160, 250, 350, 500}) {
+  for (const int cap_mib : {8, 16, 24, 36, 64, 88}) {
     SCOPED_TRACE("cap " + std::to_string(cap_mib) + " MiB");
     EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
                     uint64_t(cap_mib) << 20,
@@ -938,7 +939,7 @@ TEST(CvfOutOfMemory, WorkspaceWorksAgainAfterAFailure) {
   ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), o, *ex, want.view()).ok());
   // One workspace: a frame that fails part-way (each cap stops it at a different buffer), then,
   // with the cap lifted, the same frame must give the fresh workspace's answer exactly.
-  for (const int cap_mib : {4, 12, 20, 30}) {
+  for (const int cap_mib : {2, 4, 8, 12}) {
     SCOPED_TRACE("cap " + std::to_string(cap_mib) + " MiB");
     // Exit codes: 0 as expected; 2 the cap was too high; 3 setrlimit failed; 4 the second
     // call failed; 5 it gave a different answer.

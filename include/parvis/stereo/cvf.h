@@ -72,15 +72,16 @@ struct CvfOptions {
 struct CvfStats {
   int64_t inconsistent_pixels = 0;  // left pixels that failed the left-right check
   // Bytes of scratch the workspace held during the call, at its highest: every buffer it owns
-  // (guide statistics, per-worker rows, winner planes, post-processing maps, the volume of
+  // (colour planes, guide statistics, per-group filter rows, post-processing maps, the volume of
   // `subpixel`), whether allocated by this call or kept from an earlier one. Excludes the
   // caller's images and a few rows of temporaries. Divide by width * height for bytes per
   // pixel. 0 from ref::StereoCvf, which has no workspace.
   int64_t peak_workspace_bytes = 0;
 };
 
-// Buffers reused from frame to frame (guide statistics, per-worker rows and winner planes),
-// so a frame loop does not allocate. Move-only; one per concurrent caller.
+// Buffers reused from frame to frame (colour planes, bands of guide statistics, per-group filter
+// rows, post-processing maps), so a frame loop does not allocate. Move-only; one per concurrent
+// caller. CvfStats::peak_workspace_bytes says how much it holds.
 class PARVIS_API CvfWorkspace {
  public:
   CvfWorkspace();
@@ -95,9 +96,12 @@ class PARVIS_API CvfWorkspace {
                           Executor&, ImageView<float>, CvfWorkspace&, CvfStats*);
 };
 
-// Fast path: Highway SIMD, parallel over disparity slices with the executor; memory O(W*H)
-// per worker. left, right: same size, >= 1x1; disparity: same size. Results are identical
-// for any worker count. Not thread-safe for concurrent calls on one Executor.
+// Fast path: Highway SIMD, parallel over groups of disparity slices with the executor, in bands
+// of rows. Memory: about 45 bytes per pixel (colour planes of both views, disparity maps) plus,
+// per group of Lanes(float) slices, about (5 (2r + 2) + 12) W Lanes floats, whatever the worker
+// count (1280x720, D = 64, r = 9: 95 bytes per pixel in all); `subpixel` adds the filtered
+// volume, 4 D bytes per pixel. left, right: same size, >= 1x1; disparity: same size. Results are
+// identical for any worker count. Not thread-safe for concurrent calls on one Executor.
 // Errors: InvalidArgument for what CheckCvfOptions refuses, mismatched sizes, or views of more
 // than 2^28 pixels; Internal "<buffer>: out of memory allocating N bytes" when a buffer cannot
 // be had (never a crash; the workspace is reset and can be used again).
