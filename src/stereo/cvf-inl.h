@@ -71,126 +71,116 @@ void FilterSliceLanes(const LaneArgs& a) {
   // the double reference without the shifts, none with them.
   const auto v_c0 = hn::Mul(v_max, hn::Set(df, 0.5f));
 
-  // Cost row y into the ring: lane k of pixel x compares ref x with other x + sign (d0 + k).
-  auto cost_row = [&](int y) {
-    float* out = s.cost_ring + static_cast<size_t>(y % ring) * row_floats;
-    const size_t row = static_cast<size_t>(y) * stride;
-    const float* oc[4];
-    for (int c = 0; c < 3; ++c) oc[c] = O.c[c] + static_cast<size_t>(y) * O.stride;
-    oc[3] = O.grad + static_cast<size_t>(y) * O.stride;
-    for (int x = 0; x < w; ++x) {
-      // Left view: matches x - d0 - k, k = 0..N-1, descend: load ascending and reverse.
-      // Right view: matches x + d0 + k ascend.
-      const int base = a.sign < 0 ? x - a.d0 - (N - 1) : x + a.d0;
-      auto load = [&](int c) {
-        const auto v = hn::LoadU(df, oc[c] + base);
-        return a.sign < 0 ? hn::Reverse(df, v) : v;
-      };
-      auto m = hn::Abs(hn::Sub(hn::Set(df, R.c[0][row + x]), load(0)));
-      m = hn::Add(m, hn::Abs(hn::Sub(hn::Set(df, R.c[1][row + x]), load(1))));
-      m = hn::Add(m, hn::Abs(hn::Sub(hn::Set(df, R.c[2][row + x]), load(2))));
-      m = hn::Mul(m, v_scale);
-      const auto g = hn::Abs(hn::Sub(hn::Set(df, R.grad[row + x]), load(3)));
-      auto c = hn::MulAdd(v_colour_w, hn::Min(v_tc, m), hn::Mul(v_grad_w, hn::Min(v_tg, g)));
-      if (p.truncated_border) {
-        // Lanes whose match lies outside the other image: k > x - d0 (left), k > w-1-x-d0 (right).
-        const int limit = a.sign < 0 ? x - a.d0 : w - 1 - x - a.d0;
-        c = hn::IfThenElse(hn::Gt(lane, hn::Set(df, static_cast<float>(limit))), v_max, c);
-      }
-      hn::Store(hn::Sub(c, v_c0), df, out + static_cast<size_t>(x) * N);
+  // Cost of ref pixel (x, y), lane k comparing it with other x + sign (d0 + k).
+  auto cost_at = [&](const float* const* oc, size_t row, int x) {
+    // Left view: matches x - d0 - k, k = 0..N-1, descend: load ascending and reverse.
+    // Right view: matches x + d0 + k ascend.
+    const int base = a.sign < 0 ? x - a.d0 - (N - 1) : x + a.d0;
+    auto load = [&](int c) {
+      const auto v = hn::LoadU(df, oc[c] + base);
+      return a.sign < 0 ? hn::Reverse(df, v) : v;
+    };
+    auto m = hn::Abs(hn::Sub(hn::Set(df, R.c[0][row + x]), load(0)));
+    m = hn::Add(m, hn::Abs(hn::Sub(hn::Set(df, R.c[1][row + x]), load(1))));
+    m = hn::Add(m, hn::Abs(hn::Sub(hn::Set(df, R.c[2][row + x]), load(2))));
+    m = hn::Mul(m, v_scale);
+    const auto g = hn::Abs(hn::Sub(hn::Set(df, R.grad[row + x]), load(3)));
+    auto c = hn::MulAdd(v_colour_w, hn::Min(v_tc, m), hn::Mul(v_grad_w, hn::Min(v_tg, g)));
+    if (p.truncated_border) {
+      // Lanes whose match lies outside the other image: k > x - d0 (left), k > w-1-x-d0 (right).
+      const int limit = a.sign < 0 ? x - a.d0 : w - 1 - x - a.d0;
+      c = hn::IfThenElse(hn::Gt(lane, hn::Set(df, static_cast<float>(limit))), v_max, c);
     }
-  };
-  // v1 += products of cost row y_add, -= those of row y_sub (either may be -1).
-  auto update_v1 = [&](int y_add, int y_sub) {
-    const float* ca = y_add >= 0 ? s.cost_ring + static_cast<size_t>(y_add % ring) * row_floats
-                                 : nullptr;
-    const float* cs = y_sub >= 0 ? s.cost_ring + static_cast<size_t>(y_sub % ring) * row_floats
-                                 : nullptr;
-    const size_t ra = static_cast<size_t>(y_add) * stride, rs = static_cast<size_t>(y_sub) * stride;
-    for (int x = 0; x < w; ++x) {
-      float* v = s.v1 + static_cast<size_t>(x + r) * N;
-      auto t0 = hn::Load(df, v), t1 = hn::Load(df, v + vline);
-      auto t2 = hn::Load(df, v + 2 * vline), t3 = hn::Load(df, v + 3 * vline);
-      if (ca != nullptr) {
-        const auto c = hn::Load(df, ca + static_cast<size_t>(x) * N);
-        t0 = hn::Add(t0, c);
-        t1 = hn::MulAdd(c, hn::Set(df, R.c[0][ra + x]), t1);
-        t2 = hn::MulAdd(c, hn::Set(df, R.c[1][ra + x]), t2);
-        t3 = hn::MulAdd(c, hn::Set(df, R.c[2][ra + x]), t3);
-      }
-      if (cs != nullptr) {
-        const auto c = hn::Load(df, cs + static_cast<size_t>(x) * N);
-        t0 = hn::Sub(t0, c);
-        t1 = hn::NegMulAdd(c, hn::Set(df, R.c[0][rs + x]), t1);
-        t2 = hn::NegMulAdd(c, hn::Set(df, R.c[1][rs + x]), t2);
-        t3 = hn::NegMulAdd(c, hn::Set(df, R.c[2][rs + x]), t3);
-      }
-      hn::Store(t0, df, v);
-      hn::Store(t1, df, v + vline);
-      hn::Store(t2, df, v + 2 * vline);
-      hn::Store(t3, df, v + 3 * vline);
-    }
-  };
-  auto update_v2 = [&](int y_add, int y_sub) {
-    const float* aa = y_add >= 0 ? s.ab_ring + static_cast<size_t>(y_add % ring) * 4 * row_floats
-                                 : nullptr;
-    const float* as = y_sub >= 0 ? s.ab_ring + static_cast<size_t>(y_sub % ring) * 4 * row_floats
-                                 : nullptr;
-    for (int c = 0; c < 4; ++c) {
-      float* v = s.v2 + c * vline + static_cast<size_t>(r) * N;
-      const size_t o = c * row_floats;
-      for (size_t i = 0; i < row_floats; i += N) {
-        auto t = hn::Load(df, v + i);
-        if (aa != nullptr) t = hn::Add(t, hn::Load(df, aa + o + i));
-        if (as != nullptr) t = hn::Sub(t, hn::Load(df, as + o + i));
-        hn::Store(t, df, v + i);
-      }
-    }
-  };
-  // s[c][x] = sum of v[c] over padded columns x .. x + 2r: a running sum along x.
-  auto horizontal = [&](const float* v) {
-    for (int c = 0; c < 4; ++c) {
-      const float* in = v + c * vline;
-      float* out = s.s + c * row_floats;
-      auto acc = hn::Load(df, in);
-      for (int i = 1; i <= 2 * r; ++i) acc = hn::Add(acc, hn::Load(df, in + static_cast<size_t>(i) * N));
-      hn::Store(acc, df, out);
-      for (int x = 1; x < w; ++x) {
-        const auto delta = hn::Sub(hn::Load(df, in + static_cast<size_t>(x + 2 * r) * N),
-                                   hn::Load(df, in + static_cast<size_t>(x - 1) * N));
-        acc = hn::Add(acc, delta);
-        hn::Store(acc, df, out + static_cast<size_t>(x) * N);
-      }
-    }
+    return hn::Sub(c, v_c0);
   };
 
+  // Each step is two passes along x, each fusing a vertical running-sum update of column i
+  // with the horizontal running sum of the output column x = i - r, whose window's last column
+  // i has just been updated: the sums stay in registers and the running-sum columns are re-read
+  // from L1. Per element the operations and their order are those of separate full-row passes
+  // (horizontal: the first window summed left to right, then + (in[x + 2r] - in[x - 1])).
   for (int t = a.t_begin; t < a.t_end; ++t) {
-    if (t < h) cost_row(t);
-    {
-      const int y_sub = t - 2 * r - 1;
-      update_v1(t < h ? t : -1, y_sub >= 0 && y_sub < h ? y_sub : -1);
-    }
+    // Pass 1: cost row t into the ring and v1 (+ row t, - row t - 2r - 1), then for the
+    // output row yo = t - r the box means and the guided filter's a and b.
+    const int y_add = t < h ? t : -1;
+    const int y_sub = t - 2 * r - 1 >= 0 && t - 2 * r - 1 < h ? t - 2 * r - 1 : -1;
     const int yo = t - r;
-    if (yo >= 0 && yo < h) {
-      horizontal(s.v1);
-      const size_t row = static_cast<size_t>(yo % G.rows) * G.stride;
-      const float icy = a.inv_count_y[yo];
-      float* ab = s.ab_ring + static_cast<size_t>(yo % ring) * 4 * row_floats;
-      for (int x = 0; x < w; ++x) {
+    const bool do_ab = yo >= 0 && yo < h;
+    {
+      float* ca =
+          y_add >= 0 ? s.cost_ring + static_cast<size_t>(y_add % ring) * row_floats : nullptr;
+      const float* cs =
+          y_sub >= 0 ? s.cost_ring + static_cast<size_t>(y_sub % ring) * row_floats : nullptr;
+      const size_t ra = static_cast<size_t>(y_add) * stride,
+                   rs = static_cast<size_t>(y_sub) * stride;
+      const float* oc[4] = {};
+      if (y_add >= 0) {
+        for (int c = 0; c < 3; ++c) oc[c] = O.c[c] + static_cast<size_t>(y_add) * O.stride;
+        oc[3] = O.grad + static_cast<size_t>(y_add) * O.stride;
+      }
+      const size_t grow = do_ab ? static_cast<size_t>(yo % G.rows) * G.stride : 0;
+      const float icy = do_ab ? a.inv_count_y[yo] : 0.0f;
+      float* ab = do_ab ? s.ab_ring + static_cast<size_t>(yo % ring) * 4 * row_floats : nullptr;
+      auto h0 = hn::Zero(df), h1 = hn::Zero(df), h2 = hn::Zero(df), h3 = hn::Zero(df);
+      const int iend = do_ab ? w + r : w;
+      for (int i = 0; i < iend; ++i) {
+        if (i < w) {
+          float* v = s.v1 + static_cast<size_t>(i + r) * N;
+          auto t0 = hn::Load(df, v), t1 = hn::Load(df, v + vline);
+          auto t2 = hn::Load(df, v + 2 * vline), t3 = hn::Load(df, v + 3 * vline);
+          if (ca != nullptr) {
+            const auto c = cost_at(oc, ra, i);
+            hn::Store(c, df, ca + static_cast<size_t>(i) * N);
+            t0 = hn::Add(t0, c);
+            t1 = hn::MulAdd(c, hn::Set(df, R.c[0][ra + i]), t1);
+            t2 = hn::MulAdd(c, hn::Set(df, R.c[1][ra + i]), t2);
+            t3 = hn::MulAdd(c, hn::Set(df, R.c[2][ra + i]), t3);
+          }
+          if (cs != nullptr) {
+            const auto c = hn::Load(df, cs + static_cast<size_t>(i) * N);
+            t0 = hn::Sub(t0, c);
+            t1 = hn::NegMulAdd(c, hn::Set(df, R.c[0][rs + i]), t1);
+            t2 = hn::NegMulAdd(c, hn::Set(df, R.c[1][rs + i]), t2);
+            t3 = hn::NegMulAdd(c, hn::Set(df, R.c[2][rs + i]), t3);
+          }
+          hn::Store(t0, df, v);
+          hn::Store(t1, df, v + vline);
+          hn::Store(t2, df, v + 2 * vline);
+          hn::Store(t3, df, v + 3 * vline);
+        }
+        if (!do_ab || i < r) continue;
+        const int x = i - r;
+        const float* in = s.v1 + static_cast<size_t>(x) * N;  // padded column x: image x - r
+        if (x == 0) {
+          h0 = hn::Load(df, in), h1 = hn::Load(df, in + vline);
+          h2 = hn::Load(df, in + 2 * vline), h3 = hn::Load(df, in + 3 * vline);
+          for (int k = 1; k <= 2 * r; ++k) {
+            const float* col = in + static_cast<size_t>(k) * N;
+            h0 = hn::Add(h0, hn::Load(df, col));
+            h1 = hn::Add(h1, hn::Load(df, col + vline));
+            h2 = hn::Add(h2, hn::Load(df, col + 2 * vline));
+            h3 = hn::Add(h3, hn::Load(df, col + 3 * vline));
+          }
+        } else {
+          const float* hi = in + static_cast<size_t>(2 * r) * N;
+          const float* lo = in - N;
+          h0 = hn::Add(h0, hn::Sub(hn::Load(df, hi), hn::Load(df, lo)));
+          h1 = hn::Add(h1, hn::Sub(hn::Load(df, hi + vline), hn::Load(df, lo + vline)));
+          h2 = hn::Add(h2, hn::Sub(hn::Load(df, hi + 2 * vline), hn::Load(df, lo + 2 * vline)));
+          h3 = hn::Add(h3, hn::Sub(hn::Load(df, hi + 3 * vline), hn::Load(df, lo + 3 * vline)));
+        }
         const size_t xi = static_cast<size_t>(x) * N;
         const auto ic = hn::Set(df, a.inv_count_x[x] * icy);
-        const auto mp = hn::Mul(hn::Load(df, s.s + xi), ic);
-        const auto m0 = hn::Set(df, G.mean[0][row + x]);
-        const auto m1 = hn::Set(df, G.mean[1][row + x]);
-        const auto m2 = hn::Set(df, G.mean[2][row + x]);
-        const auto cov0 = hn::NegMulAdd(m0, mp, hn::Mul(hn::Load(df, s.s + row_floats + xi), ic));
-        const auto cov1 =
-            hn::NegMulAdd(m1, mp, hn::Mul(hn::Load(df, s.s + 2 * row_floats + xi), ic));
-        const auto cov2 =
-            hn::NegMulAdd(m2, mp, hn::Mul(hn::Load(df, s.s + 3 * row_floats + xi), ic));
-        const auto i0 = hn::Set(df, G.inv[0][row + x]), i1 = hn::Set(df, G.inv[1][row + x]);
-        const auto i2 = hn::Set(df, G.inv[2][row + x]), i3 = hn::Set(df, G.inv[3][row + x]);
-        const auto i4 = hn::Set(df, G.inv[4][row + x]), i5 = hn::Set(df, G.inv[5][row + x]);
+        const auto mp = hn::Mul(h0, ic);
+        const auto m0 = hn::Set(df, G.mean[0][grow + x]);
+        const auto m1 = hn::Set(df, G.mean[1][grow + x]);
+        const auto m2 = hn::Set(df, G.mean[2][grow + x]);
+        const auto cov0 = hn::NegMulAdd(m0, mp, hn::Mul(h1, ic));
+        const auto cov1 = hn::NegMulAdd(m1, mp, hn::Mul(h2, ic));
+        const auto cov2 = hn::NegMulAdd(m2, mp, hn::Mul(h3, ic));
+        const auto i0 = hn::Set(df, G.inv[0][grow + x]), i1 = hn::Set(df, G.inv[1][grow + x]);
+        const auto i2 = hn::Set(df, G.inv[2][grow + x]), i3 = hn::Set(df, G.inv[3][grow + x]);
+        const auto i4 = hn::Set(df, G.inv[4][grow + x]), i5 = hn::Set(df, G.inv[5][grow + x]);
         const auto a0 = hn::MulAdd(i0, cov0, hn::MulAdd(i1, cov1, hn::Mul(i2, cov2)));
         const auto a1 = hn::MulAdd(i1, cov0, hn::MulAdd(i3, cov1, hn::Mul(i4, cov2)));
         const auto a2 = hn::MulAdd(i2, cov0, hn::MulAdd(i4, cov1, hn::Mul(i5, cov2)));
@@ -201,33 +191,70 @@ void FilterSliceLanes(const LaneArgs& a) {
         hn::Store(b, df, ab + 3 * row_floats + xi);
       }
     }
-    if (yo >= 0) {
-      const int y_sub = yo - 2 * r - 1;
-      update_v2(yo < h ? yo : -1, y_sub >= 0 && y_sub < h ? y_sub : -1);
-    }
+    if (yo < 0) continue;
+    // Pass 2: v2 (+ a, b of row yo, - those of row yo - 2r - 1), then for the output row
+    // yq = t - 2r the filtered cost q = mean(a) . I + mean(b) and the winner over the lanes.
     const int yq = t - 2 * r;
-    if (yq < 0 || yq >= h) continue;
-    horizontal(s.v2);
-    const size_t row = static_cast<size_t>(yq) * stride;
-    const size_t vrow = static_cast<size_t>(yq) * a.volume_stride;
-    const float icy = a.inv_count_y[yq];
-    float* wta_cost = s.wta_cost + static_cast<size_t>(yq - a.wta_row0) * w;
-    int32_t* wta_d = s.wta_d + static_cast<size_t>(yq - a.wta_row0) * w;
-    for (int x = 0; x < w; ++x) {
-      const size_t xi = static_cast<size_t>(x) * N;
-      auto q = hn::MulAdd(hn::Load(df, s.s + xi), hn::Set(df, R.c[0][row + x]),
-                          hn::Load(df, s.s + 3 * row_floats + xi));
-      q = hn::MulAdd(hn::Load(df, s.s + row_floats + xi), hn::Set(df, R.c[1][row + x]), q);
-      q = hn::MulAdd(hn::Load(df, s.s + 2 * row_floats + xi), hn::Set(df, R.c[2][row + x]), q);
-      q = hn::Mul(q, hn::Set(df, a.inv_count_x[x] * icy));
-      q = hn::IfThenElse(valid, q, v_inf);
-      const auto lowest = hn::MinOfLanes(df, q);
-      wta_cost[x] = hn::GetLane(lowest);
-      wta_d[x] = a.d0 + static_cast<int32_t>(hn::FindFirstTrue(df, hn::Eq(q, lowest)));
-      if (a.volume != nullptr) {
-        hn::Store(q, df, s.q);
-        for (int kk = 0; kk < a.count; ++kk) {
-          a.volume[a.volume_plane * (a.d0 + kk) + vrow + x] = s.q[kk];
+    const bool do_q = yq >= 0 && yq < h;
+    {
+      const int ab_add = yo < h ? yo : -1;
+      const int ab_sub = yo - 2 * r - 1 >= 0 && yo - 2 * r - 1 < h ? yo - 2 * r - 1 : -1;
+      const float* aa =
+          ab_add >= 0 ? s.ab_ring + static_cast<size_t>(ab_add % ring) * 4 * row_floats : nullptr;
+      const float* as =
+          ab_sub >= 0 ? s.ab_ring + static_cast<size_t>(ab_sub % ring) * 4 * row_floats : nullptr;
+      const size_t row = static_cast<size_t>(do_q ? yq : 0) * stride;
+      const size_t vrow = static_cast<size_t>(do_q ? yq : 0) * a.volume_stride;
+      const float icy = do_q ? a.inv_count_y[yq] : 0.0f;
+      float* wta_cost = do_q ? s.wta_cost + static_cast<size_t>(yq - a.wta_row0) * w : nullptr;
+      int32_t* wta_d = do_q ? s.wta_d + static_cast<size_t>(yq - a.wta_row0) * w : nullptr;
+      auto h0 = hn::Zero(df), h1 = hn::Zero(df), h2 = hn::Zero(df), h3 = hn::Zero(df);
+      const int iend = do_q ? w + r : w;
+      for (int i = 0; i < iend; ++i) {
+        if (i < w) {
+          const size_t xi = static_cast<size_t>(i) * N;
+          float* v = s.v2 + static_cast<size_t>(i + r) * N;
+          for (int c = 0; c < 4; ++c) {
+            auto t2 = hn::Load(df, v + c * vline);
+            if (aa != nullptr) t2 = hn::Add(t2, hn::Load(df, aa + c * row_floats + xi));
+            if (as != nullptr) t2 = hn::Sub(t2, hn::Load(df, as + c * row_floats + xi));
+            hn::Store(t2, df, v + c * vline);
+          }
+        }
+        if (!do_q || i < r) continue;
+        const int x = i - r;
+        const float* in = s.v2 + static_cast<size_t>(x) * N;
+        if (x == 0) {
+          h0 = hn::Load(df, in), h1 = hn::Load(df, in + vline);
+          h2 = hn::Load(df, in + 2 * vline), h3 = hn::Load(df, in + 3 * vline);
+          for (int k = 1; k <= 2 * r; ++k) {
+            const float* col = in + static_cast<size_t>(k) * N;
+            h0 = hn::Add(h0, hn::Load(df, col));
+            h1 = hn::Add(h1, hn::Load(df, col + vline));
+            h2 = hn::Add(h2, hn::Load(df, col + 2 * vline));
+            h3 = hn::Add(h3, hn::Load(df, col + 3 * vline));
+          }
+        } else {
+          const float* hi = in + static_cast<size_t>(2 * r) * N;
+          const float* lo = in - N;
+          h0 = hn::Add(h0, hn::Sub(hn::Load(df, hi), hn::Load(df, lo)));
+          h1 = hn::Add(h1, hn::Sub(hn::Load(df, hi + vline), hn::Load(df, lo + vline)));
+          h2 = hn::Add(h2, hn::Sub(hn::Load(df, hi + 2 * vline), hn::Load(df, lo + 2 * vline)));
+          h3 = hn::Add(h3, hn::Sub(hn::Load(df, hi + 3 * vline), hn::Load(df, lo + 3 * vline)));
+        }
+        auto q = hn::MulAdd(h0, hn::Set(df, R.c[0][row + x]), h3);
+        q = hn::MulAdd(h1, hn::Set(df, R.c[1][row + x]), q);
+        q = hn::MulAdd(h2, hn::Set(df, R.c[2][row + x]), q);
+        q = hn::Mul(q, hn::Set(df, a.inv_count_x[x] * icy));
+        q = hn::IfThenElse(valid, q, v_inf);
+        const auto lowest = hn::MinOfLanes(df, q);
+        wta_cost[x] = hn::GetLane(lowest);
+        wta_d[x] = a.d0 + static_cast<int32_t>(hn::FindFirstTrue(df, hn::Eq(q, lowest)));
+        if (a.volume != nullptr) {
+          hn::Store(q, df, s.q);
+          for (int kk = 0; kk < a.count; ++kk) {
+            a.volume[a.volume_plane * (a.d0 + kk) + vrow + x] = s.q[kk];
+          }
         }
       }
     }

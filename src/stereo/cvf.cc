@@ -5,14 +5,15 @@
 #include "parvis/stereo/cvf.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <new>
 #include <string>
 #include <vector>
 
-#include "parvis/core/message_text.h"
 #include "core/checked_alloc.h"
+#include "parvis/core/message_text.h"
 #include "stereo/cvf_internal.h"
 #include "stereo/lr_check.h"
 
@@ -117,12 +118,19 @@ class ColourPlanes {
   size_t floats_ = 0;
 };
 
+// v / 255.0 for every byte v, the very doubles the division gives.
+constexpr std::array<double, 256> kByteToUnit = [] {
+  std::array<double, 256> t{};
+  for (int i = 0; i < 256; ++i) t[i] = i / 255.0;
+  return t;
+}();
+
 // Box means of I_c (3) and I_i I_j (6) of one view over the clipped (2r+1)^2 window, in
 // double, produced row by row: each statistic keeps its column sums and carries them down the
 // image by adding the row entering the window and subtracting the row leaving it. The order of
 // those adds fixes the rounding, so a statistic's rows are produced in order from row 0; the
-// nine statistics are independent of each other. Then the means and the inverse of
-// cov + eps I, as float, into the band of guide rows.
+// nine statistics are independent of each other (two tasks share them out). Then the means and the
+// inverse of cov + eps I, as float, into the band of guide rows.
 class GuideStream {
  public:
   // Vectors: may throw std::bad_alloc (StereoCvf catches it).
@@ -133,11 +141,16 @@ class GuideStream {
       prefix_[k].resize(static_cast<size_t>(w) + 1);
       mean_[k].resize(static_cast<size_t>(w) * band);
     }
+    for (auto& task : unit_)
+      for (auto& u : task) u.resize(w);
   }
   size_t Bytes() const {
     size_t n = 0;
-    for (int k = 0; k < 9; ++k)
+    for (int k = 0; k < 9; ++k) {
       n += col_[k].capacity() + prefix_[k].capacity() + mean_[k].capacity();
+    }
+    for (const auto& task : unit_)
+      for (const auto& u : task) n += u.capacity();
     return n * sizeof(double);
   }
   void Begin(ImageView<const Rgb8> img, double eps) {
@@ -145,30 +158,46 @@ class GuideStream {
     eps_ = eps;
   }
 
-  // Statistic k for rows [y0, y1), y0 the row after the last one produced (0 first), at
-  // most `band` rows; row y goes to band row y - y0.
-  void Produce(int k, int y0, int y1) {
-    double* col = col_[k].data();
-    double* prefix = prefix_[k].data();
+  // Task `task` of kTasks: statistics [kFirst[task], kFirst[task + 1]) for rows [y0, y1), y0
+  // the row after the last one produced (0 first), at most `band` rows; row y goes to band row
+  // y - y0.
+  void Produce(int task, int y0, int y1) {
+    const int k0 = kFirst[task], k1 = kFirst[task + 1], n = k1 - k0;
+    static_assert(kFirst[1] - kFirst[0] == 5 && kFirst[2] - kFirst[1] == 4);
     const int w = w_, h = h_, r = r_;
     for (int y = y0; y < y1; ++y) {
       if (y == 0) {
-        std::fill(col, col + w, 0.0);
-        for (int yy = 0; yy < std::min(h, r + 1); ++yy) Add(k, yy, col, +1);
+        for (int k = k0; k < k1; ++k) std::fill(col_[k].begin(), col_[k].end(), 0.0);
+        for (int yy = 0; yy < std::min(h, r + 1); ++yy) AddRow(task, yy, +1);
       } else {
-        if (y + r < h) Add(k, y + r, col, +1);
-        if (y - r - 1 >= 0) Add(k, y - r - 1, col, -1);
+        if (y + r < h) AddRow(task, y + r, +1);
+        if (y - r - 1 >= 0) AddRow(task, y - r - 1, -1);
       }
-      prefix[0] = 0;
-      for (int x = 0; x < w; ++x) prefix[x + 1] = prefix[x] + col[x];
+      if (n == 5) {
+        PrefixSums<5>(k0);
+      } else {
+        PrefixSums<4>(k0);
+      }
       const int ny = std::min(h - 1, y + r) - std::max(0, y - r) + 1;
-      double* out = mean_[k].data() + static_cast<size_t>(y - y0) * w;
-      for (int x = 0; x < w; ++x) {
-        const int x0 = std::max(0, x - r), x1 = std::min(w - 1, x + r);
-        out[x] = (prefix[x1 + 1] - prefix[x0]) / ((x1 - x0 + 1) * ny);
+      // Inside [r, w - 1 - r] the window is whole: the same expression with constant bounds,
+      // which vectorises.
+      const int in0 = std::min(r, w), in1 = std::max(in0, w - r);
+      const double whole = (2 * r + 1) * ny;
+      for (int k = k0; k < k1; ++k) {
+        const double* prefix = prefix_[k].data();
+        double* out = mean_[k].data() + static_cast<size_t>(y - y0) * w;
+        auto clipped = [&](int x) {
+          const int x0 = std::max(0, x - r), x1 = std::min(w - 1, x + r);
+          out[x] = (prefix[x1 + 1] - prefix[x0]) / ((x1 - x0 + 1) * ny);
+        };
+        for (int x = 0; x < in0; ++x) clipped(x);
+        for (int x = in0; x < in1; ++x) out[x] = (prefix[x + r + 1] - prefix[x - r]) / whole;
+        for (int x = in1; x < w; ++x) clipped(x);
       }
     }
   }
+
+  static constexpr int kTasks = 2;
 
   // Row y of the rows [y0, ...) last produced: means and inverse into ring row y % g.rows.
   void Inverse(int y, int y0, const cvf_internal::GuideRows& g) const {
@@ -197,20 +226,60 @@ class GuideStream {
   }
 
  private:
-  // col[x] += sign * the value of statistic k at (x, y).
-  void Add(int k, int y, double* col, int sign) const {
-    static constexpr int kPairs[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
-    const Rgb8* row = img_.Row(y);
-    auto channel = [row](int c, int x) {
-      return (c == 0 ? row[x].r : c == 1 ? row[x].g : row[x].b) / 255.0;
-    };
-    const int ca = k < 3 ? k : kPairs[k - 3][0], cb = k < 3 ? -1 : kPairs[k - 3][1];
+  // The statistics of task t are [kFirst[t], kFirst[t + 1]): the three means and two products,
+  // then four products.
+  static constexpr int kFirst[kTasks + 1] = {0, 5, 9};
+
+  // prefix[x + 1] = prefix[x] + col[x] for the n statistics from k0: each is a chain of
+  // dependent adds, so the n chains are run side by side, in registers.
+  template <int n>
+  void PrefixSums(int k0) {
+    double* pre[n];
+    const double* col[n];
+    double acc[n];
+    for (int j = 0; j < n; ++j) {
+      pre[j] = prefix_[k0 + j].data();
+      col[j] = col_[k0 + j].data();
+      acc[j] = 0;
+      pre[j][0] = 0;
+    }
     for (int x = 0; x < w_; ++x) {
-      const double v = cb < 0 ? channel(ca, x) : channel(ca, x) * channel(cb, x);
-      if (sign > 0) {
-        col[x] += v;
+      for (int j = 0; j < n; ++j) {
+        acc[j] += col[j][x];
+        pre[j][x + 1] = acc[j];
+      }
+    }
+  }
+
+  // col[x] += sign * the value at (x, y), for the statistics of `task`.
+  void AddRow(int task, int y, int sign) {
+    // The statistics' channels, as (first, second) with -1 for none.
+    static constexpr int kChannels[9][2] = {{0, -1}, {1, -1}, {2, -1}, {0, 0}, {0, 1},
+                                            {0, 2},  {1, 1},  {1, 2},  {2, 2}};
+    const Rgb8* row = img_.Row(y);
+    double* u[3] = {unit_[task][0].data(), unit_[task][1].data(), unit_[task][2].data()};
+    // v / 255.0, the same double a division gives, from a table.
+    for (int x = 0; x < w_; ++x) {
+      u[0][x] = kByteToUnit[row[x].r];
+      u[1][x] = kByteToUnit[row[x].g];
+      u[2][x] = kByteToUnit[row[x].b];
+    }
+    for (int k = kFirst[task]; k < kFirst[task + 1]; ++k) {
+      double* col = col_[k].data();
+      const double* a = u[kChannels[k][0]];
+      if (kChannels[k][1] < 0) {
+        if (sign > 0) {
+          for (int x = 0; x < w_; ++x) col[x] += a[x];
+        } else {
+          for (int x = 0; x < w_; ++x) col[x] -= a[x];
+        }
       } else {
-        col[x] -= v;
+        const double* b = u[kChannels[k][1]];
+        if (sign > 0) {
+          for (int x = 0; x < w_; ++x) col[x] += a[x] * b[x];
+        } else {
+          for (int x = 0; x < w_; ++x) col[x] -= a[x] * b[x];
+        }
       }
     }
   }
@@ -219,6 +288,7 @@ class GuideStream {
   int w_ = 0, h_ = 0, r_ = 0, band_ = 0;
   double eps_ = 0;
   std::vector<double> col_[9], prefix_[9], mean_[9];
+  std::vector<double> unit_[kTasks][3];  // per task: one image row's channels in [0, 1]
 };
 
 // Sweep steps per band (see LaneArgs): the guide statistics and the groups' winners are held
@@ -235,15 +305,14 @@ Status AllocateGroup(int w, int r, int N, int band, GroupState& gs) {
   cvf_internal::LaneScratch& l = gs.lanes;
   l.lanes = N, l.w = w, l.r = r, l.band = band;
   const size_t n = static_cast<size_t>(N);
-  size_t row = 0, vline = 0, rings = 0, vlines = 0, rows = 0, wta = 0, lane_floats = 0;
-  // row * ring * 5 + vline * 8 + row * 4 + N + band * w floats, each step checked.
+  size_t row = 0, vline = 0, rings = 0, vlines = 0, wta = 0, lane_floats = 0;
+  // row * ring * 5 + vline * 8 + N + band * w floats, each step checked.
   if (!CheckedMulSize({static_cast<size_t>(w), n}, &row) ||
       !CheckedMulSize({static_cast<size_t>(w) + 2 * static_cast<size_t>(r), n}, &vline) ||
       !CheckedMulSize({row, static_cast<size_t>(ring), 5}, &rings) ||
-      !CheckedMulSize({vline, 8}, &vlines) || !CheckedMulSize({row, 4}, &rows) ||
+      !CheckedMulSize({vline, 8}, &vlines) ||
       !CheckedMulSize({static_cast<size_t>(w), static_cast<size_t>(band)}, &wta) ||
       !internal::CheckedAddSize(rings, vlines, &lane_floats) ||
-      !internal::CheckedAddSize(lane_floats, rows, &lane_floats) ||
       !internal::CheckedAddSize(lane_floats, n, &lane_floats) ||
       !internal::CheckedAddSize(lane_floats, wta, &lane_floats)) {
     return SizeOverflow("per-group filter rows");
@@ -257,7 +326,6 @@ Status AllocateGroup(int w, int r, int N, int band, GroupState& gs) {
   l.ab_ring = q, q += row * ring * 4;
   l.v1 = q, q += vline * 4;
   l.v2 = q, q += vline * 4;
-  l.s = q, q += row * 4;
   l.q = q, q += n;
   l.wta_cost = q;
   l.wta_d = l.d_storage.get();
@@ -486,7 +554,7 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
       const int t1 = std::min(steps, t0 + kBandRows);
       const int g0 = std::clamp(t0 - r, 0, h), g1 = std::clamp(t1 - r, 0, h);
       if (g1 > g0) {
-        ex.ParallelFor(0, 9,
+        ex.ParallelFor(0, GuideStream::kTasks,
                        [&](int64_t k, int) { W.stream.Produce(static_cast<int>(k), g0, g1); });
         ex.ParallelFor(g0, g1,
                        [&](int64_t y, int) { W.stream.Inverse(static_cast<int>(y), g0, W.guide); });

@@ -62,7 +62,6 @@ struct LaneScratch {
   float* ab_ring = nullptr;    // (2r + 2) rows x 4 channels x w x lanes
   float* v1 = nullptr;         // 4 channels x (w + 2r) x lanes, zero outside [r, r + w)
   float* v2 = nullptr;         // 4 channels x (w + 2r) x lanes, zero outside [r, r + w)
-  float* s = nullptr;          // 4 channels x w x lanes: horizontal sums
   float* q = nullptr;          // lanes: one filtered pixel, for the volume
   float* wta_cost = nullptr;   // band rows x w: the group's lowest filtered cost
   hwy::AlignedFreeUniquePtr<int32_t[]> d_storage;

@@ -98,7 +98,7 @@ class PARVIS_API CvfWorkspace {
 
 // Fast path: Highway SIMD, parallel over groups of disparity slices with the executor, in bands
 // of rows. Memory: about 45 bytes per pixel (colour planes of both views, disparity maps) plus,
-// per group of Lanes(float) slices, about (5 (2r + 2) + 12) W Lanes floats, whatever the worker
+// per group of Lanes(float) slices, about (5 (2r + 2) + 8) W Lanes floats, whatever the worker
 // count (1280x720, D = 64, r = 9: 95 bytes per pixel in all); `subpixel` adds the filtered
 // volume, 4 D bytes per pixel. left, right: same size, >= 1x1; disparity: same size. Results are
 // identical for any worker count. Not thread-safe for concurrent calls on one Executor.
