@@ -126,10 +126,22 @@ TEST_F(CliStereoTsukuba, JsonKeysAndValues) {
   const auto j = nlohmann::ordered_json::parse(result_->out);
   std::vector<std::string> keys;
   for (const auto& [key, value] : j.items()) keys.push_back(key);
-  const std::vector<std::string> expected = {
-      "width",   "height",         "max_disp",      "method", "threads",
-      "simd_target", "kernel_targets", "repeat",    "median_ms", "fps",
-      "mpds",    "outputs",        "png_disp_scale", "png_bit_depth"};
+  const std::vector<std::string> expected = {"width",
+                                             "height",
+                                             "max_disp",
+                                             "method",
+                                             "threads",
+                                             "simd_target",
+                                             "kernel_targets",
+                                             "repeat",
+                                             "median_ms",
+                                             "fps",
+                                             "mpds",
+                                             "outputs",
+                                             "peak_workspace_bytes",
+                                             "workspace_bytes_per_pixel",
+                                             "png_disp_scale",
+                                             "png_bit_depth"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(j["kernel_targets"], nlohmann::ordered_json({{"cvf", j["simd_target"]}}));
   EXPECT_EQ(j["width"], 384);
@@ -147,6 +159,10 @@ TEST_F(CliStereoTsukuba, JsonKeysAndValues) {
   const double mpds = 384.0 * 288.0 * 16.0 / (ms / 1000.0) / 1e6;
   EXPECT_NEAR(j["mpds"].get<double>(), mpds, 1e-9 * mpds);
   EXPECT_EQ(j["outputs"], nlohmann::ordered_json({Pfm(), Png(), Color(), Depth()}));
+  // CvfStats::peak_workspace_bytes: at least the colour planes of both views (32 bytes a pixel).
+  const double peak = j["peak_workspace_bytes"].get<double>();
+  EXPECT_GE(peak, 32.0 * 384 * 288);
+  EXPECT_NEAR(j["workspace_bytes_per_pixel"].get<double>(), peak / (384.0 * 288), 1e-9 * peak);
   EXPECT_EQ(j["png_disp_scale"], 17.0);  // floor(255 / 15)
   EXPECT_EQ(j["png_bit_depth"], 8);
 }

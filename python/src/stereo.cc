@@ -119,7 +119,8 @@ left, right: HxWx3 uint8 RGB (color="bgr" for OpenCV's order: swapped into a cop
 grey (replicated to RGB, a copy), the same size; read without a copy otherwise. Disparities
 0 .. num_disparities - 1 (x_right = x_left - d). Returns the left disparity, HxW float32 (pixels),
 written into `out` when given (a writeable HxW float32 array, reused frame after frame);
-with return_stats=True, (disparity, {"inconsistent_pixels": n}). Bit-identical to the C++ call
+with return_stats=True, (disparity, {"inconsistent_pixels": n, "peak_workspace_bytes": b}), b
+the bytes the call's workspace held (CvfStats). Bit-identical to the C++ call
 and `parvis stereo --method cvf` for any thread count. Raises ValueError for options out of
 range or sizes that differ, TypeError for a wrong dtype or None.)doc",
         py::arg("left"), py::arg("right"), py::kw_only(),
