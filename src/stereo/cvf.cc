@@ -548,14 +548,48 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   //    filtered which group.
   std::vector<int>* disp = W.disp;
   const int steps = h + 2 * r;
+  // Row y of the band whose steps began at t0: the lowest (cost, d) over the groups.
+  auto merge_row = [&](int v, int t0, int y) {
+    const size_t band_row = static_cast<size_t>(y - (t0 - 2 * r)) * w;
+    int* out = disp[v].data() + static_cast<size_t>(y) * w;
+    const float* c0 = W.groups[0].lanes.wta_cost + band_row;
+    const int32_t* d0 = W.groups[0].lanes.wta_d + band_row;
+    for (int x = 0; x < w; ++x) {
+      float bc = c0[x];
+      int bd = d0[x];
+      for (int g = 1; g < groups; ++g) {
+        const float c = W.groups[g].lanes.wta_cost[band_row + x];
+        const int d = W.groups[g].lanes.wta_d[band_row + x];
+        if (c < bc || (c == bc && d < bd)) bc = c, bd = d;
+      }
+      out[x] = bd;
+    }
+  };
+  // Rows of the band that began at t0 that its steps finished.
+  auto finished = [&](int t0, int* q0, int* q1) {
+    *q0 = std::clamp(t0 - 2 * r, 0, h);
+    *q1 = std::clamp(std::min(steps, t0 + kBandRows) - 2 * r, 0, h);
+  };
   for (int v = 0; v < views; ++v) {
     W.stream.Begin(images[v], o.eps);
-    for (int t0 = 0; t0 < steps; t0 += kBandRows) {
-      const int t1 = std::min(steps, t0 + kBandRows);
+    const int bands = (steps + kBandRows - 1) / kBandRows;
+    for (int b = 0; b <= bands; ++b) {
+      const int t0 = b * kBandRows, t1 = std::min(steps, t0 + kBandRows);
       const int g0 = std::clamp(t0 - r, 0, h), g1 = std::clamp(t1 - r, 0, h);
+      // The guide statistics of this band and the winners of the previous one share a round
+      // trip: they touch different buffers (one executor call fewer per band).
+      int q0 = 0, q1 = 0;
+      if (b > 0) finished(t0 - kBandRows, &q0, &q1);
+      const int produce = g1 > g0 ? GuideStream::kTasks : 0;
+      ex.ParallelFor(0, produce + (q1 - q0), [&](int64_t k, int) {
+        if (k < produce) {
+          W.stream.Produce(static_cast<int>(k), g0, g1);
+        } else {
+          merge_row(v, t0 - kBandRows, q0 + static_cast<int>(k - produce));
+        }
+      });
+      if (b == bands) break;  // the round trip above merged the last band
       if (g1 > g0) {
-        ex.ParallelFor(0, GuideStream::kTasks,
-                       [&](int64_t k, int) { W.stream.Produce(static_cast<int>(k), g0, g1); });
         ex.ParallelFor(g0, g1,
                        [&](int64_t y, int) { W.stream.Inverse(static_cast<int>(y), g0, W.guide); });
       }
@@ -579,23 +613,6 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
                                           plane,
                                           stride};
         HWY_DYNAMIC_DISPATCH(cvf_internal::FilterSliceLanes)(args);
-      });
-      const int q0 = std::clamp(t0 - 2 * r, 0, h), q1 = std::clamp(t1 - 2 * r, 0, h);
-      ex.ParallelFor(q0, q1, [&](int64_t y, int) {
-        const size_t band_row = static_cast<size_t>(y - (t0 - 2 * r)) * w;
-        int* out = disp[v].data() + static_cast<size_t>(y) * w;
-        const float* c0 = W.groups[0].lanes.wta_cost + band_row;
-        const int32_t* d0 = W.groups[0].lanes.wta_d + band_row;
-        for (int x = 0; x < w; ++x) {
-          float bc = c0[x];
-          int bd = d0[x];
-          for (int g = 1; g < groups; ++g) {
-            const float c = W.groups[g].lanes.wta_cost[band_row + x];
-            const int d = W.groups[g].lanes.wta_d[band_row + x];
-            if (c < bc || (c == bc && d < bd)) bc = c, bd = d;
-          }
-          out[x] = bd;
-        }
       });
     }
   }
