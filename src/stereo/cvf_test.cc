@@ -866,6 +866,32 @@ TEST(CvfStats, InconsistentPixelsOnTsukubaCrop) {
   EXPECT_TRUE(StereoCvf(*left, *right, opt, *ex, disp.view(), nullptr).ok());
 }
 
+TEST(CvfStats, PeakWorkspaceBytes) {
+  const Image<Rgb8> left = RandomTexture(96, 64, 11);
+  const Image<Rgb8> right = RandomTexture(96, 64, 12);
+  auto ex = MakeExecutor(2);
+  Image<float> disp = NewDisparity(96, 64);
+  CvfWorkspace ws;
+  const CvfOptions opt{.num_disparities = 16};
+  CvfStats first{.peak_workspace_bytes = -1}, again{.peak_workspace_bytes = -1};
+  ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), opt, *ex, disp.view(), ws, &first).ok());
+  ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), opt, *ex, disp.view(), ws, &again).ok());
+  // At least the colour planes of both views (4 floats a pixel each); a reused workspace reports
+  // what it holds, the same as the frame that sized it.
+  EXPECT_GE(first.peak_workspace_bytes, int64_t{2 * 4 * 4} * 96 * 64);
+  EXPECT_EQ(again.peak_workspace_bytes, first.peak_workspace_bytes);
+  // Sub-pixel refinement keeps the filtered volume (D floats a pixel) besides.
+  CvfStats sub;
+  CvfOptions with_volume = opt;
+  with_volume.subpixel = true;
+  ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), with_volume, *ex, disp.view(), ws, &sub).ok());
+  EXPECT_GE(sub.peak_workspace_bytes - first.peak_workspace_bytes, int64_t{16 * 4} * 96 * 64);
+  // The reference has no workspace.
+  CvfStats ref_stats{.peak_workspace_bytes = -1};
+  ASSERT_TRUE(ref::StereoCvf(left.cview(), right.cview(), opt, disp.view(), &ref_stats).ok());
+  EXPECT_EQ(ref_stats.peak_workspace_bytes, 0);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Allocation failures: under an address-space cap (a death-test child, see memory_limit.h) the
 // workspace cannot be allocated; StereoCvf must return an error, not write through a null
@@ -877,14 +903,15 @@ TEST(CvfOutOfMemory, EveryAllocationFailureIsAnError) {
     GTEST_SKIP() << parvis::testing::MemoryLimitUnusableReason();
   }
   GTEST_FLAG_SET(death_test_style, "threadsafe");
-  // About 360 bytes of workspace per pixel (guide planes in float and double, winner planes):
-  // 0.7 GB here, so each cap below fails at a different allocation (vectors and hwy buffers).
+  // About 55 bytes of workspace per pixel here (colour planes, disparity maps, one group of 16
+  // slices): 0.1 GB, so each cap below fails at a different allocation (vectors and hwy
+  // buffers).
   const int w = 1600, h = 1200;
   const Image<Rgb8> left = RandomTexture(w, h, 1);
   const Image<Rgb8> right = ShiftedCopy(left.cview(), 5, 2);
   Image<float> disp = std::move(*Image<float>::Create(w, h));
   auto ex = MakeExecutor(1);
-  for (const int cap_mib : {8, 24, 40, 64, 100, 160, 250, 350, 500}) {
+  for (const int cap_mib : {8, 16, 24, 36, 64, 88}) {
     SCOPED_TRACE("cap " + std::to_string(cap_mib) + " MiB");
     EXPECT_EXIT(parvis::testing::ExitWithStatusUnderMemoryLimit(
                     uint64_t(cap_mib) << 20,
@@ -912,7 +939,7 @@ TEST(CvfOutOfMemory, WorkspaceWorksAgainAfterAFailure) {
   ASSERT_TRUE(StereoCvf(left.cview(), right.cview(), o, *ex, want.view()).ok());
   // One workspace: a frame that fails part-way (each cap stops it at a different buffer), then,
   // with the cap lifted, the same frame must give the fresh workspace's answer exactly.
-  for (const int cap_mib : {4, 12, 20, 30}) {
+  for (const int cap_mib : {2, 4, 8, 12}) {
     SCOPED_TRACE("cap " + std::to_string(cap_mib) + " MiB");
     // Exit codes: 0 as expected; 2 the cap was too high; 3 setrlimit failed; 4 the second
     // call failed; 5 it gave a different answer.
