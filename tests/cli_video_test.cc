@@ -221,15 +221,16 @@ TEST_F(CliVideo, StereoSsdFromSideBySideEqualsStereoBitForBit) {
   }
 }
 
-// A live 60 fps source into CVF on two 256x192 views on one worker (about 50 ms a frame here,
-// 3 frame periods): the newest frame wins, so no frame after the first is older than 2 periods
+// A live 60 fps source into CVF on two 512x384 views on one worker (about 65 ms a frame on the
+// 2-vCPU test VM, 4 frame periods; two 256x192 views took 13-25 ms since the banded CVF, too
+// close to the 16.7 ms period): the newest frame wins, so no frame after the first is older than 2 periods
 // when its kernel starts, and the frames never taken are counted in the trace and the summary.
 TEST_F(CliVideo, LiveSourceBuildsNoBacklogAndCountsDrops) {
   TempDir t;
   parvis::testing::CliResult r;
   RunCli({"run", "stereo-cvf", "--input",
        "gst:videotestsrc is-live=true pattern=ball ! "
-       "video/x-raw,width=512,height=192,framerate=60/1",
+       "video/x-raw,width=1024,height=384,framerate=60/1",
        "--stereo-layout", "side-by-side", "--max-disp", "16", "--target-fps", "60", "--policy",
        "fixed", "--threads", "1", "--frames", "10", "--trace", t.File("trace.csv"), "--json"},
       &r);
