@@ -206,15 +206,23 @@ void Register() {
       if (n > 2) b->Arg(n);
     }
   }
-  // Table 3: 640x480 and 1280x720, D = 16 and 32, every variant, 2 workers.
+  // Table 3 and the StereoBM grid: 640x480 and 1280x720, D = 16, 32 and 64, every variant and
+  // StereoBM, 2 workers (1280x720 D = 64 ssd and StereoBM are registered above).
   for (int which : {1, 2}) {
-    for (int D : {16, 32}) {
+    for (int D : {16, 32, 64}) {
+      const bool above = which == 2 && D == 64;
       for (Variant v : {kSsd, kMw5, kLr}) {
+        if (above && v == kSsd) continue;
         auto* b = benchmark::RegisterBenchmark(
             Name("BM_Parvis", which, D, 9, kVariantName[v]).c_str(), BM_Parvis, which, v, D, 9);
         setup(b);
         b->Arg(2);
       }
+      if (above) continue;
+      auto* b = benchmark::RegisterBenchmark(Name("BM_StereoBM", which, D, 9, "sad").c_str(),
+                                             BM_StereoBM, which, D, 9);
+      setup(b);
+      b->Arg(2);
     }
   }
 }
@@ -273,6 +281,22 @@ int main(int argc, char** argv) {
                   GetPair(which).name.c_str(), parvis::kVariantName[v], "ms", s[0] * 1e3,
                   s[1] * 1e3, 1.0 / s[0], 1.0 / s[1], mpds(which, 16, s[0]) * ops / 1e3,
                   mpds(which, 32, s[1]) * ops / 1e3, mpds(which, 16, s[0]), mpds(which, 32, s[1]));
+    }
+  }
+  std::printf("\nparvis vs OpenCV StereoBM, window 9, 2 workers (ratio = StereoBM time / parvis "
+              "time)\n");
+  std::printf("%-10s %-4s %-8s | %10s %11s %7s\n", "image", "D", "variant", "parvis ms",
+              "StereoBM ms", "ratio");
+  for (int which : {1, 2}) {
+    for (int D : {16, 32, 64}) {
+      const double theirs = find(parvis::Name("BM_StereoBM", which, D, 9, "sad") + "/threads:2");
+      for (int v : {parvis::kSsd, parvis::kMw5, parvis::kLr}) {
+        const double ours =
+            find(parvis::Name("BM_Parvis", which, D, 9, parvis::kVariantName[v]) + "/threads:2");
+        if (ours <= 0 || theirs <= 0) continue;
+        std::printf("%-10s %-4d %-8s | %10.2f %11.2f %6.2fx\n", GetPair(which).name.c_str(), D,
+                    parvis::kVariantName[v], ours * 1e3, theirs * 1e3, theirs / ours);
+      }
     }
   }
   return 0;
