@@ -38,6 +38,25 @@ int64_t CompiledTarget() { return HWY_TARGET; }
 
 int LanesU32() { return static_cast<int>(hn::Lanes(DU())); }
 
+// dst[i] = src[n - 1 - i] for i in [0, n): the reversed right rows (ssd.cc). std::reverse_copy
+// compiles to a byte loop, which measured 13 % of plain SSD's CPU time (640x480, D = 16,
+// 2 workers, AVX3), all of it on the calling thread before the stripes start.
+void ReverseBytes(const uint8_t* src, int n, uint8_t* dst) {
+  int i = 0;
+#if HWY_TARGET != HWY_SCALAR
+  // Bytes reversed = u16 lanes reversed, then the two bytes of each lane swapped.
+  const hn::ScalableTag<uint8_t> d8;
+  const hn::Repartition<uint16_t, decltype(d8)> d16;
+  const int N = static_cast<int>(hn::Lanes(d8));
+  for (; i + N <= n; i += N) {
+    const auto v = hn::BitCast(d16, hn::LoadU(d8, src + n - i - N));
+    const auto r = hn::Reverse(d16, v);
+    hn::StoreU(hn::BitCast(d8, hn::Or(hn::ShiftLeft<8>(r), hn::ShiftRight<8>(r))), d8, dst + i);
+  }
+#endif
+  for (; i < n; ++i) dst[i] = src[n - 1 - i];
+}
+
 namespace {
 
 // One image row of the pass: l[c] = L(u) at column index c = u + pad; r[d - c] = R(u - d).
@@ -183,22 +202,71 @@ class Matcher {
   // 0, 1, .., N - 1 (see lane_).
   HWY_INLINE VU LaneIndex() const { return hn::Load(DU(), lane_); }
 
-  // Lane-wise minimum update over the valid disparities d <= limit; lane: LaneIndex().
-  HWY_INLINE VU MinValid(VU best, VU v, int d0, int limit, VU lane) const {
+  // v with the lanes of invalid disparities d > limit set to all ones; lane: LaneIndex().
+  HWY_INLINE VU Masked(VU v, int d0, int limit, VU lane) const {
     const DU du;
-    if (d0 + N_ - 1 <= limit) return hn::Min(best, v);
+    if (d0 + N_ - 1 <= limit) return v;
     // Signed compare: Highway 1.0.3 has no unsigned <= on x86; d < 2^31 anyway.
     const hn::RebindToSigned<DU> di;
     const auto valid =
         hn::Lt(hn::BitCast(di, hn::Add(lane, hn::Set(du, d0))), hn::Set(di, limit + 1));
-    return hn::Min(best, hn::IfThenElse(hn::RebindMask(du, valid), v, hn::Set(du, ~0u)));
+    return hn::IfThenElse(hn::RebindMask(du, valid), v, hn::Set(du, ~0u));
+  }
+
+  // Lane-wise minimum update over the valid disparities d <= limit; lane: LaneIndex().
+  HWY_INLINE VU MinValid(VU best, VU v, int d0, int limit, VU lane) const {
+    return hn::Min(best, Masked(v, d0, limit, lane));
+  }
+
+  // ---- the right view from the left view's keys (PassArgs::right) ----
+  // Lane d of the packed keys at left column x is the cost of right pixel x_r = x - d
+  // (cost_R(x_r, d) = cost_L(x_r + d, d), ssd.h), and the key's low bits hold d. A running
+  // minimum over disparity lanes whose contents move up one lane per column therefore keeps
+  // right pixel x - d in lane d at column x: after the d_pad columns x_r .. x_r + d_pad - 1
+  // it has seen every candidate (ties to the smaller d, as keys), and one more vector (`exit`)
+  // catches the finished lanes as they leave the last group. Keys of d > x (x_r < 0) only ever
+  // reach lanes that are discarded; keys of d >= D are all ones like in the left view.
+
+  // Lane 0 = prev's last lane, lane k = cur's lane k - 1: the disparity lanes of consecutive
+  // groups moved up by one. rot: lane k = k - 1 mod N (RotateIndices).
+  template <class Idx>
+  HWY_INLINE VU ShiftUp(VU prev, VU cur, const Idx& rot, hn::Mask<DU> first) const {
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
+    (void)rot, (void)first;
+    return VU{_mm512_alignr_epi32(cur.raw, prev.raw, 15)};
+#elif HWY_ARCH_X86 && HWY_TARGET == HWY_AVX2
+    (void)rot, (void)first;
+    return VU{_mm256_alignr_epi8(cur.raw, _mm256_permute2x128_si256(prev.raw, cur.raw, 0x21), 12)};
+#else
+    return hn::IfThenElse(first, hn::TableLookupLanes(prev, rot), hn::TableLookupLanes(cur, rot));
+#endif
+  }
+  HWY_INLINE auto RotateIndices(VU lane) const {
+    const DU du;
+    const VU down = hn::IfThenElse(hn::Eq(lane, hn::Zero(du)), hn::Set(du, N_ - 1),
+                                   hn::Sub(lane, hn::Set(du, 1)));
+    return hn::IndicesFromVec(du, down);
+  }
+  HWY_INLINE hn::Mask<DU> FirstLane(VU lane) const { return hn::Eq(lane, hn::Zero(DU())); }
+
+  // rrev[w - 1 - x_r] holds right pixel x_r's best key once the row is done; its winner is the
+  // key's low bits.
+  void RightWinners(const uint32_t* rrev, int32_t* out_right) const {
+    const int w = a_.w;
+    const uint32_t mask = (1u << a_.pack_bits) - 1;
+    for (int x = 0; x < w; ++x) out_right[x] = static_cast<int32_t>(rrev[w - 1 - x] & mask);
   }
 
   // ---- plain SSD ----
   // One output row. kG > 0: d_pad = kG N and the running window sums stay in registers;
-  // kG = 0: any d_pad, the sums live in `hs_mem`.
-  template <bool kUpdate, int kG, bool kPacked>
-  void PlainRow(uint32_t* col, uint32_t* hs_mem, const Delta& t, int32_t* out) const {
+  // kG = 0: any d_pad, the sums live in `hs_mem`. kRight (packed keys only): also the right
+  // view's winners of the row, into out_right, with the running minima in registers (kG > 0)
+  // or `right_mem` (G vectors) and the finished keys in `rrev` (w + 2 d_pad words).
+  // t: the column sums' change for this row (all zero for the first row of a stripe).
+  template <int kG, bool kPacked, bool kRight>
+  void PlainRow(uint32_t* col, uint32_t* hs_mem, const Delta& t, int32_t* out, uint32_t* right_mem,
+                uint32_t* rrev, int32_t* out_right) const {
+    static_assert(kPacked || !kRight, "the right view needs packed keys");
     const DU du;
     const hn::RebindToSigned<DU> di;
     // Locals, not members: the stores through uint32_t* below would make the compiler
@@ -218,9 +286,11 @@ class Matcher {
     // kG > 0: the running sums stay in registers (fully unrolled loops over g, no lambdas,
     // no pointers to the array).
     RegisterSums<kG> hs_reg;
-    if (kUpdate) {
-      for (int c = 0; c <= 2 * r; ++c) UpdateColumn(col + static_cast<size_t>(c) * dp, t, c);
-    }
+    RegisterSums<kRight ? kG : 0> right_reg;
+    const auto rot = RotateIndices(lane);
+    const auto lane0 = FirstLane(lane);
+    VU exit = hn::Set(du, ~0u);
+    for (int c = 0; c <= 2 * r; ++c) UpdateColumn(col + static_cast<size_t>(c) * dp, t, c);
     int x = 0;
     VU best = hn::Set(du, ~0u);
     // x = 0: columns u in [-r, r] are column indices [0, 2r].
@@ -235,8 +305,14 @@ class Matcher {
       } else {
         hn::Store(sum, du, hs_mem + g * N);
       }
-      best = MinValid(best, kPacked ? hn::Or(sum, hn::Add(lane, hn::Set(du, g * N))) : sum,
-                      g * N, 0, lane);
+      const VU key =
+          Masked(kPacked ? hn::Or(sum, hn::Add(lane, hn::Set(du, g * N))) : sum, g * N, 0, lane);
+      best = hn::Min(best, key);
+      if constexpr (kRight && kG > 0) {
+        right_reg[g] = key;
+      } else if constexpr (kRight) {
+        hn::Store(key, du, right_mem + g * N);
+      }
     }
     for (;;) {
       // Winner: the smallest d whose sum equals the minimum, without a data-dependent branch
@@ -272,14 +348,12 @@ class Matcher {
       // lanes past D of the last group are.
       const bool border = x < dp;
       best = hn::Set(du, ~0u);
+      VU carry = hn::Set(du, ~0u);  // the lane moving into lane 0: right pixel x, no key yet
       HWY_UNROLL(8)
       for (int g = 0; g < G; ++g) {
         const int d0 = g * N;
-        VU cv = hn::Load(du, cnp + d0);
-        if (kUpdate) {
-          cv = hn::Add(cv, Change(t, dl, sl, cn, d0));
-          hn::Store(cv, du, cnp + d0);
-        }
+        VU cv = hn::Add(hn::Load(du, cnp + d0), Change(t, dl, sl, cn, d0));
+        hn::Store(cv, du, cnp + d0);
         VU prev;
         if constexpr (kG > 0) {
           prev = hs_reg[g];
@@ -292,44 +366,78 @@ class Matcher {
         } else {
           hn::Store(sum, du, hs_mem + d0);
         }
-        const VU key = kPacked ? hn::Or(sum, hn::Add(lane, hn::Set(du, d0))) : sum;
+        VU key = kPacked ? hn::Or(sum, hn::Add(lane, hn::Set(du, d0))) : sum;
         if (HWY_UNLIKELY(border)) {
-          best = MinValid(best, key, d0, std::min(x, D - 1), lane);
+          key = Masked(key, d0, std::min(x, D - 1), lane);
         } else if (g == G - 1 && has_tail) {
-          best = hn::Min(best, hn::Or(key, tail_poison));
-        } else {
-          best = hn::Min(best, key);
+          key = hn::Or(key, tail_poison);
+        }
+        best = hn::Min(best, key);
+        if constexpr (kRight) {
+          VU old;
+          if constexpr (kG > 0) {
+            old = right_reg[g];
+            right_reg[g] = hn::Min(ShiftUp(carry, old, rot, lane0), key);
+          } else {
+            old = hn::Load(du, right_mem + d0);
+            hn::Store(hn::Min(ShiftUp(carry, old, rot, lane0), key), du, right_mem + d0);
+          }
+          carry = old;
         }
       }
+      if constexpr (kRight) {
+        // exit lane k: right pixel x - d_pad - k, final; stored every column (overlapping).
+        exit = ShiftUp(carry, exit, rot, lane0);
+        hn::StoreU(exit, du, rrev + (w - 1 - x + dp));
+      }
+    }
+    if constexpr (kRight) {
+      // Lane d of the minima (and exit after them) holds right pixel w - 1 - d: rrev[d].
+      for (int g = 0; g < G; ++g) {
+        if constexpr (kG > 0) {
+          hn::StoreU(right_reg[g], du, rrev + g * N);
+        } else {
+          hn::StoreU(hn::Load(du, right_mem + g * N), du, rrev + g * N);
+        }
+      }
+      hn::StoreU(exit, du, rrev + dp);
+      RightWinners(rrev, out_right);
     }
   }
 
-  template <bool kUpdate, bool kPacked>
-  void PlainRowDispatch(uint32_t* col, uint32_t* hs, const Delta& t, int32_t* out) const {
+  template <bool kPacked, bool kRight>
+  void PlainRowDispatch(uint32_t* col, uint32_t* hs, const Delta& t, int32_t* out,
+                        uint32_t* right_mem, uint32_t* rrev, int32_t* out_right) const {
     // Register-resident running sums up to 8 vectors (D <= 128 on AVX-512, <= 64 on AVX2);
     // none on SVE (kMaxRegisterGroups = 0).
     if constexpr (kMaxRegisterGroups >= 8) {
+#define PARVIS_SSD_ROW(g) \
+  case g:                 \
+    return PlainRow<g, kPacked, kRight>(col, hs, t, out, right_mem, rrev, out_right)
       switch (a_.d_pad / N_) {
-        case 1: return PlainRow<kUpdate, 1, kPacked>(col, hs, t, out);
-        case 2: return PlainRow<kUpdate, 2, kPacked>(col, hs, t, out);
-        case 3: return PlainRow<kUpdate, 3, kPacked>(col, hs, t, out);
-        case 4: return PlainRow<kUpdate, 4, kPacked>(col, hs, t, out);
-        case 5: return PlainRow<kUpdate, 5, kPacked>(col, hs, t, out);
-        case 6: return PlainRow<kUpdate, 6, kPacked>(col, hs, t, out);
-        case 7: return PlainRow<kUpdate, 7, kPacked>(col, hs, t, out);
-        case 8: return PlainRow<kUpdate, 8, kPacked>(col, hs, t, out);
+        PARVIS_SSD_ROW(1);
+        PARVIS_SSD_ROW(2);
+        PARVIS_SSD_ROW(3);
+        PARVIS_SSD_ROW(4);
+        PARVIS_SSD_ROW(5);
+        PARVIS_SSD_ROW(6);
+        PARVIS_SSD_ROW(7);
+        PARVIS_SSD_ROW(8);
         default: break;
       }
+#undef PARVIS_SSD_ROW
     }
-    return PlainRow<kUpdate, 0, kPacked>(col, hs, t, out);
+    return PlainRow<0, kPacked, kRight>(col, hs, t, out, right_mem, rrev, out_right);
   }
 
-  template <bool kUpdate>
-  void PlainRowDispatch(uint32_t* col, uint32_t* hs, const Delta& t, int32_t* out) const {
-    if (a_.pack_bits > 0) {
-      PlainRowDispatch<kUpdate, true>(col, hs, t, out);
+  void PlainRowDispatch(uint32_t* col, uint32_t* hs, const Delta& t, int32_t* out,
+                        uint32_t* right_mem, uint32_t* rrev, int32_t* out_right) const {
+    if (a_.right) {
+      PlainRowDispatch<true, true>(col, hs, t, out, right_mem, rrev, out_right);
+    } else if (a_.pack_bits > 0) {
+      PlainRowDispatch<true, false>(col, hs, t, out, right_mem, rrev, out_right);
     } else {
-      PlainRowDispatch<kUpdate, false>(col, hs, t, out);
+      PlainRowDispatch<false, false>(col, hs, t, out, right_mem, rrev, out_right);
     }
   }
 
@@ -345,21 +453,31 @@ class Matcher {
     return t;
   }
 
-  void PlainStripe(const StripeScratch& sc, int y0, int y1, int32_t* out,
+  // The right view's scratch after the delta rows (RightScratchWords): G vectors of running
+  // minima, then the reversed row of finished keys.
+  uint32_t* RightMinima(uint32_t* delta_words) const { return delta_words + DeltaWords(); }
+  uint32_t* RightKeys(uint32_t* delta_words) const {
+    return RightMinima(delta_words) + (a_.d_pad + 15) / 16 * 16;
+  }
+
+  void PlainStripe(const StripeScratch& sc, int y0, int y1, int32_t* out, int32_t* out_right,
                    size_t out_stride) const {
     const int r = a_.r, columns = a_.w + 2 * a_.pad;
     uint32_t* col = sc.words;
     uint32_t* hs = col + static_cast<size_t>(columns) * a_.d_pad;
-    const Delta storage = DeltaStorage(hs + a_.d_pad);
+    uint32_t* delta_words = hs + a_.d_pad;
+    const Delta storage = DeltaStorage(delta_words);
+    uint32_t* right_mem = RightMinima(delta_words);
+    uint32_t* rrev = RightKeys(delta_words);
     InitColumns(col, columns, y0 - r, y0 + r);
     for (int y = y0; y < y1; ++y) {
-      int32_t* o = out + static_cast<size_t>(y - y0) * out_stride;
-      const int y_add = std::clamp(y + r, 0, a_.h - 1), y_sub = std::clamp(y - r - 1, 0, a_.h - 1);
-      if (y == y0 || y_add == y_sub) {
-        PlainRowDispatch<false>(col, hs, storage, o);
-      } else {
-        PlainRowDispatch<true>(col, hs, PrepareDelta(Row(y_add), Row(y_sub), storage), o);
-      }
+      const size_t row = static_cast<size_t>(y - y0) * out_stride;
+      int32_t* o_right = a_.right ? out_right + row : nullptr;
+      int y_add = std::clamp(y + r, 0, a_.h - 1), y_sub = std::clamp(y - r - 1, 0, a_.h - 1);
+      // The stripe's first row has its column sums already: a change of zero (add = sub).
+      if (y == y0) y_sub = y_add;
+      PlainRowDispatch(col, hs, PrepareDelta(Row(y_add), Row(y_sub), storage), out + row, right_mem,
+                       rrev, o_right);
     }
   }
 
@@ -371,51 +489,53 @@ class Matcher {
   // 3.3 ms on Teddy, D = 64, window 9, 1 worker, AVX3.)
 
   // Row y' of window sums: srow[(x' + r) * d_pad + d] = S(x', y', d) (times 2^pack_bits).
-  template <bool kUpdate>
-  void SumRow(uint32_t* col, uint32_t* hs, const Delta& t, uint32_t* srow) const {
+  // One group of N disparities at a time, so that the running sum stays in a register: kept
+  // in memory for all groups, its store-to-load latency per column bounds the loop when there
+  // are few groups (D = 16 on AVX-512: one).
+  void SumRow(uint32_t* col, const Delta& t, uint32_t* srow) const {
     const DU du;
     const hn::RebindToSigned<DU> di;
     const int r = a_.r, dp = a_.d_pad, N = N_, span = a_.w + 2 * r;
-    // x' = -r: window columns u in [-2r, 0] are column indices [0, 2r].
-    if (kUpdate) {
-      for (int c = 0; c <= 2 * r; ++c) UpdateColumn(col + static_cast<size_t>(c) * dp, t, c);
-    }
-    for (int d0 = 0; d0 < dp; d0 += N) {
-      VU sum = hn::Zero(du);
-      for (int c = 0; c <= 2 * r; ++c) {
-        sum = hn::Add(sum, hn::Load(du, col + static_cast<size_t>(c) * dp + d0));
-      }
-      hn::Store(sum, du, hs + d0);
-      hn::Store(sum, du, srow + d0);
-    }
     const int32_t* t_dl = t.dl;
     const int32_t* t_sl = t.sl;
-    for (int i = 1; i < span; ++i) {
-      const int cn = i + 2 * r, co = i - 1;  // x' = i - r: u = x' + r enters, x' - r - 1 leaves
-      uint32_t* cnp = col + static_cast<size_t>(cn) * dp;
-      const uint32_t* cop = col + static_cast<size_t>(co) * dp;
-      uint32_t* out = srow + static_cast<size_t>(i) * dp;
-      const auto dl = hn::Set(di, t_dl[cn]), sl = hn::Set(di, t_sl[cn]);
-      for (int d0 = 0; d0 < dp; d0 += N) {
-        VU cv = hn::Load(du, cnp + d0);
-        if (kUpdate) {
-          cv = hn::Add(cv, Change(t, dl, sl, cn, d0));
-          hn::Store(cv, du, cnp + d0);
-        }
-        const VU sum = hn::Sub(hn::Add(hn::Load(du, hs + d0), cv), hn::Load(du, cop + d0));
-        hn::Store(sum, du, hs + d0);
-        hn::Store(sum, du, out + d0);
+    for (int d0 = 0; d0 < dp; d0 += N) {
+      // x' = -r: window columns u in [-2r, 0] are column indices [0, 2r].
+      VU sum = hn::Zero(du);
+      for (int c = 0; c <= 2 * r; ++c) {
+        uint32_t* cc = col + static_cast<size_t>(c) * dp + d0;
+        const VU cv =
+            hn::Add(hn::Load(du, cc), Change(t, hn::Set(di, t_dl[c]), hn::Set(di, t_sl[c]), c, d0));
+        hn::Store(cv, du, cc);
+        sum = hn::Add(sum, cv);
+      }
+      hn::Store(sum, du, srow + d0);
+      for (int i = 1; i < span; ++i) {
+        const int cn = i + 2 * r, co = i - 1;  // x' = i - r: u = x' + r enters, x' - r - 1 leaves
+        uint32_t* cnp = col + static_cast<size_t>(cn) * dp + d0;
+        const VU cv = hn::Add(hn::Load(du, cnp),
+                              Change(t, hn::Set(di, t_dl[cn]), hn::Set(di, t_sl[cn]), cn, d0));
+        hn::Store(cv, du, cnp);
+        sum = hn::Sub(hn::Add(sum, cv), hn::Load(du, col + static_cast<size_t>(co) * dp + d0));
+        hn::Store(sum, du, srow + static_cast<size_t>(i) * dp + d0);
       }
     }
   }
 
-  // Output row y from the sum rows of y - r (top), y (centre) and y + r (bottom).
-  void Combine5(const uint32_t* top, const uint32_t* centre, const uint32_t* bottom,
-                uint32_t* cost, int32_t* out) const {
+  // Output row y from the sum rows of y - r (top), y (centre) and y + r (bottom). kRight
+  // (packed keys only): also the right view's row, as in PlainRow, minima in right_mem.
+  template <bool kRight>
+  void Combine5(const uint32_t* top, const uint32_t* centre, const uint32_t* bottom, uint32_t* cost,
+                int32_t* out, uint32_t* right_mem, uint32_t* rrev, int32_t* out_right) const {
     const DU du;
     const int w = a_.w, r = a_.r, D = a_.D, dp = a_.d_pad;
-    const bool packed = a_.pack_bits > 0;
+    const bool packed = kRight || a_.pack_bits > 0;
     const VU lane = LaneIndex();
+    const auto rot = RotateIndices(lane);
+    const auto lane0 = FirstLane(lane);
+    VU exit = hn::Set(du, ~0u);
+    if constexpr (kRight) {
+      for (int d0 = 0; d0 < dp; d0 += N_) hn::Store(exit, du, right_mem + d0);
+    }
     for (int x = 0; x < w; ++x) {
       // Row index of x' is x' + r: x - r -> x, x -> x + r, x + r -> x + 2r.
       const uint32_t* c0 = centre + static_cast<size_t>(x + r) * dp;
@@ -425,6 +545,7 @@ class Matcher {
       const uint32_t* br = bottom + static_cast<size_t>(x + 2 * r) * dp;
       const int limit = std::min(x, D - 1);
       VU best = hn::Set(du, ~0u);
+      VU carry = hn::Set(du, ~0u);
       for (int d0 = 0; d0 < dp; d0 += N_) {
         const VU a0 = hn::Load(du, tl + d0), a1 = hn::Load(du, tr + d0);
         const VU b0 = hn::Load(du, bl + d0), b1 = hn::Load(du, br + d0);
@@ -436,43 +557,66 @@ class Matcher {
         const VU second = hn::Min(hn::Max(amin, bmin), hn::Min(amax, bmax));
         const VU sum = hn::Add(hn::Load(du, c0 + d0), hn::Add(first, second));
         if (packed) {
-          best = MinValid(best, hn::Or(sum, hn::Add(lane, hn::Set(du, d0))), d0, limit, lane);
+          const VU key = Masked(hn::Or(sum, hn::Add(lane, hn::Set(du, d0))), d0, limit, lane);
+          best = hn::Min(best, key);
+          if constexpr (kRight) {
+            const VU old = hn::Load(du, right_mem + d0);
+            hn::Store(hn::Min(ShiftUp(carry, old, rot, lane0), key), du, right_mem + d0);
+            carry = old;
+          }
         } else {
           hn::Store(sum, du, cost + d0);
           best = MinValid(best, sum, d0, limit, lane);
         }
       }
+      if constexpr (kRight) {
+        exit = ShiftUp(carry, exit, rot, lane0);
+        hn::StoreU(exit, du, rrev + (w - 1 - x + dp));
+      }
       out[x] = packed ? static_cast<int32_t>(hn::GetLane(hn::MinOfLanes(du, best)) & 63u)
                       : Winner(cost, best);
     }
+    if constexpr (kRight) {
+      for (int d0 = 0; d0 < dp; d0 += N_) {
+        hn::StoreU(hn::Load(du, right_mem + d0), du, rrev + d0);
+      }
+      hn::StoreU(exit, du, rrev + dp);
+      RightWinners(rrev, out_right);
+    }
   }
 
-  void Mw5Stripe(const StripeScratch& sc, int y0, int y1, int32_t* out,
+  void Mw5Stripe(const StripeScratch& sc, int y0, int y1, int32_t* out, int32_t* out_right,
                  size_t out_stride) const {
     const int r = a_.r, columns = a_.w + 2 * a_.pad, dp = a_.d_pad, K = 2 * r + 1;
     const size_t row_words = static_cast<size_t>(a_.w + 2 * r) * dp;
-    // Layout as ScratchWords: column sums, running sums, ring, cost, delta rows.
+    // Layout as ScratchWords: column sums, running sums (not used here: SumRow keeps them in
+    // registers), ring, cost, delta rows, the right view's.
     uint32_t* col = sc.words;
-    uint32_t* hs = col + static_cast<size_t>(columns) * dp;
-    uint32_t* ring = hs + dp;
+    uint32_t* ring = col + static_cast<size_t>(columns) * dp + dp;
     uint32_t* cost = ring + K * row_words;
-    const Delta storage = DeltaStorage(cost + dp);
+    uint32_t* delta_words = cost + dp;
+    const Delta storage = DeltaStorage(delta_words);
+    uint32_t* right_mem = RightMinima(delta_words);
+    uint32_t* rrev = RightKeys(delta_words);
     // Sum row y' = y0 - r + i goes to ring slot i % K.
     InitColumns(col, columns, y0 - 2 * r, y0);
     for (int i = 0; y0 - r + i < y1 + r; ++i) {
       const int yp = y0 - r + i;
       uint32_t* srow = ring + static_cast<size_t>(i % K) * row_words;
-      const int y_add = std::clamp(yp + r, 0, a_.h - 1), y_sub = std::clamp(yp - r - 1, 0, a_.h - 1);
-      if (i == 0 || y_add == y_sub) {
-        SumRow<false>(col, hs, storage, srow);
-      } else {
-        SumRow<true>(col, hs, PrepareDelta(Row(y_add), Row(y_sub), storage), srow);
-      }
+      int y_add = std::clamp(yp + r, 0, a_.h - 1), y_sub = std::clamp(yp - r - 1, 0, a_.h - 1);
+      // The first sum row has its column sums already: a change of zero (add = sub).
+      if (i == 0) y_sub = y_add;
+      SumRow(col, PrepareDelta(Row(y_add), Row(y_sub), storage), srow);
       if (i < 2 * r) continue;  // output row y = yp - r needs sum rows y - r .. y + r
       const int y = yp - r;
       const uint32_t* top = ring + static_cast<size_t>((i - 2 * r) % K) * row_words;
       const uint32_t* centre = ring + static_cast<size_t>((i - r) % K) * row_words;
-      Combine5(top, centre, srow, cost, out + static_cast<size_t>(y - y0) * out_stride);
+      const size_t row = static_cast<size_t>(y - y0) * out_stride;
+      if (a_.right) {
+        Combine5<true>(top, centre, srow, cost, out + row, right_mem, rrev, out_right + row);
+      } else {
+        Combine5<false>(top, centre, srow, cost, out + row, nullptr, nullptr, nullptr);
+      }
     }
   }
 
@@ -490,14 +634,15 @@ class Matcher {
 
 }  // namespace
 
-// Winners of rows [y0, y1) of one pass (see PassArgs); scratch holds ScratchWords(a) words.
+// Winners of rows [y0, y1) of one pass (see PassArgs), with a.right also the right view's
+// into out_right (same stride); scratch holds ScratchWords(a) words.
 void MatchStripe(const PassArgs& a, const StripeScratch& scratch, int y0, int y1, int32_t* out,
-                 size_t out_stride) {
+                 int32_t* out_right, size_t out_stride) {
   const Matcher m(a);
   if (a.mw5) {
-    m.Mw5Stripe(scratch, y0, y1, out, out_stride);
+    m.Mw5Stripe(scratch, y0, y1, out, out_right, out_stride);
   } else {
-    m.PlainStripe(scratch, y0, y1, out, out_stride);
+    m.PlainStripe(scratch, y0, y1, out, out_right, out_stride);
   }
 }
 

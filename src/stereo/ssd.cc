@@ -2,12 +2,14 @@
 // of rows, and the left-right check with the background fill. The SIMD stripe kernel is in
 // ssd-inl.h.
 //
-// The right view's map is the same matcher run on the mirrored pair (left' = mirror(right),
-// right' = mirror(left)): left' x' = w - 1 - x_r matches right' x' - d, i.e. left x_r + d,
-// and because window pixels are clamped per image the cost is exactly the right view's
-// cost; the candidate rule d <= x' becomes x_r + d <= w - 1 and ties still go to the smaller d.
-// The mirrored rows need no copy: the left' row padded is the right row reversed and the
-// right' row reversed is the left row padded, which the first pass uses already.
+// The right view's map comes, with packed keys, from the left pass's own keys (ssd-inl.h, "the
+// right view": cost_R(x_r, d) = cost_L(x_r + d, d)). Otherwise it is the same matcher run on
+// the mirrored pair (left' = mirror(right), right' = mirror(left)): left' x' = w - 1 - x_r
+// matches right' x' - d, i.e. left x_r + d, and because window pixels are clamped per image
+// the cost is exactly the right view's cost; the candidate rule d <= x' becomes
+// x_r + d <= w - 1 and ties still go to the smaller d. The mirrored rows need no copy: the
+// left' row padded is the right row reversed and the right' row reversed is the left row
+// padded, which the first pass uses already.
 #include "parvis/stereo/ssd.h"
 
 #include <algorithm>
@@ -36,6 +38,7 @@ namespace ssd_internal {
 HWY_EXPORT(LanesU32);
 HWY_EXPORT(MatchStripe);
 HWY_EXPORT(CompiledTarget);
+HWY_EXPORT(ReverseBytes);
 
 namespace {
 }  // namespace
@@ -186,7 +189,6 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
                                                       right_disparity));
   const int w = left.width(), h = left.height(), r = o.window / 2, D = o.num_disparities;
   const int lanes = HWY_DYNAMIC_DISPATCH(ssd_internal::LanesU32)();
-  const int passes = o.lr_check ? 2 : 1;
   PassArgs pa;
   pa.w = w, pa.h = h, pa.r = r, pa.pad = o.multi_window ? 2 * r : r, pa.D = D;
   pa.d_pad = static_cast<int>(RoundUp(D, lanes));
@@ -196,14 +198,18 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
   // w = 17 (3 * 289 * 65025 * 64 < 2^32 < 3 * 361 * 65025 * 64).
   const uint64_t max_cost = uint64_t{65025} * o.window * o.window * (pa.mw5 ? 3 : 1);
   pa.pack_bits = pa.d_pad <= 64 && (max_cost << 6) + 63 <= 0xFFFFFFFFull ? 6 : 0;
+  pa.right = o.lr_check && pa.pack_bits > 0;
+  // Matcher passes: the mirrored one only where the right view cannot come from the first.
+  const int passes = o.lr_check && !pa.right ? 2 : 1;
   const int workers = ex.ActiveWorkers();
   SsdWorkspace::Impl& W = *workspace.impl_;
-  PARVIS_RETURN_IF_ERROR(
-      W.Prepare(w, h, pa.pad, pa.d_pad, passes, workers, ssd_internal::ScratchWords(pa)));
+  PARVIS_RETURN_IF_ERROR(W.Prepare(w, h, pa.pad, pa.d_pad, o.lr_check ? 2 : 1, workers,
+                                   ssd_internal::ScratchWords(pa)));
   const int stripes = (h + kStripeRows - 1) / kStripeRows;
 
-  // Padded rows, once per frame, on the calling thread: a few memset/memcpy per row (Teddy:
-  // 2 x 375 rows of 518 bytes), cheaper than one more parallel section to start and join.
+  // Padded rows, once per frame, on the calling thread: a few memset/memcpy and one SIMD reverse
+  // per row (Teddy: 2 x 375 rows of 518 bytes), cheaper than one more parallel section to start
+  // and join.
   const int pad = pa.pad, len = w + 2 * pad + pa.d_pad;
   {
     for (int y = 0; y < h; ++y) {
@@ -216,7 +222,7 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
       std::memcpy(a + pad, l, w);
       std::memset(a + pad + w, l[w - 1], len - pad - w);
       std::memset(b, rr[w - 1], pad);
-      std::reverse_copy(rr, rr + w, b + pad);
+      HWY_DYNAMIC_DISPATCH(ssd_internal::ReverseBytes)(rr, w, b + pad);
       std::memset(b + pad + w, rr[0], len - pad - w);
     }
   }
@@ -226,31 +232,8 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
   pass[1].left_rows = W.rows_b.get(), pass[1].right_rev_rows = W.rows_a.get();
   pass[0].row_stride = pass[1].row_stride = W.row_stride;
 
-  // Tasks (pass, stripe): each writes only its own rows of its pass's plane.
-  ex.ParallelFor(0, int64_t{passes} * stripes, [&](int64_t t, int worker) {
-    const int p = static_cast<int>(t % passes), s = static_cast<int>(t / passes);
-    const int y0 = s * kStripeRows, y1 = std::min(h, y0 + kStripeRows);
-    int32_t* out = W.disp[p].data() + static_cast<size_t>(y0) * w;
-    const ssd_internal::StripeScratch sc{W.scratch[worker].get(), W.scratch_words};
-    HWY_DYNAMIC_DISPATCH(ssd_internal::MatchStripe)(pass[p], sc, y0, y1, out, w);
-    if (p == 1) {
-      // The mirrored pass: x' = w - 1 - x_r.
-      for (int y = y0; y < y1; ++y) std::reverse(out + (y - y0) * w, out + (y - y0 + 1) * w);
-    } else if (!o.lr_check) {
-      for (int y = y0; y < y1; ++y) {
-        float* d = disparity.Row(y);
-        const int32_t* in = out + static_cast<size_t>(y - y0) * w;
-        for (int x = 0; x < w; ++x) d[x] = static_cast<float>(in[x]);
-      }
-    }
-  });
-  if (!o.lr_check) {
-    if (stats) stats->inconsistent_pixels = 0;
-    return Status::Ok();
-  }
-
-  ex.ParallelForStripes(h, kStripeRows, [&](int y0, int y1, int) {
-    const int s = y0 / kStripeRows;
+  // The left-right check and fill of the rows [y0, y1) of stripe s, once both maps have them.
+  auto check_rows = [&](int s, int y0, int y1) {
     int32_t* filled = W.filled.data() + static_cast<size_t>(s) * w;
     uint8_t* ok = W.ok.data() + static_cast<size_t>(s) * w;
     constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
@@ -260,14 +243,49 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
       const int32_t* dr = W.disp[1].data() + static_cast<size_t>(y) * w;
       bad += stereo_internal::LeftRightCheckRow(dl, dr, w, ok, filled);
       float* out = disparity.Row(y);
-      for (int x = 0; x < w; ++x) out[x] = ok[x] || o.fill ? static_cast<float>(filled[x]) : kNaN;
+      // Two loops, so that the common one (fill) is a plain conversion the compiler vectorises.
+      if (o.fill) {
+        for (int x = 0; x < w; ++x) out[x] = static_cast<float>(filled[x]);
+      } else {
+        for (int x = 0; x < w; ++x) out[x] = ok[x] ? static_cast<float>(filled[x]) : kNaN;
+      }
       if (!right_disparity.empty()) {
         float* rd = right_disparity.Row(y);
         for (int x = 0; x < w; ++x) rd[x] = static_cast<float>(dr[x]);
       }
     }
     W.bad_per_stripe[s] = bad;
+  };
+
+  // Tasks (pass, stripe): each writes only its own rows of its pass's plane(s).
+  ex.ParallelFor(0, int64_t{passes} * stripes, [&](int64_t t, int worker) {
+    const int p = static_cast<int>(t % passes), s = static_cast<int>(t / passes);
+    const int y0 = s * kStripeRows, y1 = std::min(h, y0 + kStripeRows);
+    int32_t* out = W.disp[p].data() + static_cast<size_t>(y0) * w;
+    int32_t* out_right = pa.right ? W.disp[1].data() + static_cast<size_t>(y0) * w : nullptr;
+    const ssd_internal::StripeScratch sc{W.scratch[worker].get(), W.scratch_words};
+    HWY_DYNAMIC_DISPATCH(ssd_internal::MatchStripe)(pass[p], sc, y0, y1, out, out_right, w);
+    if (p == 1) {
+      // The mirrored pass: x' = w - 1 - x_r.
+      for (int y = y0; y < y1; ++y) std::reverse(out + (y - y0) * w, out + (y - y0 + 1) * w);
+    } else if (!o.lr_check) {
+      for (int y = y0; y < y1; ++y) {
+        float* d = disparity.Row(y);
+        const int32_t* in = out + static_cast<size_t>(y - y0) * w;
+        for (int x = 0; x < w; ++x) d[x] = static_cast<float>(in[x]);
+      }
+    } else if (pa.right) {
+      check_rows(s, y0, y1);  // both maps of these rows are done: no second parallel section
+    }
   });
+  if (!o.lr_check) {
+    if (stats) stats->inconsistent_pixels = 0;
+    return Status::Ok();
+  }
+  if (!pa.right) {
+    ex.ParallelForStripes(h, kStripeRows,
+                          [&](int y0, int y1, int) { check_rows(y0 / kStripeRows, y0, y1); });
+  }
   int64_t bad_total = 0;
   for (int s = 0; s < stripes; ++s) bad_total += W.bad_per_stripe[s];
   if (stats) stats->inconsistent_pixels = bad_total;

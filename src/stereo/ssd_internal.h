@@ -31,6 +31,9 @@ struct PassArgs {
   // and, among equal costs, the lowest d. Fits: 961 * 65025 * 64 + 63 < 2^32. 0 = off.
   int pack_bits = 0;
   bool mw5 = false;  // multiple windows
+  // Also the right view's winners, from this pass's own keys (ssd-inl.h, "the right view");
+  // needs pack_bits > 0. Otherwise the right view is a second, mirrored pass (ssd.cc).
+  bool right = false;
   // Row y of the left image of this pass: left_rows + y * row_stride, column u in
   // [-pad, w + pad) at index u + pad, holding L(clamp(u)).
   const uint8_t* left_rows = nullptr;
@@ -54,14 +57,21 @@ inline size_t DeltaScratchWords(const PassArgs& a) {
   return (2 * columns + len + 15) / 16 * 16;
 }
 
+// u32 words of the right view's scratch (PassArgs::right): d_pad running minima and a
+// reversed row of w + 2 d_pad finished keys, each rounded up to 16 words.
+inline size_t RightScratchWords(const PassArgs& a) {
+  if (!a.right) return 0;
+  return (a.d_pad + 15) / 16 * 16 + (a.w + 2 * a.d_pad + 15) / 16 * 16;
+}
+
 // u32 words of scratch the kernel needs for a pass (column sums, running sums, rings, delta
-// rows), in the order the kernel lays them out.
+// rows, the right view's), in the order the kernel lays them out.
 inline size_t ScratchWords(const PassArgs& a) {
   const size_t cols = static_cast<size_t>(a.w + 2 * a.pad) * a.d_pad;
   // With mw5: a ring of 2r + 1 rows of window sums, each (w + 2r) x d_pad.
   const size_t ring =
       a.mw5 ? static_cast<size_t>(2 * a.r + 1) * (a.w + 2 * a.r) * a.d_pad : 0;
-  return cols + a.d_pad + ring + a.d_pad + DeltaScratchWords(a);
+  return cols + a.d_pad + ring + a.d_pad + DeltaScratchWords(a) + RightScratchWords(a);
 }
 
 }  // namespace parvis::ssd_internal

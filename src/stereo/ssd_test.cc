@@ -159,6 +159,23 @@ TEST(SsdVsReference, EveryTargetOddWidthsPaddedStridesSubViews) {
   }
 }
 
+// D > 64: no packed keys, so the right view is the second, mirrored pass (ssd.cc) instead of
+// coming from the left pass's keys, on every target.
+TEST(SsdVsReference, EveryTargetManyDisparitiesMirroredRightPass) {
+  PerTarget per_target;
+  auto ex = MakeExecutor(2);
+  Image<uint8_t> l, r;
+  StepPair(83, 11, 50, 4, 12, 31, &l, &r);
+  for (int64_t target : per_target.targets()) {
+    PerTarget::Select(target);
+    SCOPED_TRACE(hwy::TargetName(target));
+    SsdWorkspace ws;
+    for (const SsdOptions& o : Variants(70, 3)) {
+      ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, "83x11");
+    }
+  }
+}
+
 TEST(SsdVsReference, HandMadeImages) {
   auto ex = MakeExecutor(2);
   SsdWorkspace ws;
