@@ -135,6 +135,13 @@ void CheckAll() {
       CheckOne(p.name + " crop " + kVariantName[v] + " d32 w9", *l, *r, Options(v, 32, 9));
     }
   }
+  // Wide enough for ssd-mw5 at D = 64 to work in column tiles (ssd-inl.h, Mw5TileColumns).
+  const Pair& p = GetPair(2);
+  auto l = p.left.cview().SubView(0, 300, 400, 64);
+  auto r = p.right.cview().SubView(0, 300, 400, 64);
+  for (Variant v : {kMw5, kLr}) {
+    CheckOne(p.name + " 400x64 " + kVariantName[v] + " d64 w9", *l, *r, Options(v, 64, 9));
+  }
 }
 
 void SetCounters(benchmark::State& state, const Pair& p, int D, Variant v) {

@@ -126,17 +126,20 @@ class Matcher {
 
   // Fills `out` (storage for `columns` column indices and the reversed rows) for the rows
   // add and sub; returns it with dr/sr offset like RowPair::r.
-  Delta PrepareDelta(const RowPair& add, const RowPair& sub, const Delta& out) const {
-    const int columns = a_.w + 2 * a_.pad, len = a_.w + 2 * a_.pad + a_.d_pad;
+  // Only column indices [c_begin, c_end) (and the reversed-row entries they read) are filled.
+  Delta PrepareDelta(const RowPair& add, const RowPair& sub, const Delta& out, int c_begin = 0,
+                     int c_end = -1) const {
+    if (c_end < 0) c_end = a_.w + 2 * a_.pad;
     // With packing, the sums carry the factor 2^pack_bits (|sr| 2^6 <= 32640 fits int16).
     const int b = a_.pack_bits;
-    for (int c = 0; c < columns; ++c) {
+    for (int c = c_begin; c < c_end; ++c) {
       out.dl[c] = int32_t{add.l[c]} - int32_t{sub.l[c]};
       out.sl[c] = (int32_t{add.l[c]} + int32_t{sub.l[c]}) << b;
     }
     const uint8_t* ra = add.r - j0_;
     const uint8_t* rs = sub.r - j0_;
-    for (int j = 0; j < len; ++j) {
+    // Column c reads j0 - c + d for d in [0, d_pad).
+    for (int j = j0_ - (c_end - 1); j < j0_ - c_begin + a_.d_pad; ++j) {
       out.dr[j] = static_cast<int16_t>(int{ra[j]} - int{rs[j]});
       out.sr[j] = static_cast<int16_t>((int{ra[j]} + int{rs[j]}) << b);
     }
@@ -157,13 +160,14 @@ class Matcher {
   // 2^pack_bits. The rows are summed in a register and each column sum stored once (summing
   // row by row into `col` measured 17 % of the plain kernel's time on Teddy, D = 64, window 9,
   // stripes of 32 rows, AVX3).
-  void InitColumns(uint32_t* col, int columns, int y_first, int y_last) const {
+  // col[c - c_begin] for c in [c_begin, c_begin + columns).
+  void InitColumns(uint32_t* col, int columns, int y_first, int y_last, int c_begin = 0) const {
     const DU du;
     RowPair rows[64];  // window <= 31 rows
     const int n = y_last - y_first + 1;
     for (int k = 0; k < n; ++k) rows[k] = Row(y_first + k);
-    for (int c = 0; c < columns; ++c) {
-      uint32_t* cc = col + static_cast<size_t>(c) * a_.d_pad;
+    for (int c = c_begin; c < c_begin + columns; ++c) {
+      uint32_t* cc = col + static_cast<size_t>(c - c_begin) * a_.d_pad;
       for (int d0 = 0; d0 < a_.d_pad; d0 += N_) {
         VU acc = hn::Zero(du);
         for (int k = 0; k < n; ++k) acc = hn::Add(acc, E(rows[k], L(rows[k], c), c, d0));
@@ -492,10 +496,14 @@ class Matcher {
   // One group of N disparities at a time, so that the running sum stays in a register: kept
   // in memory for all groups, its store-to-load latency per column bounds the loop when there
   // are few groups (D = 16 on AVX-512: one).
-  void SumRow(uint32_t* col, const Delta& t, uint32_t* srow) const {
+  // For the tile of output columns [x0, x1): x' in [x0 - r, x1 - 1 + r] at
+  // srow[(x' - x0 + r) * d_pad], column index x0 + c's column sums at col[c * d_pad].
+  void SumRow(uint32_t* col, const Delta& t_image, uint32_t* srow, int x0, int x1) const {
     const DU du;
     const hn::RebindToSigned<DU> di;
-    const int r = a_.r, dp = a_.d_pad, N = N_, span = a_.w + 2 * r;
+    const int r = a_.r, dp = a_.d_pad, N = N_, span = x1 - x0 + 2 * r;
+    // The delta rows are indexed by the image's column index; here by the tile's.
+    const Delta t{t_image.dl + x0, t_image.sl + x0, t_image.dr - x0, t_image.sr - x0};
     const int32_t* t_dl = t.dl;
     const int32_t* t_sl = t.sl;
     for (int d0 = 0; d0 < dp; d0 += N) {
@@ -524,8 +532,10 @@ class Matcher {
   // Output row y from the sum rows of y - r (top), y (centre) and y + r (bottom). kRight
   // (packed keys only): also the right view's row, as in PlainRow, minima in right_mem.
   template <bool kRight>
+  // Columns [x0, x1) (a tile; the whole row with kRight); the sum rows are the tile's.
   void Combine5(const uint32_t* top, const uint32_t* centre, const uint32_t* bottom, uint32_t* cost,
-                int32_t* out, uint32_t* right_mem, uint32_t* rrev, int32_t* out_right) const {
+                int32_t* out, uint32_t* right_mem, uint32_t* rrev, int32_t* out_right, int x0,
+                int x1) const {
     const DU du;
     const int w = a_.w, r = a_.r, D = a_.D, dp = a_.d_pad;
     const bool packed = kRight || a_.pack_bits > 0;
@@ -536,28 +546,33 @@ class Matcher {
     if constexpr (kRight) {
       for (int d0 = 0; d0 < dp; d0 += N_) hn::Store(exit, du, right_mem + d0);
     }
-    for (int x = 0; x < w; ++x) {
-      // Row index of x' is x' + r: x - r -> x, x -> x + r, x + r -> x + 2r.
-      const uint32_t* c0 = centre + static_cast<size_t>(x + r) * dp;
-      const uint32_t* tl = top + static_cast<size_t>(x) * dp;
-      const uint32_t* tr = top + static_cast<size_t>(x + 2 * r) * dp;
-      const uint32_t* bl = bottom + static_cast<size_t>(x) * dp;
-      const uint32_t* br = bottom + static_cast<size_t>(x + 2 * r) * dp;
+    // Packed keys do not use `cost`: it holds the disparity of each lane, the low bits of the
+    // keys, one load instead of a broadcast and an add per group.
+    if (packed) {
+      for (int d0 = 0; d0 < dp; d0 += N_) hn::Store(hn::Add(lane, hn::Set(du, d0)), du, cost + d0);
+    }
+    for (int x = x0; x < x1; ++x) {
+      // Row index of x' is x' - x0 + r: x - r -> x - x0, x -> x - x0 + r, x + r -> x - x0 + 2r.
+      const size_t i = static_cast<size_t>(x - x0);
+      const uint32_t* c0 = centre + (i + r) * dp;
+      const uint32_t* tl = top + i * dp;
+      const uint32_t* tr = top + (i + 2 * r) * dp;
+      const uint32_t* bl = bottom + i * dp;
+      const uint32_t* br = bottom + (i + 2 * r) * dp;
       const int limit = std::min(x, D - 1);
       VU best = hn::Set(du, ~0u);
       VU carry = hn::Set(du, ~0u);
       for (int d0 = 0; d0 < dp; d0 += N_) {
         const VU a0 = hn::Load(du, tl + d0), a1 = hn::Load(du, tr + d0);
         const VU b0 = hn::Load(du, bl + d0), b1 = hn::Load(du, br + d0);
-        const VU amin = hn::Min(a0, a1), amax = hn::Max(a0, a1);
-        const VU bmin = hn::Min(b0, b1), bmax = hn::Max(b0, b1);
-        // The two smallest of four, given sorted pairs: min of the minima, then the smaller
-        // of the larger minimum and the smaller maximum.
-        const VU first = hn::Min(amin, bmin);
-        const VU second = hn::Min(hn::Max(amin, bmin), hn::Min(amax, bmax));
-        const VU sum = hn::Add(hn::Load(du, c0 + d0), hn::Add(first, second));
+        // The sum of the two smallest of four is the smallest sum of a pair: both top, both
+        // bottom, or the smaller top plus the smaller bottom (7 operations; sorting the pairs
+        // takes 9). Exact: a pair sum is at most 2/3 of the largest cost, which fits.
+        const VU two = hn::Min(hn::Min(hn::Add(a0, a1), hn::Add(b0, b1)),
+                               hn::Add(hn::Min(a0, a1), hn::Min(b0, b1)));
+        const VU sum = hn::Add(hn::Load(du, c0 + d0), two);
         if (packed) {
-          const VU key = Masked(hn::Or(sum, hn::Add(lane, hn::Set(du, d0))), d0, limit, lane);
+          const VU key = Masked(hn::Or(sum, hn::Load(du, cost + d0)), d0, limit, lane);
           best = hn::Min(best, key);
           if constexpr (kRight) {
             const VU old = hn::Load(du, right_mem + d0);
@@ -585,37 +600,64 @@ class Matcher {
     }
   }
 
+  // Output columns per tile of the 5-window stripe. The ring of 2r + 1 sum rows is read back
+  // up to 2r rows after it is written, so it should stay in the per-core cache (at 1280
+  // columns and D = 64 a whole row's ring is 3 MB); but each tile adds 4r column sums and 2r
+  // window sums per row, so tiles are at least 32r wide (<= 12.5 % more column sums). With
+  // the right view (one running minimum along the whole row) there is one tile.
+  // Measured (1280x720, w = 9, 2 workers, CPU time of the main thread, load 3-5): D = 64
+  // 9.6 -> 7.7 ms, D = 32 4.3 -> 3.8 ms; 640x480 unchanged; a 640 KB ring instead of 384 KB
+  // made no difference.
+  int Mw5TileColumns() const {
+    const int w = a_.w, r = a_.r;
+    if (a_.right) return w;
+    constexpr size_t kRingBytes = size_t{384} << 10;
+    const size_t per_column = static_cast<size_t>(2 * r + 1) * a_.d_pad * sizeof(uint32_t);
+    const int widest = std::max(32 * r, static_cast<int>(kRingBytes / per_column) - 2 * r);
+    const int tiles = (w + widest - 1) / widest;
+    return (w + tiles - 1) / tiles;  // equal tiles
+  }
+
   void Mw5Stripe(const StripeScratch& sc, int y0, int y1, int32_t* out, int32_t* out_right,
                  size_t out_stride) const {
     const int r = a_.r, columns = a_.w + 2 * a_.pad, dp = a_.d_pad, K = 2 * r + 1;
-    const size_t row_words = static_cast<size_t>(a_.w + 2 * r) * dp;
-    // Layout as ScratchWords: column sums, running sums (not used here: SumRow keeps them in
-    // registers), ring, cost, delta rows, the right view's.
+    // Layout as ScratchWords (sized for one tile of the whole width): column sums, running
+    // sums (not used here: SumRow keeps them in registers), ring, cost, delta rows, the right
+    // view's.
     uint32_t* col = sc.words;
     uint32_t* ring = col + static_cast<size_t>(columns) * dp + dp;
-    uint32_t* cost = ring + K * row_words;
+    uint32_t* cost = ring + K * static_cast<size_t>(a_.w + 2 * r) * dp;
     uint32_t* delta_words = cost + dp;
     const Delta storage = DeltaStorage(delta_words);
     uint32_t* right_mem = RightMinima(delta_words);
     uint32_t* rrev = RightKeys(delta_words);
-    // Sum row y' = y0 - r + i goes to ring slot i % K.
-    InitColumns(col, columns, y0 - 2 * r, y0);
-    for (int i = 0; y0 - r + i < y1 + r; ++i) {
-      const int yp = y0 - r + i;
-      uint32_t* srow = ring + static_cast<size_t>(i % K) * row_words;
-      int y_add = std::clamp(yp + r, 0, a_.h - 1), y_sub = std::clamp(yp - r - 1, 0, a_.h - 1);
-      // The first sum row has its column sums already: a change of zero (add = sub).
-      if (i == 0) y_sub = y_add;
-      SumRow(col, PrepareDelta(Row(y_add), Row(y_sub), storage), srow);
-      if (i < 2 * r) continue;  // output row y = yp - r needs sum rows y - r .. y + r
-      const int y = yp - r;
-      const uint32_t* top = ring + static_cast<size_t>((i - 2 * r) % K) * row_words;
-      const uint32_t* centre = ring + static_cast<size_t>((i - r) % K) * row_words;
-      const size_t row = static_cast<size_t>(y - y0) * out_stride;
-      if (a_.right) {
-        Combine5<true>(top, centre, srow, cost, out + row, right_mem, rrev, out_right + row);
-      } else {
-        Combine5<false>(top, centre, srow, cost, out + row, nullptr, nullptr, nullptr);
+    const int tile = Mw5TileColumns();
+    for (int x0 = 0; x0 < a_.w; x0 += tile) {
+      const int x1 = std::min(a_.w, x0 + tile);
+      // Column indices x0 .. x1 - 1 + 4r (pad = 2r) feed the tile's window sums.
+      const int tile_columns = x1 - x0 + 4 * r;
+      const size_t row_words = static_cast<size_t>(x1 - x0 + 2 * r) * dp;
+      // Sum row y' = y0 - r + i goes to ring slot i % K.
+      InitColumns(col, tile_columns, y0 - 2 * r, y0, x0);
+      for (int i = 0; y0 - r + i < y1 + r; ++i) {
+        const int yp = y0 - r + i;
+        uint32_t* srow = ring + static_cast<size_t>(i % K) * row_words;
+        int y_add = std::clamp(yp + r, 0, a_.h - 1), y_sub = std::clamp(yp - r - 1, 0, a_.h - 1);
+        // The first sum row has its column sums already: a change of zero (add = sub).
+        if (i == 0) y_sub = y_add;
+        SumRow(col, PrepareDelta(Row(y_add), Row(y_sub), storage, x0, x0 + tile_columns), srow, x0,
+               x1);
+        if (i < 2 * r) continue;  // output row y = yp - r needs sum rows y - r .. y + r
+        const int y = yp - r;
+        const uint32_t* top = ring + static_cast<size_t>((i - 2 * r) % K) * row_words;
+        const uint32_t* centre = ring + static_cast<size_t>((i - r) % K) * row_words;
+        const size_t row = static_cast<size_t>(y - y0) * out_stride;
+        if (a_.right) {
+          Combine5<true>(top, centre, srow, cost, out + row, right_mem, rrev, out_right + row, x0,
+                         x1);
+        } else {
+          Combine5<false>(top, centre, srow, cost, out + row, nullptr, nullptr, nullptr, x0, x1);
+        }
       }
     }
   }

@@ -84,11 +84,13 @@ namespace {
 
 using ssd_internal::PassArgs;
 
-// Rows per stripe, the unit of work handed to the executor. Each stripe starts its running
-// sums afresh (w rows summed per column sum), so short stripes repeat that set-up and long ones
-// balance badly over workers.
-// TODO(measure): chosen 32 before measuring; see docs/stereo-ssd.md for the measured effect.
-constexpr int kStripeRows = 32;
+// Rows per stripe, the unit of work handed to the executor; a function of the options only, so
+// the split is the same for every worker count. Each stripe starts its running sums afresh (w
+// rows summed per column sum), so short stripes repeat that set-up and long ones balance badly
+// over workers. With 5 windows a stripe also computes 2r rows of window sums beyond its own
+// (40 sum rows for 32 output rows at w = 9), so it takes twice the rows.
+// TODO(measure): 32 was chosen before measuring; see docs/stereo-ssd.md for the measured effect.
+int StripeRows(const SsdOptions& o) { return o.multi_window ? 64 : 32; }
 
 size_t RoundUp(size_t n, size_t m) { return (n + m - 1) / m * m; }
 
@@ -110,7 +112,8 @@ struct SsdWorkspace::Impl {
 
   // Sizes every buffer; fails with InternalError naming the size when an
   // allocation fails, e.g. the 5-window ring at w = 31, D = 1024 on a wide image.
-  Status Prepare(int w_, int h_, int pad_, int d_pad_, int passes, int workers, size_t words) {
+  Status Prepare(int w_, int h_, int pad_, int d_pad_, int passes, int workers, size_t words,
+                 int stripes) {
     w = w_, h = h_, pad = pad_, d_pad = d_pad_;
     row_stride = RoundUp(static_cast<size_t>(w + 2 * pad + d_pad), 64);
     const size_t bytes = row_stride * h;
@@ -139,9 +142,9 @@ struct SsdWorkspace::Impl {
     const size_t n = static_cast<size_t>(w) * h;
     for (int p = 0; p < passes; ++p)
       if (disp[p].size() < n) disp[p].resize(n);
-    const size_t stripes = (h + kStripeRows - 1) / kStripeRows;
-    if (filled.size() < stripes * w) filled.resize(stripes * w);
-    if (ok.size() < stripes * w) ok.resize(stripes * w);
+    const size_t n_rows = static_cast<size_t>(stripes) * w;
+    if (filled.size() < n_rows) filled.resize(n_rows);
+    if (ok.size() < n_rows) ok.resize(n_rows);
     bad_per_stripe.assign(stripes, 0);
     return Status::Ok();
   }
@@ -202,10 +205,10 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
   // Matcher passes: the mirrored one only where the right view cannot come from the first.
   const int passes = o.lr_check && !pa.right ? 2 : 1;
   const int workers = ex.ActiveWorkers();
+  const int stripe_rows = StripeRows(o), stripes = (h + stripe_rows - 1) / stripe_rows;
   SsdWorkspace::Impl& W = *workspace.impl_;
   PARVIS_RETURN_IF_ERROR(W.Prepare(w, h, pa.pad, pa.d_pad, o.lr_check ? 2 : 1, workers,
-                                   ssd_internal::ScratchWords(pa)));
-  const int stripes = (h + kStripeRows - 1) / kStripeRows;
+                                   ssd_internal::ScratchWords(pa), stripes));
 
   // Padded rows, once per frame, on the calling thread: a few memset/memcpy and one SIMD reverse
   // per row (Teddy: 2 x 375 rows of 518 bytes), cheaper than one more parallel section to start
@@ -260,7 +263,7 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
   // Tasks (pass, stripe): each writes only its own rows of its pass's plane(s).
   ex.ParallelFor(0, int64_t{passes} * stripes, [&](int64_t t, int worker) {
     const int p = static_cast<int>(t % passes), s = static_cast<int>(t / passes);
-    const int y0 = s * kStripeRows, y1 = std::min(h, y0 + kStripeRows);
+    const int y0 = s * stripe_rows, y1 = std::min(h, y0 + stripe_rows);
     int32_t* out = W.disp[p].data() + static_cast<size_t>(y0) * w;
     int32_t* out_right = pa.right ? W.disp[1].data() + static_cast<size_t>(y0) * w : nullptr;
     const ssd_internal::StripeScratch sc{W.scratch[worker].get(), W.scratch_words};
@@ -283,8 +286,8 @@ Status StereoSsd(ImageView<const uint8_t> left, ImageView<const uint8_t> right,
     return Status::Ok();
   }
   if (!pa.right) {
-    ex.ParallelForStripes(h, kStripeRows,
-                          [&](int y0, int y1, int) { check_rows(y0 / kStripeRows, y0, y1); });
+    ex.ParallelForStripes(h, stripe_rows,
+                          [&](int y0, int y1, int) { check_rows(y0 / stripe_rows, y0, y1); });
   }
   int64_t bad_total = 0;
   for (int s = 0; s < stripes; ++s) bad_total += W.bad_per_stripe[s];

@@ -176,6 +176,25 @@ TEST(SsdVsReference, EveryTargetManyDisparitiesMirroredRightPass) {
   }
 }
 
+// 5 windows with a ring of sum rows too large for one tile (ssd-inl.h, Mw5TileColumns: at
+// D = 140, window 5, 150 columns need two tiles on every target), so the tile edges are
+// matched against the reference; with lr_check the stripe stays one tile.
+TEST(SsdVsReference, EveryTargetFiveWindowColumnTiles) {
+  PerTarget per_target;
+  auto ex = MakeExecutor(2);
+  Image<uint8_t> l, r;
+  StepPair(150, 8, 70, 5, 20, 41, &l, &r);
+  for (int64_t target : per_target.targets()) {
+    PerTarget::Select(target);
+    SCOPED_TRACE(hwy::TargetName(target));
+    SsdWorkspace ws;
+    for (bool lr : {false, true}) {
+      const SsdOptions o{.num_disparities = 140, .window = 5, .multi_window = true, .lr_check = lr};
+      ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, "150x8");
+    }
+  }
+}
+
 TEST(SsdVsReference, HandMadeImages) {
   auto ex = MakeExecutor(2);
   SsdWorkspace ws;
