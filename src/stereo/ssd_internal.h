@@ -18,8 +18,8 @@ Status CheckArguments(const std::string& fn, ImageView<const uint8_t> left,
                      ImageView<float> disparity, ImageView<float> right_disparity);
 
 // One pass of the matcher over rows [y0, y1) of one view: `left_rows` and `right_rev_rows`
-// are prepared rows (ssd.cc, PrepareRows); the winners go to out_disp (y1 - y0 rows of w
-// int32, row stride out_stride elements).
+// are prepared rows (ssd.cc, the padded rows); the winners go to `out` (y1 - y0 rows of w
+// int32, row stride out_stride elements), with `right` also the right view's to `out_right`.
 struct PassArgs {
   int w = 0, h = 0;
   int r = 0;         // window radius
