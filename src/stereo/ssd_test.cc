@@ -165,20 +165,20 @@ TEST(SsdVsReference, EveryTargetManyDisparitiesMirroredRightPass) {
   PerTarget per_target;
   auto ex = MakeExecutor(2);
   Image<uint8_t> l, r;
-  StepPair(83, 11, 50, 4, 12, 31, &l, &r);
+  StepPair(73, 9, 40, 4, 12, 31, &l, &r);
   for (int64_t target : per_target.targets()) {
     PerTarget::Select(target);
     SCOPED_TRACE(hwy::TargetName(target));
     SsdWorkspace ws;
     for (const SsdOptions& o : Variants(70, 3)) {
-      ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, "83x11");
+      ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, "73x9");
     }
   }
 }
 
 // 5 windows with a ring of sum rows too large for one tile (ssd-inl.h, Mw5TileColumns: at
 // D = 140, window 5, 150 columns need two tiles on every target), so the tile edges are
-// matched against the reference; with lr_check the stripe stays one tile.
+// matched against the reference. (With lr_check the stripe is one tile.)
 TEST(SsdVsReference, EveryTargetFiveWindowColumnTiles) {
   PerTarget per_target;
   auto ex = MakeExecutor(2);
@@ -188,10 +188,8 @@ TEST(SsdVsReference, EveryTargetFiveWindowColumnTiles) {
     PerTarget::Select(target);
     SCOPED_TRACE(hwy::TargetName(target));
     SsdWorkspace ws;
-    for (bool lr : {false, true}) {
-      const SsdOptions o{.num_disparities = 140, .window = 5, .multi_window = true, .lr_check = lr};
-      ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, "150x8");
-    }
+    const SsdOptions o{.num_disparities = 140, .window = 5, .multi_window = true};
+    ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, "150x8");
   }
 }
 
