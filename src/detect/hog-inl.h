@@ -1,4 +1,6 @@
 // Highway body of the HOG kernels, compiled once per SIMD target (hog.cc):
+//  - ResizedPlanarRow: one pyramid level row, resized from the source, gamma-corrected and
+//    split into planes;
 //  - GradientRow: [-1 0 1] gradients of the gamma-corrected planar rows, the strongest channel,
 //    magnitude and unsigned orientation split between the two nearest of 9 bins;
 //  - ScoreWindowRow: the linear SVM over one row of windows, 7 contiguous dot products of
@@ -16,7 +18,10 @@
 #include <hwy/contrib/math/math-inl.h>
 #include <hwy/highway.h>
 
+#include <cmath>
 #include <cstdint>
+
+#include "parvis/core/resize.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace parvis::hog_internal::HWY_NAMESPACE {
@@ -83,6 +88,64 @@ void GradientRow(const float* const* rows, int channels, int width, int32_t* bin
     hn::StoreU(hn::Mul(mag, hn::Sub(kOne, frac)), d, w0 + x);
     hn::StoreU(hn::Mul(mag, frac), d, w1 + x);
   }
+}
+
+// Level row from source rows r0, r1 (interleaved, `channels` 8-bit samples per pixel,
+// src_width pixels) with vertical weights yw0 + yw1 = kResizeWeightOne and the level's column
+// tables x0, x1, xw (include/parvis/core/resize.h), gamma-corrected (square root) into
+// planes[c][0, dst_width) for c < channels. The vertical pass comes first here, the opposite of
+// resize.h's order: the four products and their sum are exact in 32 bits (at most
+// 255 * 2^22 + 2^21 < 2^31), so the order does not change the value rounded once at the end,
+// and the vertical pass is contiguous while the horizontal one gathers. sums holds
+// src_width * channels values. Sqrt is IEEE-correctly rounded on every target built, as is
+// std::sqrt in the reference's table.
+void ResizedPlanarRow(const uint8_t* r0, const uint8_t* r1, int32_t yw0, int32_t yw1, int src_width,
+                      int channels, const int32_t* x0, const int32_t* x1, const int32_t* xw,
+                      int dst_width, int32_t* sums, float* const* planes) {
+  const DF df;
+  const DI d32;
+  const hn::Rebind<uint8_t, DI> d8;
+  const int n = static_cast<int>(hn::Lanes(d32));
+  const int total = src_width * channels;
+  const auto v_w0 = hn::Set(d32, yw0), v_w1 = hn::Set(d32, yw1);
+  int i = 0;
+  for (; i + n <= total; i += n) {
+    const auto a = hn::PromoteTo(d32, hn::LoadU(d8, r0 + i));
+    const auto b = hn::PromoteTo(d32, hn::LoadU(d8, r1 + i));
+    hn::StoreU(hn::Add(hn::Mul(a, v_w0), hn::Mul(b, v_w1)), d32, sums + i);
+  }
+  for (; i < total; ++i) sums[i] = r0[i] * yw0 + r1[i] * yw1;
+  const auto v_one = hn::Set(d32, kResizeWeightOne), v_round = hn::Set(d32, kResizeRound);
+  const auto v_channels = hn::Set(d32, channels);
+  const auto columns = [&](int x) {
+    const auto i0 = hn::Mul(hn::LoadU(d32, x0 + x), v_channels);
+    const auto i1 = hn::Mul(hn::LoadU(d32, x1 + x), v_channels);
+    const auto w1 = hn::LoadU(d32, xw + x);
+    const auto w0 = hn::Sub(v_one, w1);
+    for (int c = 0; c < channels; ++c) {
+      const auto g0 = hn::GatherIndex(d32, sums + c, i0);
+      const auto g1 = hn::GatherIndex(d32, sums + c, i1);
+      const auto v =
+          hn::ShiftRight<kResizeShift>(hn::Add(hn::Add(hn::Mul(g0, w0), hn::Mul(g1, w1)), v_round));
+      hn::StoreU(hn::Sqrt(hn::ConvertTo(df, v)), df, planes[c] + x);
+    }
+  };
+  if (dst_width < n) {
+    for (int x = 0; x < dst_width; ++x) {
+      for (int c = 0; c < channels; ++c) {
+        const int32_t v = (sums[channels * x0[x] + c] * (kResizeWeightOne - xw[x]) +
+                           sums[channels * x1[x] + c] * xw[x] + kResizeRound) >>
+                          kResizeShift;
+        planes[c][x] = std::sqrt(static_cast<float>(v));
+      }
+    }
+    return;
+  }
+  int x = 0;
+  for (; x + n <= dst_width; x += n) columns(x);
+  // The last columns again as one whole vector ending at dst_width: same values, no reads or
+  // writes past the tables.
+  if (x < dst_width) columns(dst_width - n);
 }
 
 namespace {

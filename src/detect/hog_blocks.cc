@@ -30,21 +30,13 @@ namespace parvis {
 namespace hog_internal {
 HWY_EXPORT(LanesF32);
 HWY_EXPORT(GradientRow);
+HWY_EXPORT(ResizedPlanarRow);
 HWY_EXPORT(ScoreWindowRow);
 HWY_EXPORT(CompiledTarget);
 
 int DispatchedLanesF32() { return HWY_DYNAMIC_DISPATCH(LanesF32)(); }
 
 namespace {
-
-const std::array<float, 256>& SqrtLut() {
-  static const std::array<float, 256> lut = [] {
-    std::array<float, 256> t{};
-    for (int i = 0; i < 256; ++i) t[i] = std::sqrt(static_cast<float>(i));
-    return t;
-  }();
-  return lut;
-}
 
 // Per axis: weights AxisWeight(c, t) for c in {0, 1}, t in [0, 16), as float.
 struct AxisTable {
@@ -72,18 +64,15 @@ int PlanarRow(ImageView<const P> src, const Level& L, int y, Scratch& s) {
   constexpr int C = Channels<P>();
   const int slot = y % 3;
   if (s.tag[slot] == y) return slot;
-  const auto& lut = SqrtLut();
   float* p[3];
   for (int c = 0; c < 3; ++c) p[c] = s.Plane(slot, c < C ? c : 0);
-  if (L.identity) {
-    const uint8_t* row = reinterpret_cast<const uint8_t*>(src.Row(y));
-    for (int x = 0; x < L.w; ++x)
-      for (int c = 0; c < C; ++c) p[c][x] = lut[row[x * C + c]];
-  } else {
-    const ResizeRowInputs in = ResizeRow(src, L.resize, y, s.resize);
-    for (int x = 0; x < L.w; ++x)
-      for (int c = 0; c < C; ++c) p[c][x] = lut[ResizeCombine(in, C * x + c)];
-  }
+  const ResizeTables& t = L.resize;
+  const int w1 = t.yw[y];
+  const uint8_t* r0 = reinterpret_cast<const uint8_t*>(src.Row(t.y0[y]));
+  const uint8_t* r1 = w1 == 0 ? r0 : reinterpret_cast<const uint8_t*>(src.Row(t.y1[y]));
+  HWY_DYNAMIC_DISPATCH(hog_internal::ResizedPlanarRow)
+  (r0, r1, kResizeWeightOne - w1, w1, t.src_width, C, t.x0.data(), t.x1.data(), t.xw.data(), L.w,
+   s.sums.get(), p);
   for (int c = 0; c < C; ++c) {
     p[c][-1] = p[c][1];
     p[c][L.w] = p[c][L.w - 2];
@@ -103,7 +92,6 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
   const int y_begin = L.oy + kHogCellPixels * b0, y_end = L.oy + kHogCellPixels * b1 + 8;
   const AxisTable& ax = Axis();
   s.tag[0] = s.tag[1] = s.tag[2] = -1;  // the rings are per level and stripe
-  s.resize.Reset();
   for (int y = y_begin; y < y_end; ++y) {
     const int sl[3] = {PlanarRow(src, L, Reflect101(y - 1, L.h), s), PlanarRow(src, L, y, s),
                        PlanarRow(src, L, Reflect101(y + 1, L.h), s)};
@@ -189,9 +177,9 @@ void ScoreWindows(const Level& L, const float* blocks, int b0, int out_nby, cons
 
 Status Level::Prepare(int src_w, int src_h, int lw, int lh) {
   w = lw, h = lh;
-  identity = lw == src_w && lh == src_h;
   factor = static_cast<double>(lw) / src_w;
-  if (!identity) PARVIS_RETURN_IF_ERROR(MakeResizeTables(src_w, src_h, lw, lh, resize));
+  // At scale 1 the tables are the identity (weight 0 on the second tap): one row path for all.
+  PARVIS_RETURN_IF_ERROR(MakeResizeTables(src_w, src_h, lw, lh, resize));
   const size_t need = static_cast<size_t>(nbx) * nby * kHogBlockValues;
   if (need > blocks_capacity) {
     blocks = hwy::AllocateAligned<float>(need);
@@ -228,9 +216,10 @@ Status Scratch::Prepare(int max_w, size_t cells_needed, int lanes) {
     bin = hwy::AllocateAligned<int32_t>(n);
     w0 = hwy::AllocateAligned<float>(n);
     w1 = hwy::AllocateAligned<float>(n);
-    if (!planar || !bin || !w0 || !w1) return InternalError("HOG: out of memory for row buffers");
+    sums = hwy::AllocateAligned<int32_t>(3 * n);
+    if (!planar || !bin || !w0 || !w1 || !sums)
+      return InternalError("HOG: out of memory for row buffers");
     std::memset(planar.get(), 0, 9 * n * sizeof(float));
-    resize.Prepare(3 * n);
     width_capacity = max_w;
   }
   if (cells_needed > cells_capacity) {

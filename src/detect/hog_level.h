@@ -28,7 +28,6 @@ inline constexpr int kWindowRowsPerTask = 4;
 // One pyramid level: its size, the resize tables from the source, the block grid and outputs.
 struct Level {
   int w = 0, h = 0;      // level image size
-  bool identity = true;  // level == source: rows are read directly
   int ox = 0, oy = 0;    // top-left pixel of the block grid
   int nbx = 0, nby = 0, nwx = 0, nwy = 0;
   double factor = 1;  // level size / source size
@@ -44,10 +43,10 @@ struct Level {
 // Block grid and window grid of a level whose grid starts at (ox, oy) and spans gw x gh pixels.
 void SetGrid(Level& L, int ox, int oy, int gw, int gh);
 
-// Per-worker scratch: the resize cache, a ring of 3 gamma-corrected planar rows, one gradient
-// row and the horizontally accumulated cell rows of one block stripe.
+// Per-worker scratch: the vertical resize sums of one source-width row, a ring of 3 gamma-corrected
+// planar rows, one gradient row and the horizontally accumulated cell rows of one block stripe.
 struct Scratch {
-  ResizeRowCache resize;
+  hwy::AlignedFreeUniquePtr<int32_t[]> sums;  // 3 x plane_stride
   hwy::AlignedFreeUniquePtr<float[]> planar;  // 3 ring slots x 3 channels x plane_stride
   size_t plane_stride = 0;
   int tag[3] = {-1, -1, -1};
