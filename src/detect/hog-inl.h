@@ -3,6 +3,7 @@
 //    split into planes;
 //  - GradientRow: [-1 0 1] gradients of the gamma-corrected planar rows, the strongest channel,
 //    magnitude and unsigned orientation split between the two nearest of 9 bins;
+//  - VoteRow: those votes into the cell rows of the blocks;
 //  - ScoreWindowRow: the linear SVM over one row of windows, 7 contiguous dot products of
 //    15 x 36 = 540 floats per window (the block array is column-major, see hog.cc).
 // Every output value is computed by the same operations in the same order whichever stripe or
@@ -18,7 +19,9 @@
 #include <hwy/contrib/math/math-inl.h>
 #include <hwy/highway.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #include "parvis/core/resize.h"
@@ -146,6 +149,71 @@ void ResizedPlanarRow(const uint8_t* r0, const uint8_t* r1, int32_t yw0, int32_t
   // The last columns again as one whole vector ending at dst_width: same values, no reads or
   // writes past the tables.
   if (x < dst_width) columns(dst_width - n);
+}
+
+// The orientation votes of one gradient row into the cell rows of its blocks, in exactly the
+// order of the scalar loop they replace (hog_blocks.cc, BlockStripe): quadrant q (pixels
+// [8q, 8q + 8)) votes into the left half of block slot q + 1 ("a") and the right half of slot
+// q ("b"), each parity of the pixel column into its own accumulator, every accumulator entry
+// receiving its votes in increasing column order. Lanes run over quadrants, so lane q of an
+// accumulator vector is a different slot: one pass adds every "a" vote of a vector of
+// quadrants, the next every "b" vote (a slot's "a" votes come before its "b" votes). Entries a
+// pixel does not vote into get + 0, which leaves the non-negative sums unchanged.
+// axis: AxisWeight(c, t) at axis[16 c + t]; acc: 36 * acc_stride floats, acc_stride >=
+// RoundUp(quadrants, lanes) + lanes; cells: (quadrants + 1) slots of 18 (cell 0 bins, cell 1
+// bins), the sum of the two parities.
+void VoteRow(const int32_t* bin, const float* w0, const float* w1, int quadrants, const float* axis,
+             float* acc, int acc_stride, float* cells) {
+  const DF d;
+  const DI di;
+  const int n = static_cast<int>(hn::Lanes(d));
+  const size_t S = static_cast<size_t>(acc_stride);
+  std::fill(acc, acc + 36 * S,
+            0.0f);  // entry (parity p, half h, bin k, slot s) at (18p + 9h + k) S + s
+  const auto lane_x = hn::Mul(hn::Iota(di, 0), hn::Set(di, 8));
+  const auto kLast = hn::Set(di, 8);
+  for (int q0 = 0; q0 < quadrants; q0 += n) {
+    const auto valid = hn::FirstN(di, static_cast<size_t>(quadrants - q0));
+    const auto valid_f = hn::RebindMask(d, valid);
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int j = 0; j < 8; ++j) {
+        const auto idx = hn::IfThenElseZero(valid, hn::Add(lane_x, hn::Set(di, 8 * q0 + j)));
+        const auto k0 = hn::GatherIndex(di, bin, idx);
+        const auto k1 =
+            hn::IfThenElse(hn::Eq(k0, kLast), hn::Zero(di), hn::Add(k0, hn::Set(di, 1)));
+        const auto v0 = hn::IfThenElseZero(valid_f, hn::GatherIndex(d, w0, idx));
+        const auto v1 = hn::IfThenElseZero(valid_f, hn::GatherIndex(d, w1, idx));
+        float* base = acc + static_cast<size_t>(18 * (j & 1)) * S + q0 + (pass == 0 ? 1 : 0);
+        // Pass 0 ("a"): weights of cells 0 and 1 at offset j, cell 1 only for j >= 4; pass 1
+        // ("b"): at offset j + 8, cell 0 only for j < 4 (the skipped weights are 0).
+        const bool has0 = pass == 0 || j < 4, has1 = pass == 1 || j >= 4;
+        // The products are rounded before the select, as the scalar votes round them: with the
+        // select in between, the compiler cannot contract product and sum into an FMA (GCC
+        // contracts by default in C++ even with -std=c++20).
+        const auto c0 = hn::Set(d, axis[j + 8 * pass]);
+        const auto c1 = hn::Set(d, axis[16 + j + 8 * pass]);
+        const auto p00 = hn::Mul(v0, c0), p10 = hn::Mul(v1, c0);
+        const auto p01 = hn::Mul(v0, c1), p11 = hn::Mul(v1, c1);
+        for (int k = 0; k < 9; ++k) {
+          const auto m0 = hn::RebindMask(d, hn::Eq(k0, hn::Set(di, k)));
+          const auto m1 = hn::RebindMask(d, hn::Eq(k1, hn::Set(di, k)));
+          if (has0) {
+            float* a = base + k * S;
+            const auto vote = hn::IfThenElse(m0, p00, hn::IfThenElseZero(m1, p10));
+            hn::StoreU(hn::Add(hn::LoadU(d, a), vote), d, a);
+          }
+          if (has1) {
+            float* b = base + (9 + k) * S;
+            const auto vote = hn::IfThenElse(m0, p01, hn::IfThenElseZero(m1, p11));
+            hn::StoreU(hn::Add(hn::LoadU(d, b), vote), d, b);
+          }
+        }
+      }
+    }
+  }
+  for (int s = 0; s <= quadrants; ++s) {
+    for (int e = 0; e < 18; ++e) cells[18 * s + e] = acc[e * S + s] + acc[(18 + e) * S + s];
+  }
 }
 
 namespace {
