@@ -159,30 +159,42 @@ void ResizedPlanarRow(const uint8_t* r0, const uint8_t* r1, int32_t yw0, int32_t
 // accumulator vector is a different slot: one pass adds every "a" vote of a vector of
 // quadrants, the next every "b" vote (a slot's "a" votes come before its "b" votes). Entries a
 // pixel does not vote into get + 0, which leaves the non-negative sums unchanged.
-// axis: AxisWeight(c, t) at axis[16 c + t]; acc: 36 * acc_stride floats, acc_stride >=
-// RoundUp(quadrants, lanes) + lanes; cells: (quadrants + 1) slots of 18 (cell 0 bins, cell 1
-// bins), the sum of the two parities.
+// axis: AxisWeight(c, t) at axis[16 c + t]; acc: 60 * acc_stride floats, acc_stride >=
+// RoundUp(quadrants, lanes) + lanes; cells: the sum of the two parities, entry e (bins of cell
+// 0, then of cell 1) of slot s at e (quadrants + 1) + s.
 void VoteRow(const int32_t* bin, const float* w0, const float* w1, int quadrants, const float* axis,
              float* acc, int acc_stride, float* cells) {
   const DF d;
-  const DI di;
   const int n = static_cast<int>(hn::Lanes(d));
   const size_t S = static_cast<size_t>(acc_stride);
-  std::fill(acc, acc + 36 * S,
-            0.0f);  // entry (parity p, half h, bin k, slot s) at (18p + 9h + k) S + s
-  const auto lane_x = hn::Mul(hn::Iota(di, 0), hn::Set(di, 8));
-  const auto kLast = hn::Set(di, 8);
+  // Entry (parity p, half h, bin k, slot s) at (18 p + 9 h + k) S + s; then the row's bins and
+  // weights transposed to [j][q] (pixel 8 q + j), zero past the last quadrant, so that a
+  // vector of quadrants is one load (gathers are slow on some targets).
+  std::fill(acc, acc + 36 * S, 0.0f);
+  float* t_bin = acc + 36 * S;
+  float* t_w0 = t_bin + 8 * S;
+  float* t_w1 = t_w0 + 8 * S;
+  const int padded = (quadrants + n - 1) / n * n;
+  for (int q = 0; q < quadrants; ++q) {
+    for (int j = 0; j < 8; ++j) {
+      t_bin[j * S + q] = static_cast<float>(bin[8 * q + j]);
+      t_w0[j * S + q] = w0[8 * q + j];
+      t_w1[j * S + q] = w1[8 * q + j];
+    }
+  }
+  for (int j = 0; j < 8; ++j) {
+    for (int q = quadrants; q < padded; ++q)
+      t_bin[j * S + q] = t_w0[j * S + q] = t_w1[j * S + q] = 0;
+  }
+  const auto kLast = hn::Set(d, 8.0f);
   for (int q0 = 0; q0 < quadrants; q0 += n) {
-    const auto valid = hn::FirstN(di, static_cast<size_t>(quadrants - q0));
-    const auto valid_f = hn::RebindMask(d, valid);
     for (int pass = 0; pass < 2; ++pass) {
       for (int j = 0; j < 8; ++j) {
-        const auto idx = hn::IfThenElseZero(valid, hn::Add(lane_x, hn::Set(di, 8 * q0 + j)));
-        const auto k0 = hn::GatherIndex(di, bin, idx);
+        const auto k0 = hn::LoadU(d, t_bin + j * S + q0);
         const auto k1 =
-            hn::IfThenElse(hn::Eq(k0, kLast), hn::Zero(di), hn::Add(k0, hn::Set(di, 1)));
-        const auto v0 = hn::IfThenElseZero(valid_f, hn::GatherIndex(d, w0, idx));
-        const auto v1 = hn::IfThenElseZero(valid_f, hn::GatherIndex(d, w1, idx));
+            hn::IfThenElse(hn::Eq(k0, kLast), hn::Zero(d), hn::Add(k0, hn::Set(d, 1.0f)));
+        const auto v0 = hn::LoadU(d, t_w0 + j * S + q0);
+        const auto v1 = hn::LoadU(d, t_w1 + j * S + q0);
         float* base = acc + static_cast<size_t>(18 * (j & 1)) * S + q0 + (pass == 0 ? 1 : 0);
         // Pass 0 ("a"): weights of cells 0 and 1 at offset j, cell 1 only for j >= 4; pass 1
         // ("b"): at offset j + 8, cell 0 only for j < 4 (the skipped weights are 0).
@@ -195,8 +207,8 @@ void VoteRow(const int32_t* bin, const float* w0, const float* w1, int quadrants
         const auto p00 = hn::Mul(v0, c0), p10 = hn::Mul(v1, c0);
         const auto p01 = hn::Mul(v0, c1), p11 = hn::Mul(v1, c1);
         for (int k = 0; k < 9; ++k) {
-          const auto m0 = hn::RebindMask(d, hn::Eq(k0, hn::Set(di, k)));
-          const auto m1 = hn::RebindMask(d, hn::Eq(k1, hn::Set(di, k)));
+          const auto m0 = hn::Eq(k0, hn::Set(d, static_cast<float>(k)));
+          const auto m1 = hn::Eq(k1, hn::Set(d, static_cast<float>(k)));
           if (has0) {
             float* a = base + k * S;
             const auto vote = hn::IfThenElse(m0, p00, hn::IfThenElseZero(m1, p10));
@@ -211,8 +223,16 @@ void VoteRow(const int32_t* bin, const float* w0, const float* w1, int quadrants
       }
     }
   }
-  for (int s = 0; s <= quadrants; ++s) {
-    for (int e = 0; e < 18; ++e) cells[18 * s + e] = acc[e * S + s] + acc[(18 + e) * S + s];
+  const int slots = quadrants + 1;
+  for (int e = 0; e < 18; ++e) {
+    const float* even = acc + e * S;
+    const float* odd = acc + (18 + e) * S;
+    float* out = cells + static_cast<size_t>(e) * slots;
+    int s = 0;
+    for (; s + n <= slots; s += n) {
+      hn::StoreU(hn::Add(hn::LoadU(d, even + s), hn::LoadU(d, odd + s)), d, out + s);
+    }
+    for (; s < slots; ++s) out[s] = even[s] + odd[s];
   }
 }
 

@@ -92,8 +92,8 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
                  int out_nby) {
   constexpr int C = Channels<P>();
   const int wu = kHogCellPixels * (L.nbx + 1);  // pixel columns the blocks cover
-  const int slots = (L.nbx + 2) * 18;           // slot 0 and nbx + 1 catch the edge votes
-  const int cell_stride = slots;
+  const int slot_count = L.nbx + 2;             // slot 0 and nbx + 1 catch the edge votes
+  const int cell_stride = slot_count * 18;
   const int y_begin = L.oy + kHogCellPixels * b0, y_end = L.oy + kHogCellPixels * b1 + 8;
   const AxisTable& ax = Axis();
   s.tag[0] = s.tag[1] = s.tag[2] = -1;  // the rings are per level and stripe
@@ -114,19 +114,28 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
   for (int by = b0; by < b1; ++by) {
     const float* base =
         s.cells.get() + static_cast<size_t>(kHogCellPixels * (by - b0)) * cell_stride;
-    for (int bx = 0; bx < L.nbx; ++bx) {
-      // t[cy][cx * 9 + k]: vertical sums with the weights of cell row cy.
-      float t[2][18] = {};
-      for (int i = 0; i < 16; ++i) {
-        const float* h = base + static_cast<size_t>(i) * cell_stride + (bx + 1) * 18;
-        const float v0 = ax.w[0][i], v1 = ax.w[1][i];
-        for (int k = 0; k < 18; ++k) t[0][k] += v0 * h[k];
-        for (int k = 0; k < 18; ++k) t[1][k] += v1 * h[k];
+    // t[cy][e][bx]: vertical sums with the weights of cell row cy, for every block of the row
+    // at once (the loop over bx vectorises; each sum still adds its 16 rows in order).
+    float* t = s.block_sums.get();
+    const int nbx = L.nbx;
+    std::fill(t, t + 36 * static_cast<size_t>(nbx), 0.0f);
+    for (int i = 0; i < 16; ++i) {
+      const float* h = base + static_cast<size_t>(i) * cell_stride + 1;
+      const float v0 = ax.w[0][i], v1 = ax.w[1][i];
+      for (int e = 0; e < 18; ++e) {
+        const float* he = h + e * slot_count;
+        float* t0 = t + e * nbx;
+        float* t1 = t + (18 + e) * nbx;
+        for (int bx = 0; bx < nbx; ++bx) t0[bx] += v0 * he[bx];
+        for (int bx = 0; bx < nbx; ++bx) t1[bx] += v1 * he[bx];
       }
+    }
+    for (int bx = 0; bx < L.nbx; ++bx) {
       float hist[kHogBlockValues];
       for (int cx = 0; cx < 2; ++cx)
         for (int cy = 0; cy < 2; ++cy)
-          for (int k = 0; k < kHogBins; ++k) hist[(cx * 2 + cy) * 9 + k] = t[cy][cx * 9 + k];
+          for (int k = 0; k < kHogBins; ++k)
+            hist[(cx * 2 + cy) * 9 + k] = t[(18 * cy + cx * 9 + k) * nbx + bx];
       // L2-Hys (OpenCV normalizeBlockHistogram).
       float sum = 0;
       for (float v : hist) sum += v * v;
@@ -200,9 +209,10 @@ Status Scratch::Prepare(int max_w, size_t cells_needed, int lanes) {
     w0 = hwy::AllocateAligned<float>(n);
     w1 = hwy::AllocateAligned<float>(n);
     sums = hwy::AllocateAligned<int32_t>(3 * n);
-    votes = hwy::AllocateAligned<float>(36 * static_cast<size_t>(VoteStride(max_w / 8, lanes)));
+    votes = hwy::AllocateAligned<float>(60 * static_cast<size_t>(VoteStride(max_w / 8, lanes)));
+    block_sums = hwy::AllocateAligned<float>(36 * static_cast<size_t>(max_w / 8));
     this->lanes = lanes;
-    if (!planar || !bin || !w0 || !w1 || !sums || !votes)
+    if (!planar || !bin || !w0 || !w1 || !sums || !votes || !block_sums)
       return InternalError("HOG: out of memory for row buffers");
     std::memset(planar.get(), 0, 9 * n * sizeof(float));
     width_capacity = max_w;
