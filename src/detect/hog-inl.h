@@ -3,7 +3,6 @@
 //    split into planes;
 //  - GradientRow: [-1 0 1] gradients of the gamma-corrected planar rows, the strongest channel,
 //    magnitude and unsigned orientation split between the two nearest of 9 bins;
-//  - VoteRow: those votes into the cell rows of the blocks;
 //  - ScoreWindowRow: the linear SVM over one row of windows, 7 contiguous dot products of
 //    15 x 36 = 540 floats per window (the block array is column-major, see hog.cc).
 // Every output value is computed by the same operations in the same order whichever stripe or
@@ -19,9 +18,7 @@
 #include <hwy/contrib/math/math-inl.h>
 #include <hwy/highway.h>
 
-#include <algorithm>
 #include <cmath>
-#include <cstddef>
 #include <cstdint>
 
 #include "parvis/core/resize.h"
@@ -149,91 +146,6 @@ void ResizedPlanarRow(const uint8_t* r0, const uint8_t* r1, int32_t yw0, int32_t
   // The last columns again as one whole vector ending at dst_width: same values, no reads or
   // writes past the tables.
   if (x < dst_width) columns(dst_width - n);
-}
-
-// The orientation votes of one gradient row into the cell rows of its blocks, in exactly the
-// order of the scalar loop they replace (hog_blocks.cc, BlockStripe): quadrant q (pixels
-// [8q, 8q + 8)) votes into the left half of block slot q + 1 ("a") and the right half of slot
-// q ("b"), each parity of the pixel column into its own accumulator, every accumulator entry
-// receiving its votes in increasing column order. Lanes run over quadrants, so lane q of an
-// accumulator vector is a different slot: one pass adds every "a" vote of a vector of
-// quadrants, the next every "b" vote (a slot's "a" votes come before its "b" votes). Entries a
-// pixel does not vote into get + 0, which leaves the non-negative sums unchanged.
-// axis: AxisWeight(c, t) at axis[16 c + t]; acc: 60 * acc_stride floats, acc_stride >=
-// RoundUp(quadrants, lanes) + lanes; cells: the sum of the two parities, entry e (bins of cell
-// 0, then of cell 1) of slot s at e (quadrants + 1) + s.
-void VoteRow(const int32_t* bin, const float* w0, const float* w1, int quadrants, const float* axis,
-             float* acc, int acc_stride, float* cells) {
-  const DF d;
-  const int n = static_cast<int>(hn::Lanes(d));
-  const size_t S = static_cast<size_t>(acc_stride);
-  // Entry (parity p, half h, bin k, slot s) at (18 p + 9 h + k) S + s; then the row's bins and
-  // weights transposed to [j][q] (pixel 8 q + j), zero past the last quadrant, so that a
-  // vector of quadrants is one load (gathers are slow on some targets).
-  std::fill(acc, acc + 36 * S, 0.0f);
-  float* t_bin = acc + 36 * S;
-  float* t_w0 = t_bin + 8 * S;
-  float* t_w1 = t_w0 + 8 * S;
-  const int padded = (quadrants + n - 1) / n * n;
-  for (int q = 0; q < quadrants; ++q) {
-    for (int j = 0; j < 8; ++j) {
-      t_bin[j * S + q] = static_cast<float>(bin[8 * q + j]);
-      t_w0[j * S + q] = w0[8 * q + j];
-      t_w1[j * S + q] = w1[8 * q + j];
-    }
-  }
-  for (int j = 0; j < 8; ++j) {
-    for (int q = quadrants; q < padded; ++q)
-      t_bin[j * S + q] = t_w0[j * S + q] = t_w1[j * S + q] = 0;
-  }
-  const auto kLast = hn::Set(d, 8.0f);
-  for (int q0 = 0; q0 < quadrants; q0 += n) {
-    for (int pass = 0; pass < 2; ++pass) {
-      for (int j = 0; j < 8; ++j) {
-        const auto k0 = hn::LoadU(d, t_bin + j * S + q0);
-        const auto k1 =
-            hn::IfThenElse(hn::Eq(k0, kLast), hn::Zero(d), hn::Add(k0, hn::Set(d, 1.0f)));
-        const auto v0 = hn::LoadU(d, t_w0 + j * S + q0);
-        const auto v1 = hn::LoadU(d, t_w1 + j * S + q0);
-        float* base = acc + static_cast<size_t>(18 * (j & 1)) * S + q0 + (pass == 0 ? 1 : 0);
-        // Pass 0 ("a"): weights of cells 0 and 1 at offset j, cell 1 only for j >= 4; pass 1
-        // ("b"): at offset j + 8, cell 0 only for j < 4 (the skipped weights are 0).
-        const bool has0 = pass == 0 || j < 4, has1 = pass == 1 || j >= 4;
-        // The products are rounded before the select, as the scalar votes round them: with the
-        // select in between, the compiler cannot contract product and sum into an FMA (GCC
-        // contracts by default in C++ even with -std=c++20).
-        const auto c0 = hn::Set(d, axis[j + 8 * pass]);
-        const auto c1 = hn::Set(d, axis[16 + j + 8 * pass]);
-        const auto p00 = hn::Mul(v0, c0), p10 = hn::Mul(v1, c0);
-        const auto p01 = hn::Mul(v0, c1), p11 = hn::Mul(v1, c1);
-        for (int k = 0; k < 9; ++k) {
-          const auto m0 = hn::Eq(k0, hn::Set(d, static_cast<float>(k)));
-          const auto m1 = hn::Eq(k1, hn::Set(d, static_cast<float>(k)));
-          if (has0) {
-            float* a = base + k * S;
-            const auto vote = hn::IfThenElse(m0, p00, hn::IfThenElseZero(m1, p10));
-            hn::StoreU(hn::Add(hn::LoadU(d, a), vote), d, a);
-          }
-          if (has1) {
-            float* b = base + (9 + k) * S;
-            const auto vote = hn::IfThenElse(m0, p01, hn::IfThenElseZero(m1, p11));
-            hn::StoreU(hn::Add(hn::LoadU(d, b), vote), d, b);
-          }
-        }
-      }
-    }
-  }
-  const int slots = quadrants + 1;
-  for (int e = 0; e < 18; ++e) {
-    const float* even = acc + e * S;
-    const float* odd = acc + (18 + e) * S;
-    float* out = cells + static_cast<size_t>(e) * slots;
-    int s = 0;
-    for (; s + n <= slots; s += n) {
-      hn::StoreU(hn::Add(hn::LoadU(d, even + s), hn::LoadU(d, odd + s)), d, out + s);
-    }
-    for (; s < slots; ++s) out[s] = even[s] + odd[s];
-  }
 }
 
 namespace {

@@ -31,7 +31,6 @@ namespace hog_internal {
 HWY_EXPORT(LanesF32);
 HWY_EXPORT(GradientRow);
 HWY_EXPORT(ResizedPlanarRow);
-HWY_EXPORT(VoteRow);
 HWY_EXPORT(ScoreWindowRow);
 HWY_EXPORT(CompiledTarget);
 
@@ -52,10 +51,6 @@ const AxisTable& Axis() {
   }();
   return t;
 }
-
-// Slots of VoteRow's accumulator rows: the quadrants in whole vectors, one vector more for the
-// "a" votes of the last one (one slot to the right).
-int VoteStride(int quadrants, int lanes) { return (quadrants + lanes - 1) / lanes * lanes + lanes; }
 
 template <class P>
 constexpr int Channels() {
@@ -92,8 +87,8 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
                  int out_nby) {
   constexpr int C = Channels<P>();
   const int wu = kHogCellPixels * (L.nbx + 1);  // pixel columns the blocks cover
-  const int slot_count = L.nbx + 2;             // slot 0 and nbx + 1 catch the edge votes
-  const int cell_stride = slot_count * 18;
+  const int slots = (L.nbx + 2) * 18;           // slot 0 and nbx + 1 catch the edge votes
+  const int cell_stride = 2 * slots;
   const int y_begin = L.oy + kHogCellPixels * b0, y_end = L.oy + kHogCellPixels * b1 + 8;
   const AxisTable& ax = Axis();
   s.tag[0] = s.tag[1] = s.tag[2] = -1;  // the rings are per level and stripe
@@ -105,37 +100,50 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
       for (int c = 0; c < 3; ++c) rows[3 * c + r] = s.Plane(sl[r], c < C ? c : 0) + L.ox;
     HWY_DYNAMIC_DISPATCH(hog_internal::GradientRow)
     (rows, C, wu, s.bin.get(), s.w0.get(), s.w1.get());
-    const int quadrants = wu / 8;
-    HWY_DYNAMIC_DISPATCH(hog_internal::VoteRow)
-    (s.bin.get(), s.w0.get(), s.w1.get(), quadrants, &ax.w[0][0], s.votes.get(),
-     VoteStride(quadrants, s.lanes),
-     s.cells.get() + static_cast<size_t>(y - y_begin) * cell_stride);
+    float* cells = s.cells.get() + static_cast<size_t>(y - y_begin) * cell_stride;
+    std::fill(cells, cells + cell_stride, 0.0f);
+    const int32_t* bin = s.bin.get();
+    const float* w0 = s.w0.get();
+    const float* w1 = s.w1.get();
+    // Quadrant by quadrant (8 pixels): pixel j votes into the left half of block q (slot
+    // q + 1) and the right half of block q - 1 (slot q).
+    for (int q = 0; q * 8 < wu; ++q) {
+#pragma GCC unroll 8
+      for (int j = 0; j < 8; ++j) {
+        const int x = 8 * q + j;
+        const int k0 = bin[x], k1 = k0 == kHogBins - 1 ? 0 : k0 + 1;
+        const float v0 = w0[x], v1 = w1[x];
+        float* acc = cells + (j & 1) * slots;
+        float* a = acc + (q + 1) * 18;
+        float* b = acc + q * 18;
+        const float a0 = ax.w[0][j], a1 = ax.w[1][j], c0 = ax.w[0][j + 8], c1 = ax.w[1][j + 8];
+        // Pixels 0-3 of a quadrant lie left of the centre of the block's cell 1 (weight 0 for
+        // it), pixels 4-7 right of the centre of block q - 1's cell 0: 3 of the 4 weights are
+        // non-zero, 6 votes instead of 8 (the votes are >= 0, so skipping + 0 changes nothing).
+        a[k0] += v0 * a0, a[k1] += v1 * a0;
+        if (j >= 4) a[9 + k0] += v0 * a1, a[9 + k1] += v1 * a1;
+        if (j < 4) b[k0] += v0 * c0, b[k1] += v1 * c0;
+        b[9 + k0] += v0 * c1, b[9 + k1] += v1 * c1;
+      }
+    }
+    for (int i = 0; i < slots; ++i) cells[i] += cells[slots + i];
   }
   for (int by = b0; by < b1; ++by) {
     const float* base =
         s.cells.get() + static_cast<size_t>(kHogCellPixels * (by - b0)) * cell_stride;
-    // t[cy][e][bx]: vertical sums with the weights of cell row cy, for every block of the row
-    // at once (the loop over bx vectorises; each sum still adds its 16 rows in order).
-    float* t = s.block_sums.get();
-    const int nbx = L.nbx;
-    std::fill(t, t + 36 * static_cast<size_t>(nbx), 0.0f);
-    for (int i = 0; i < 16; ++i) {
-      const float* h = base + static_cast<size_t>(i) * cell_stride + 1;
-      const float v0 = ax.w[0][i], v1 = ax.w[1][i];
-      for (int e = 0; e < 18; ++e) {
-        const float* he = h + e * slot_count;
-        float* t0 = t + e * nbx;
-        float* t1 = t + (18 + e) * nbx;
-        for (int bx = 0; bx < nbx; ++bx) t0[bx] += v0 * he[bx];
-        for (int bx = 0; bx < nbx; ++bx) t1[bx] += v1 * he[bx];
-      }
-    }
     for (int bx = 0; bx < L.nbx; ++bx) {
+      // t[cy][cx * 9 + k]: vertical sums with the weights of cell row cy.
+      float t[2][18] = {};
+      for (int i = 0; i < 16; ++i) {
+        const float* h = base + static_cast<size_t>(i) * cell_stride + (bx + 1) * 18;
+        const float v0 = ax.w[0][i], v1 = ax.w[1][i];
+        for (int k = 0; k < 18; ++k) t[0][k] += v0 * h[k];
+        for (int k = 0; k < 18; ++k) t[1][k] += v1 * h[k];
+      }
       float hist[kHogBlockValues];
       for (int cx = 0; cx < 2; ++cx)
         for (int cy = 0; cy < 2; ++cy)
-          for (int k = 0; k < kHogBins; ++k)
-            hist[(cx * 2 + cy) * 9 + k] = t[(18 * cy + cx * 9 + k) * nbx + bx];
+          for (int k = 0; k < kHogBins; ++k) hist[(cx * 2 + cy) * 9 + k] = t[cy][cx * 9 + k];
       // L2-Hys (OpenCV normalizeBlockHistogram).
       float sum = 0;
       for (float v : hist) sum += v * v;
@@ -209,10 +217,7 @@ Status Scratch::Prepare(int max_w, size_t cells_needed, int lanes) {
     w0 = hwy::AllocateAligned<float>(n);
     w1 = hwy::AllocateAligned<float>(n);
     sums = hwy::AllocateAligned<int32_t>(3 * n);
-    votes = hwy::AllocateAligned<float>(60 * static_cast<size_t>(VoteStride(max_w / 8, lanes)));
-    block_sums = hwy::AllocateAligned<float>(36 * static_cast<size_t>(max_w / 8));
-    this->lanes = lanes;
-    if (!planar || !bin || !w0 || !w1 || !sums || !votes || !block_sums)
+    if (!planar || !bin || !w0 || !w1 || !sums)
       return InternalError("HOG: out of memory for row buffers");
     std::memset(planar.get(), 0, 9 * n * sizeof(float));
     width_capacity = max_w;
@@ -246,7 +251,7 @@ template void LevelChunk(ImageView<const uint8_t>, Level&, const HogModel&, int,
 template void LevelChunk(ImageView<const Rgb8>, Level&, const HogModel&, int, int, Scratch&);
 
 size_t CellsNeeded(const Level& L, int block_rows) {
-  return static_cast<size_t>(kHogCellPixels * block_rows + 8) * (L.nbx + 2) * 18;
+  return static_cast<size_t>(kHogCellPixels * block_rows + 8) * 2 * (L.nbx + 2) * 18;
 }
 
 Status CheckModel(const std::string& fn, const HogModel& m) {

@@ -52,10 +52,7 @@ struct Scratch {
   int tag[3] = {-1, -1, -1};
   hwy::AlignedFreeUniquePtr<int32_t[]> bin;
   hwy::AlignedFreeUniquePtr<float[]> w0, w1;
-  hwy::AlignedFreeUniquePtr<float[]> votes;  // VoteRow's accumulators
-  hwy::AlignedFreeUniquePtr<float[]> cells;  // rows x 18 x (nbx + 2)
-  hwy::AlignedFreeUniquePtr<float[]> block_sums;  // 36 x nbx, a block row's vertical sums
-  int lanes = 0;
+  hwy::AlignedFreeUniquePtr<float[]> cells;   // rows x 2 x (nbx + 2) x 18
   hwy::AlignedFreeUniquePtr<float[]> blocks;  // a self-contained chunk's block histograms
   size_t width_capacity = 0, cells_capacity = 0, blocks_capacity = 0;
 
