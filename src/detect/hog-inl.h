@@ -130,6 +130,49 @@ void ResizedPlanarRow(const uint8_t* r0, const uint8_t* r1, int32_t yw0, int32_t
       hn::StoreU(hn::Sqrt(hn::ConvertTo(df, v)), df, planes[c] + x);
     }
   };
+#if HWY_TARGET != HWY_SCALAR
+  // RGB: the six samples R0 G0 B0 R1 G1 B1 of a pixel's two taps are contiguous in sums
+  // (MakeResizeTables gives x1 = x0 + 1, or x1 = x0 with weight 0 at the right edge, where the
+  // three samples past the row are read and multiplied by 0), so three 64-bit gathers fetch
+  // what six 32-bit ones did.
+  const hn::Repartition<int64_t, DI> d64;
+  const hn::Half<DI> dh;
+  const int64_t* words = reinterpret_cast<const int64_t*>(sums);
+  const auto v_twelve = hn::Set(d32, 12);
+  const auto rgb_columns = [&](int x) {
+    const auto off = hn::Mul(hn::LoadU(d32, x0 + x), v_twelve);  // byte offset of R0
+    const auto off_lo = hn::PromoteTo(d64, hn::LowerHalf(dh, off));
+    const auto off_hi = hn::PromoteTo(d64, hn::UpperHalf(dh, off));
+    const auto w1 = hn::LoadU(d32, xw + x);
+    const auto w0 = hn::Sub(v_one, w1);
+    // Word k of a pixel (byte offset + 8 k) holds samples 2k and 2k + 1 of R0 G0 B0 R1 G1 B1.
+    const auto word = [&](int k, auto& even, auto& odd) {
+      const auto step = hn::Set(d64, 8 * k);
+      const auto lo = hn::BitCast(d32, hn::GatherOffset(d64, words, hn::Add(off_lo, step)));
+      const auto hi = hn::BitCast(d32, hn::GatherOffset(d64, words, hn::Add(off_hi, step)));
+      even = hn::ConcatEven(d32, hi, lo);
+      odd = hn::ConcatOdd(d32, hi, lo);
+    };
+    auto r0 = hn::Zero(d32), g0 = r0, b0 = r0, r1 = r0, g1 = r0, b1 = r0;
+    word(0, r0, g0);
+    word(1, b0, r1);
+    word(2, g1, b1);
+    const auto out = [&](const decltype(r0)& t0, const decltype(r0)& t1, float* plane) {
+      const auto v =
+          hn::ShiftRight<kResizeShift>(hn::Add(hn::Add(hn::Mul(t0, w0), hn::Mul(t1, w1)), v_round));
+      hn::StoreU(hn::Sqrt(hn::ConvertTo(df, v)), df, plane + x);
+    };
+    out(r0, r1, planes[0]);
+    out(g0, g1, planes[1]);
+    out(b0, b1, planes[2]);
+  };
+  if (channels == 3 && dst_width >= n) {
+    int x = 0;
+    for (; x + n <= dst_width; x += n) rgb_columns(x);
+    if (x < dst_width) rgb_columns(dst_width - n);
+    return;
+  }
+#endif
   if (dst_width < n) {
     for (int x = 0; x < dst_width; ++x) {
       for (int c = 0; c < channels; ++c) {

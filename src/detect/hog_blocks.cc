@@ -220,6 +220,7 @@ Status Scratch::Prepare(int max_w, size_t cells_needed, int lanes) {
     if (!planar || !bin || !w0 || !w1 || !sums)
       return InternalError("HOG: out of memory for row buffers");
     std::memset(planar.get(), 0, 9 * n * sizeof(float));
+    std::memset(sums.get(), 0, 3 * n * sizeof(int32_t));  // read (times 0) past a row's end
     width_capacity = max_w;
   }
   if (cells_needed > cells_capacity) {
