@@ -1,4 +1,6 @@
 // Highway body of the HOG kernels, compiled once per SIMD target (hog.cc):
+//  - ResizedPlanarRow: one pyramid level row, resized from the source, gamma-corrected and
+//    split into planes;
 //  - GradientRow: [-1 0 1] gradients of the gamma-corrected planar rows, the strongest channel,
 //    magnitude and unsigned orientation split between the two nearest of 9 bins;
 //  - ScoreWindowRow: the linear SVM over one row of windows, 7 contiguous dot products of
@@ -16,7 +18,10 @@
 #include <hwy/contrib/math/math-inl.h>
 #include <hwy/highway.h>
 
+#include <cmath>
 #include <cstdint>
+
+#include "parvis/core/resize.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace parvis::hog_internal::HWY_NAMESPACE {
@@ -85,6 +90,107 @@ void GradientRow(const float* const* rows, int channels, int width, int32_t* bin
   }
 }
 
+// Level row from source rows r0, r1 (interleaved, `channels` 8-bit samples per pixel,
+// src_width pixels) with vertical weights yw0 + yw1 = kResizeWeightOne and the level's column
+// tables x0, x1, xw (include/parvis/core/resize.h), gamma-corrected (square root) into
+// planes[c][0, dst_width) for c < channels. The vertical pass comes first here, the opposite of
+// resize.h's order: the four products and their sum are exact in 32 bits (at most
+// 255 * 2^22 + 2^21 < 2^31), so the order does not change the value rounded once at the end,
+// and the vertical pass is contiguous while the horizontal one gathers. sums holds
+// src_width * channels values. Sqrt is IEEE-correctly rounded on every target built, as is
+// std::sqrt in the reference's table.
+void ResizedPlanarRow(const uint8_t* r0, const uint8_t* r1, int32_t yw0, int32_t yw1, int src_width,
+                      int channels, const int32_t* x0, const int32_t* x1, const int32_t* xw,
+                      int dst_width, int32_t* sums, float* const* planes) {
+  const DF df;
+  const DI d32;
+  const hn::Rebind<uint8_t, DI> d8;
+  const int n = static_cast<int>(hn::Lanes(d32));
+  const int total = src_width * channels;
+  const auto v_w0 = hn::Set(d32, yw0), v_w1 = hn::Set(d32, yw1);
+  int i = 0;
+  for (; i + n <= total; i += n) {
+    const auto a = hn::PromoteTo(d32, hn::LoadU(d8, r0 + i));
+    const auto b = hn::PromoteTo(d32, hn::LoadU(d8, r1 + i));
+    hn::StoreU(hn::Add(hn::Mul(a, v_w0), hn::Mul(b, v_w1)), d32, sums + i);
+  }
+  for (; i < total; ++i) sums[i] = r0[i] * yw0 + r1[i] * yw1;
+  const auto v_one = hn::Set(d32, kResizeWeightOne), v_round = hn::Set(d32, kResizeRound);
+  const auto v_channels = hn::Set(d32, channels);
+  const auto columns = [&](int x) {
+    const auto i0 = hn::Mul(hn::LoadU(d32, x0 + x), v_channels);
+    const auto i1 = hn::Mul(hn::LoadU(d32, x1 + x), v_channels);
+    const auto w1 = hn::LoadU(d32, xw + x);
+    const auto w0 = hn::Sub(v_one, w1);
+    for (int c = 0; c < channels; ++c) {
+      const auto g0 = hn::GatherIndex(d32, sums + c, i0);
+      const auto g1 = hn::GatherIndex(d32, sums + c, i1);
+      const auto v =
+          hn::ShiftRight<kResizeShift>(hn::Add(hn::Add(hn::Mul(g0, w0), hn::Mul(g1, w1)), v_round));
+      hn::StoreU(hn::Sqrt(hn::ConvertTo(df, v)), df, planes[c] + x);
+    }
+  };
+#if HWY_TARGET != HWY_SCALAR
+  // RGB: the six samples R0 G0 B0 R1 G1 B1 of a pixel's two taps are contiguous in sums
+  // (MakeResizeTables gives x1 = x0 + 1, or x1 = x0 with weight 0 at the right edge, where the
+  // three samples past the row are read and multiplied by 0), so three 64-bit gathers fetch
+  // what six 32-bit ones did.
+  const hn::Repartition<int64_t, DI> d64;
+  const hn::Half<DI> dh;
+  const int64_t* words = reinterpret_cast<const int64_t*>(sums);
+  const auto v_twelve = hn::Set(d32, 12);
+  const auto rgb_columns = [&](int x) {
+    const auto off = hn::Mul(hn::LoadU(d32, x0 + x), v_twelve);  // byte offset of R0
+    const auto off_lo = hn::PromoteTo(d64, hn::LowerHalf(dh, off));
+    const auto off_hi = hn::PromoteTo(d64, hn::UpperHalf(dh, off));
+    const auto w1 = hn::LoadU(d32, xw + x);
+    const auto w0 = hn::Sub(v_one, w1);
+    // Word k of a pixel (byte offset + 8 k) holds samples 2k and 2k + 1 of R0 G0 B0 R1 G1 B1.
+    const auto word = [&](int k, auto& even, auto& odd) {
+      const auto step = hn::Set(d64, 8 * k);
+      const auto lo = hn::BitCast(d32, hn::GatherOffset(d64, words, hn::Add(off_lo, step)));
+      const auto hi = hn::BitCast(d32, hn::GatherOffset(d64, words, hn::Add(off_hi, step)));
+      even = hn::ConcatEven(d32, hi, lo);
+      odd = hn::ConcatOdd(d32, hi, lo);
+    };
+    auto r0 = hn::Zero(d32), g0 = r0, b0 = r0, r1 = r0, g1 = r0, b1 = r0;
+    word(0, r0, g0);
+    word(1, b0, r1);
+    word(2, g1, b1);
+    const auto out = [&](const decltype(r0)& t0, const decltype(r0)& t1, float* plane) {
+      const auto v =
+          hn::ShiftRight<kResizeShift>(hn::Add(hn::Add(hn::Mul(t0, w0), hn::Mul(t1, w1)), v_round));
+      hn::StoreU(hn::Sqrt(hn::ConvertTo(df, v)), df, plane + x);
+    };
+    out(r0, r1, planes[0]);
+    out(g0, g1, planes[1]);
+    out(b0, b1, planes[2]);
+  };
+  if (channels == 3 && dst_width >= n) {
+    int x = 0;
+    for (; x + n <= dst_width; x += n) rgb_columns(x);
+    if (x < dst_width) rgb_columns(dst_width - n);
+    return;
+  }
+#endif
+  if (dst_width < n) {
+    for (int x = 0; x < dst_width; ++x) {
+      for (int c = 0; c < channels; ++c) {
+        const int32_t v = (sums[channels * x0[x] + c] * (kResizeWeightOne - xw[x]) +
+                           sums[channels * x1[x] + c] * xw[x] + kResizeRound) >>
+                          kResizeShift;
+        planes[c][x] = std::sqrt(static_cast<float>(v));
+      }
+    }
+    return;
+  }
+  int x = 0;
+  for (; x + n <= dst_width; x += n) columns(x);
+  // The last columns again as one whole vector ending at dst_width: same values, no reads or
+  // writes past the tables.
+  if (x < dst_width) columns(dst_width - n);
+}
+
 namespace {
 HWY_INLINE float Dot(const float* HWY_RESTRICT a, const float* HWY_RESTRICT b, int len) {
   const DF d;
@@ -100,6 +206,35 @@ HWY_INLINE float Dot(const float* HWY_RESTRICT a, const float* HWY_RESTRICT b, i
   for (; i < len; ++i) s += a[i] * b[i];
   return s;
 }
+
+// Dot(a0, b, len) and Dot(a1, b, len), each by the same operations in the same order as Dot,
+// sharing the loads of b (two neighbouring windows use the same weights).
+HWY_INLINE void Dot2(const float* HWY_RESTRICT a0, const float* HWY_RESTRICT a1,
+                     const float* HWY_RESTRICT b, int len, float& r0, float& r1) {
+  const DF d;
+  const int n = static_cast<int>(hn::Lanes(d));
+  auto s00 = hn::Zero(d), s01 = hn::Zero(d), s10 = hn::Zero(d), s11 = hn::Zero(d);
+  int i = 0;
+  for (; i + 2 * n <= len; i += 2 * n) {
+    const auto b0 = hn::LoadU(d, b + i), b1 = hn::LoadU(d, b + i + n);
+    s00 = hn::MulAdd(hn::LoadU(d, a0 + i), b0, s00);
+    s01 = hn::MulAdd(hn::LoadU(d, a0 + i + n), b1, s01);
+    s10 = hn::MulAdd(hn::LoadU(d, a1 + i), b0, s10);
+    s11 = hn::MulAdd(hn::LoadU(d, a1 + i + n), b1, s11);
+  }
+  for (; i + n <= len; i += n) {
+    const auto bv = hn::LoadU(d, b + i);
+    s00 = hn::MulAdd(hn::LoadU(d, a0 + i), bv, s00);
+    s10 = hn::MulAdd(hn::LoadU(d, a1 + i), bv, s10);
+  }
+  float t0 = hn::GetLane(hn::SumOfLanes(d, hn::Add(s00, s01)));
+  float t1 = hn::GetLane(hn::SumOfLanes(d, hn::Add(s10, s11)));
+  for (; i < len; ++i) {
+    t0 += a0[i] * b[i];
+    t1 += a1[i] * b[i];
+  }
+  r0 = t0, r1 = t1;
+}
 }  // namespace
 
 // Scores of windows wx in [0, nwx) of window row wy: blocks is the column-major block array of
@@ -107,7 +242,21 @@ HWY_INLINE float Dot(const float* HWY_RESTRICT a, const float* HWY_RESTRICT b, i
 void ScoreWindowRow(const float* blocks, int nby, const float* weights, float bias, int wy, int nwx,
                     float* scores) {
   constexpr int kColumn = 15 * 36;  // one block column of a window, contiguous in both arrays
-  for (int wx = 0; wx < nwx; ++wx) {
+  int wx = 0;
+  for (; wx + 2 <= nwx; wx += 2) {
+    float s0 = 0.0f, s1 = 0.0f;
+    for (int bx = 0; bx < 7; ++bx) {
+      float d0, d1;
+      Dot2(blocks + (static_cast<size_t>(wx + bx) * nby + wy) * 36,
+           blocks + (static_cast<size_t>(wx + 1 + bx) * nby + wy) * 36, weights + bx * kColumn,
+           kColumn, d0, d1);
+      s0 += d0;
+      s1 += d1;
+    }
+    scores[wx] = s0 + bias;
+    scores[wx + 1] = s1 + bias;
+  }
+  for (; wx < nwx; ++wx) {
     float s = 0.0f;
     for (int bx = 0; bx < 7; ++bx) {
       s += Dot(blocks + (static_cast<size_t>(wx + bx) * nby + wy) * 36, weights + bx * kColumn,
