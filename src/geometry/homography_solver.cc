@@ -279,7 +279,8 @@ namespace {
 // A pair of the moment accumulation (a GCC/Clang vector extension: one SSE2 or NEON register, the
 // baseline of both; a 4-wide type spills through the stack on SSE2 and was slower than scalar
 // code). Its lanes are different moments, never different points, so every sum is added in point
-// order whatever the vector width: the same bits on every machine.
+// order whatever the vector width (where the compiler contracts the multiply-add into an FMA, as
+// GCC may on AArch64, it does so for the fast path and ref:: alike: they share this code).
 typedef double Moments2 __attribute__((vector_size(2 * sizeof(double))));
 
 // Solves a x = b for the symmetric 8x8 `a` (lower triangle read and overwritten) by LDL^T without
