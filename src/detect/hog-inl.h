@@ -206,35 +206,6 @@ HWY_INLINE float Dot(const float* HWY_RESTRICT a, const float* HWY_RESTRICT b, i
   for (; i < len; ++i) s += a[i] * b[i];
   return s;
 }
-
-// Dot(a0, b, len) and Dot(a1, b, len), each by the same operations in the same order as Dot,
-// sharing the loads of b (two neighbouring windows use the same weights).
-HWY_INLINE void Dot2(const float* HWY_RESTRICT a0, const float* HWY_RESTRICT a1,
-                     const float* HWY_RESTRICT b, int len, float& r0, float& r1) {
-  const DF d;
-  const int n = static_cast<int>(hn::Lanes(d));
-  auto s00 = hn::Zero(d), s01 = hn::Zero(d), s10 = hn::Zero(d), s11 = hn::Zero(d);
-  int i = 0;
-  for (; i + 2 * n <= len; i += 2 * n) {
-    const auto b0 = hn::LoadU(d, b + i), b1 = hn::LoadU(d, b + i + n);
-    s00 = hn::MulAdd(hn::LoadU(d, a0 + i), b0, s00);
-    s01 = hn::MulAdd(hn::LoadU(d, a0 + i + n), b1, s01);
-    s10 = hn::MulAdd(hn::LoadU(d, a1 + i), b0, s10);
-    s11 = hn::MulAdd(hn::LoadU(d, a1 + i + n), b1, s11);
-  }
-  for (; i + n <= len; i += n) {
-    const auto bv = hn::LoadU(d, b + i);
-    s00 = hn::MulAdd(hn::LoadU(d, a0 + i), bv, s00);
-    s10 = hn::MulAdd(hn::LoadU(d, a1 + i), bv, s10);
-  }
-  float t0 = hn::GetLane(hn::SumOfLanes(d, hn::Add(s00, s01)));
-  float t1 = hn::GetLane(hn::SumOfLanes(d, hn::Add(s10, s11)));
-  for (; i < len; ++i) {
-    t0 += a0[i] * b[i];
-    t1 += a1[i] * b[i];
-  }
-  r0 = t0, r1 = t1;
-}
 }  // namespace
 
 // Scores of windows wx in [0, nwx) of window row wy: blocks is the column-major block array of
@@ -242,21 +213,7 @@ HWY_INLINE void Dot2(const float* HWY_RESTRICT a0, const float* HWY_RESTRICT a1,
 void ScoreWindowRow(const float* blocks, int nby, const float* weights, float bias, int wy, int nwx,
                     float* scores) {
   constexpr int kColumn = 15 * 36;  // one block column of a window, contiguous in both arrays
-  int wx = 0;
-  for (; wx + 2 <= nwx; wx += 2) {
-    float s0 = 0.0f, s1 = 0.0f;
-    for (int bx = 0; bx < 7; ++bx) {
-      float d0, d1;
-      Dot2(blocks + (static_cast<size_t>(wx + bx) * nby + wy) * 36,
-           blocks + (static_cast<size_t>(wx + 1 + bx) * nby + wy) * 36, weights + bx * kColumn,
-           kColumn, d0, d1);
-      s0 += d0;
-      s1 += d1;
-    }
-    scores[wx] = s0 + bias;
-    scores[wx + 1] = s1 + bias;
-  }
-  for (; wx < nwx; ++wx) {
+  for (int wx = 0; wx < nwx; ++wx) {
     float s = 0.0f;
     for (int bx = 0; bx < 7; ++bx) {
       s += Dot(blocks + (static_cast<size_t>(wx + bx) * nby + wy) * 36, weights + bx * kColumn,
