@@ -264,8 +264,11 @@ void FilterSliceLanes(const LaneArgs& a) {
 // Weighted median of the filled disparities in the window around (x, y): weights
 // exp(spatial - |I(q) - I(p)|^2 / sigma_c^2) accumulated into a histogram over the window's
 // disparity range; the first bin where the running sum reaches half the total.
-// hist: kMedianSlots * D floats of scratch; wbuf: kMaxWindow + Lanes floats of scratch.
-int WeightedMedian(const MedianArgs& m, int x, int y, float* HWY_RESTRICT hist,
+// col_min / col_max: per column, the lowest / highest filled disparity over the window's rows
+// (MedianColumnRange for row y). hist: kMedianSlots * D floats of scratch; wbuf:
+// MedianWeightFloats(radius, Lanes) floats of scratch.
+int WeightedMedian(const MedianArgs& m, int x, int y, const int* HWY_RESTRICT col_min,
+                   const int* HWY_RESTRICT col_max, float* HWY_RESTRICT hist,
                    float* HWY_RESTRICT wbuf) {
   const hn::ScalableTag<float> df;
   const int N = static_cast<int>(hn::Lanes(df));
@@ -277,40 +280,62 @@ int WeightedMedian(const MedianArgs& m, int x, int y, float* HWY_RESTRICT hist,
   // The window's disparity range bounds the histogram work; a window holding a single
   // disparity (common inside occlusions, where the fill copies one value) is its own median.
   int dmin = D, dmax = -1;
-  for (int qy = qy0; qy <= qy1; ++qy) {
-    const int* frow = m.filled + static_cast<size_t>(qy) * w + qx0;
-    for (int i = 0; i < n; ++i) dmin = std::min(dmin, frow[i]), dmax = std::max(dmax, frow[i]);
-  }
+  for (int i = qx0; i <= qx1; ++i)
+    dmin = std::min(dmin, col_min[i]), dmax = std::max(dmax, col_max[i]);
   if (dmin == dmax) return dmin;
   const int range = dmax - dmin + 1;
-  // kMedianSlots interleaved histograms: consecutive pixels usually share a disparity, and
-  // adding them into one bin would chain every add on the previous one's store.
-  for (int i = 0; i < kMedianSlots * range; ++i) hist[i] = 0.0f;
   const size_t pi = static_cast<size_t>(y) * L.stride + x;
   const auto pr = hn::Set(df, L.c[0][pi]), pg = hn::Set(df, L.c[1][pi]);
   const auto pb = hn::Set(df, L.c[2][pi]);
   const auto vic = hn::Set(df, m.inv_c2);
-  auto total = hn::Zero(df);
+  // The exponents, window row k at wbuf + k n: a window row (2 radius + 1 = 19 by default)
+  // fills whole vectors badly, so Exp runs over the rows packed end to end. A whole-vector
+  // store runs past n into the next row's place, which that row then overwrites.
   for (int qy = qy0; qy <= qy1; ++qy) {
     // Rows of the planes and of the spatial table are padded (see cvf.cc), so whole-vector
-    // loads past n stay inside the allocation; those lanes get weight 0.
+    // loads past n stay inside the allocation.
     const size_t q = static_cast<size_t>(qy) * L.stride + qx0;
     const float* sw =
         m.spatial + static_cast<size_t>(qy - y + mr) * m.spatial_stride + (qx0 - x + mr);
+    float* out = wbuf + static_cast<size_t>(qy - qy0) * n;
     for (int i = 0; i < n; i += N) {
       const auto dr = hn::Sub(hn::LoadU(df, L.c[0] + q + i), pr);
       const auto dg = hn::Sub(hn::LoadU(df, L.c[1] + q + i), pg);
       const auto db = hn::Sub(hn::LoadU(df, L.c[2] + q + i), pb);
       const auto c2 = hn::MulAdd(dr, dr, hn::MulAdd(dg, dg, hn::Mul(db, db)));
-      auto wgt = hn::Exp(df, hn::NegMulAdd(c2, vic, hn::LoadU(df, sw + i)));
-      wgt = hn::IfThenElseZero(hn::FirstN(df, static_cast<size_t>(n - i)), wgt);
-      total = hn::Add(total, wgt);
-      hn::StoreU(wgt, df, wbuf + i);
+      hn::StoreU(hn::NegMulAdd(c2, vic, hn::LoadU(df, sw + i)), df, out + i);
+    }
+  }
+  // Exp is lane-wise, so each weight is the one it would be in its row's own vector.
+  const int packed = (qy1 - qy0 + 1) * n;
+  for (int j = 0; j < packed; j += N)
+    hn::StoreU(hn::Exp(df, hn::LoadU(df, wbuf + j)), df, wbuf + j);
+  // kMedianSlots interleaved histograms: consecutive pixels usually share a disparity, and
+  // adding them into one bin would chain every add on the previous one's store.
+  static_assert(kMedianSlots == 4);
+  for (int i = 0; i < kMedianSlots * range; ++i) hist[i] = 0.0f;
+  float* HWY_RESTRICT h0 = hist;
+  float* HWY_RESTRICT h1 = hist + range;
+  float* HWY_RESTRICT h2 = hist + 2 * range;
+  float* HWY_RESTRICT h3 = hist + 3 * range;
+  // The total adds the weights row by row, vector by vector, lanes past n as 0: the same sums
+  // per lane as a row-by-row loop over whole vectors, whatever the packing.
+  auto total = hn::Zero(df);
+  for (int qy = qy0; qy <= qy1; ++qy) {
+    const float* wr = wbuf + static_cast<size_t>(qy - qy0) * n;
+    for (int i = 0; i < n; i += N) {
+      const auto wgt = hn::LoadU(df, wr + i);
+      total = hn::Add(total, hn::IfThenElseZero(hn::FirstN(df, static_cast<size_t>(n - i)), wgt));
     }
     const int* frow = m.filled + static_cast<size_t>(qy) * w + qx0;
-    for (int i = 0; i < n; ++i) {
-      hist[(i % kMedianSlots) * range + frow[i] - dmin] += wbuf[i];
+    int i = 0;
+    for (; i + 4 <= n; i += 4) {
+      h0[frow[i] - dmin] += wr[i];
+      h1[frow[i + 1] - dmin] += wr[i + 1];
+      h2[frow[i + 2] - dmin] += wr[i + 2];
+      h3[frow[i + 3] - dmin] += wr[i + 3];
     }
+    for (; i < n; ++i) hist[(i % kMedianSlots) * range + frow[i] - dmin] += wr[i];
   }
   const double half = 0.5 * static_cast<double>(hn::GetLane(hn::SumOfLanes(df, total)));
   double cum = 0;

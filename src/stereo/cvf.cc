@@ -341,6 +341,24 @@ std::vector<float> InverseCounts(int n, int padded, int r) {
   return inv;
 }
 
+// Per column x, the lowest and highest of filled(x, qy) over the rows qy of the weighted
+// median's window around row y: a window's disparity range is then the range of n columns,
+// not of n^2 pixels.
+void MedianColumnRange(const int* filled, int w, int h, int y, int radius, int* col_min,
+                       int* col_max) {
+  const int qy0 = std::max(0, y - radius), qy1 = std::min(h - 1, y + radius);
+  const int* first = filled + static_cast<size_t>(qy0) * w;
+  std::copy(first, first + w, col_min);
+  std::copy(first, first + w, col_max);
+  for (int qy = qy0 + 1; qy <= qy1; ++qy) {
+    const int* f = filled + static_cast<size_t>(qy) * w;
+    for (int x = 0; x < w; ++x) {
+      col_min[x] = std::min(col_min[x], f[x]);
+      col_max[x] = std::max(col_max[x], f[x]);
+    }
+  }
+}
+
 }  // namespace
 
 // Everything StereoCvf needs between frames; sized on first use and on size changes.
@@ -353,6 +371,7 @@ struct CvfWorkspace::Impl {
   cvf_internal::GuideRows guide;
   std::vector<GroupState> groups;
   std::vector<std::vector<float>> median;  // per worker: the weighted median's scratch
+  std::vector<std::vector<int>> median_cols;  // per worker: MedianColumnRange's two rows
   std::vector<float> icx, icy;
   hwy::AlignedFreeUniquePtr<float[]> volume;
   size_t volume_floats = 0;
@@ -401,6 +420,7 @@ struct CvfWorkspace::Impl {
       }
     }
     if (static_cast<int>(median.size()) < num_workers) median.resize(num_workers);
+    if (static_cast<int>(median_cols.size()) < num_workers) median_cols.resize(num_workers);
     return Status::Ok();
   }
 
@@ -410,6 +430,7 @@ struct CvfWorkspace::Impl {
     n += (guide_floats + volume_floats) * sizeof(float);
     for (const GroupState& g : groups) n += g.bytes;
     for (const auto& m : median) n += m.capacity() * sizeof(float);
+    for (const auto& m : median_cols) n += m.capacity() * sizeof(int);
     n += (icx.capacity() + icy.capacity() + spatial.capacity()) * sizeof(float);
     n += (disp[0].capacity() + disp[1].capacity() + filled.capacity()) * sizeof(int);
     n += ok.capacity() + bad_per_stripe.capacity() * sizeof(int64_t);
@@ -658,21 +679,29 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   const cvf_internal::MedianArgs margs{
       vp[0],  filled.data(), D, mr, spatial.data(), spatial_stride,
       static_cast<float>(1.0 / (double{o.sigma_c} * o.sigma_c))};
-  // Per worker: the histograms, then the window's weights.
+  // Per worker: the histograms, then the window's weights; the column ranges of a row.
   const size_t hist_floats = static_cast<size_t>(cvf_internal::kMedianSlots) * D;
-  for (int k = 0; k < workers; ++k)
-    W.median[k].resize(hist_floats + cvf_internal::kMaxWindow + pad);
+  for (int k = 0; k < workers; ++k) {
+    W.median[k].resize(hist_floats + cvf_internal::MedianWeightFloats(mr, lanes));
+    W.median_cols[k].resize(2 * static_cast<size_t>(w));
+  }
   if (stats) stats->peak_workspace_bytes = static_cast<int64_t>(W.Bytes());
+  const auto median_fn = HWY_DYNAMIC_DISPATCH(cvf_internal::WeightedMedian);
   ex.ParallelForStripes(h, 16, [&](int y0, int y1, int worker) {
     float* scratch = W.median[worker].data();
+    int* col_min = W.median_cols[worker].data();
+    int* col_max = col_min + w;
     for (int y = y0; y < y1; ++y) {
+      const size_t row = static_cast<size_t>(y) * w;
+      if (mr > 0 && std::find(ok.begin() + row, ok.begin() + row + w, 0) != ok.begin() + row + w) {
+        MedianColumnRange(filled.data(), w, h, y, mr, col_min, col_max);
+      }
       for (int x = 0; x < w; ++x) {
-        const size_t i = static_cast<size_t>(y) * w + x;
+        const size_t i = row + x;
         float out = static_cast<float>(filled[i]);
         if (!ok[i] && mr > 0) {
           out = static_cast<float>(
-              HWY_DYNAMIC_DISPATCH(cvf_internal::WeightedMedian)(
-                  margs, x, y, scratch, scratch + hist_floats));
+              median_fn(margs, x, y, col_min, col_max, scratch, scratch + hist_floats));
         } else if (o.subpixel && ok[i]) {
           const int d = dl[i];
           if (d > 0 && d < D - 1) {

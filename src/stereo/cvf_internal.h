@@ -18,6 +18,12 @@ inline int RowPadFloats(int lanes) { return std::max(16, lanes); }
 inline constexpr int kMaxWindow = 129;
 // Interleaved histograms of the weighted median (see WeightedMedian).
 inline constexpr int kMedianSlots = 4;
+
+// Floats of WeightedMedian's weight scratch: the window's rows packed, plus a vector's overrun.
+inline size_t MedianWeightFloats(int radius, int lanes) {
+  const size_t side = static_cast<size_t>(2 * radius + 1);
+  return side * side + static_cast<size_t>(RowPadFloats(lanes));
+}
 inline constexpr float kColourShift = 0.5f;
 inline int PaddedWidth(int w, int lanes) {
   const int pad = RowPadFloats(lanes);
