@@ -390,13 +390,15 @@ struct CvfWorkspace::Impl {
       guide_floats = 0;
       const int stride = PaddedWidth(w_, lanes_);
       size_t plane = 0, floats = 0;
-      if (!CheckedMulSize({static_cast<size_t>(stride), size_t{kBandRows}}, &plane) ||
+      // The guide ring holds two bands: the next band's rows are made while the groups read
+      // the current band's.
+      if (!CheckedMulSize({static_cast<size_t>(stride), size_t{2 * kBandRows}}, &plane) ||
           !CheckedMulSize({plane, 9}, &floats)) {
         return SizeOverflow("guide rows");
       }
       PARVIS_RETURN_IF_ERROR(ZeroedArray<float>(floats, "StereoCvf: guide rows", &guide_storage));
       guide_floats = floats;
-      guide.rows = kBandRows;
+      guide.rows = 2 * kBandRows;
       guide.stride = stride;
       float* p = guide_storage.get();
       for (auto& m : guide.mean) m = p, p += plane;
@@ -567,6 +569,10 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   //    rows the band finished. Every group sweeps its slices in the same order whatever the
   //    band split, and the lowest (cost, d) over the groups does not depend on which worker
   //    filtered which group.
+  //    Two executor round trips per band: (the groups' steps of band b, the statistics of
+  //    band b + 1), then (the inverse of band b + 1, the winners of band b). Tasks of one round
+  //    trip touch different buffers: the statistics go to the stream's band buffer that the
+  //    inverse of band b read before, the inverse to the other half of the two-band guide ring.
   std::vector<int>* disp = W.disp;
   const int steps = h + 2 * r;
   // Row y of the band whose steps began at t0: the lowest (cost, d) over the groups.
@@ -591,31 +597,45 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
     *q0 = std::clamp(t0 - 2 * r, 0, h);
     *q1 = std::clamp(std::min(steps, t0 + kBandRows) - 2 * r, 0, h);
   };
+  // Guide rows [g0, g1) the steps of band b read.
+  auto guide_rows = [&](int b, int* g0, int* g1) {
+    const int t0 = b * kBandRows, t1 = std::min(steps, t0 + kBandRows);
+    *g0 = std::clamp(t0 - r, 0, h);
+    *g1 = std::clamp(t1 - r, 0, h);
+  };
+  const int bands = (steps + kBandRows - 1) / kBandRows;
   for (int v = 0; v < views; ++v) {
     W.stream.Begin(images[v], o.eps);
-    const int bands = (steps + kBandRows - 1) / kBandRows;
+    int g0 = 0, g1 = 0;
+    guide_rows(0, &g0, &g1);
+    if (g1 > g0) {
+      ex.ParallelFor(0, GuideStream::kTasks,
+                     [&](int64_t k, int) { W.stream.Produce(static_cast<int>(k), g0, g1); });
+    }
+    // (inverse of band b, winners of band b - 1), then (steps of band b, statistics of b + 1).
     for (int b = 0; b <= bands; ++b) {
       const int t0 = b * kBandRows, t1 = std::min(steps, t0 + kBandRows);
-      const int g0 = std::clamp(t0 - r, 0, h), g1 = std::clamp(t1 - r, 0, h);
-      // The guide statistics of this band and the winners of the previous one share a round
-      // trip: they touch different buffers (one executor call fewer per band).
       int q0 = 0, q1 = 0;
       if (b > 0) finished(t0 - kBandRows, &q0, &q1);
-      const int produce = g1 > g0 ? GuideStream::kTasks : 0;
-      ex.ParallelFor(0, produce + (q1 - q0), [&](int64_t k, int) {
-        if (k < produce) {
-          W.stream.Produce(static_cast<int>(k), g0, g1);
+      const int inverse = b < bands ? g1 - g0 : 0;
+      ex.ParallelFor(0, inverse + (q1 - q0), [&](int64_t k, int) {
+        if (k < inverse) {
+          W.stream.Inverse(g0 + static_cast<int>(k), g0, W.guide);
         } else {
-          merge_row(v, t0 - kBandRows, q0 + static_cast<int>(k - produce));
+          merge_row(v, t0 - kBandRows, q0 + static_cast<int>(k - inverse));
         }
       });
       if (b == bands) break;  // the round trip above merged the last band
-      if (g1 > g0) {
-        ex.ParallelFor(g0, g1,
-                       [&](int64_t y, int) { W.stream.Inverse(static_cast<int>(y), g0, W.guide); });
-      }
-      ex.ParallelFor(0, groups, [&](int64_t g, int) {
-        const int d0 = static_cast<int>(g) * lanes;
+      int n0 = 0, n1 = 0;
+      if (b + 1 < bands) guide_rows(b + 1, &n0, &n1);
+      const int produce = n1 > n0 ? GuideStream::kTasks : 0;
+      ex.ParallelFor(0, groups + produce, [&](int64_t k, int) {
+        if (k >= groups) {
+          W.stream.Produce(static_cast<int>(k - groups), n0, n1);
+          return;
+        }
+        const int g = static_cast<int>(k);
+        const int d0 = g * lanes;
         const cvf_internal::LaneArgs args{vp[v],
                                           vp[1 - v],
                                           &W.guide,
@@ -635,6 +655,7 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
                                           stride};
         HWY_DYNAMIC_DISPATCH(cvf_internal::FilterSliceLanes)(args);
       });
+      g0 = n0, g1 = n1;
     }
   }
   if (!o.lr_check) {
