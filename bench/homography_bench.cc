@@ -13,6 +13,7 @@
 // cv::setNumThreads(threads). Before timing, the fast path is checked against
 // ref::EstimateHomography (identical model).
 #include <benchmark/benchmark.h>
+#include <hwy/targets.h>
 
 #include <algorithm>
 #include <chrono>
@@ -377,6 +378,13 @@ void Homogr() {
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+#if HWY_ARCH_X86
+  // PARVIS_BENCH_AVX2=1: parvis' kernels at most AVX2 on an AVX-512 machine, for the figures of
+  // an AVX2-only part (run OpenCV likewise with OPENCV_CPU_DISABLE=AVX512_SKX).
+  if (const char* v = std::getenv("PARVIS_BENCH_AVX2"); v && std::string(v) == "1") {
+    hwy::SetSupportedTargetsForTest(HWY_AVX2);
+  }
+#endif
   parvis::CheckAgainstRef();
   for (auto* b : {benchmark::RegisterBenchmark("BM_Parvis/n1024/out50", parvis::BM_Parvis),
                   benchmark::RegisterBenchmark("BM_OpenCV_RANSAC/n1024/out50", parvis::BM_OpenCV,

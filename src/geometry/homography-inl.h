@@ -87,6 +87,30 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
   return static_cast<int>(count);
 }
 
+// The inlier count alone (ScoreModel's test, the same operations): the preemptive subset pass
+// needs no gain and no mask.
+int CountModelInliers(const float* h, const float* x1, const float* y1, const float* x2,
+                      const float* y2, size_t padded_n, float threshold2) {
+  const hn::ScalableTag<float> d;
+  const size_t N = hn::Lanes(d);
+  const auto h0 = hn::Set(d, h[0]), h1 = hn::Set(d, h[1]), h2 = hn::Set(d, h[2]);
+  const auto h3 = hn::Set(d, h[3]), h4 = hn::Set(d, h[4]), h5 = hn::Set(d, h[5]);
+  const auto h6 = hn::Set(d, h[6]), h7 = hn::Set(d, h[7]), h8 = hn::Set(d, h[8]);
+  const auto t2 = hn::Set(d, threshold2);
+  size_t count = 0;
+  for (size_t i = 0; i < padded_n; i += N) {
+    const auto x = hn::Load(d, x1 + i), y = hn::Load(d, y1 + i);
+    const auto u = hn::Add(hn::Add(hn::Mul(h0, x), hn::Mul(h1, y)), h2);
+    const auto v = hn::Add(hn::Add(hn::Mul(h3, x), hn::Mul(h4, y)), h5);
+    const auto w = hn::Add(hn::Add(hn::Mul(h6, x), hn::Mul(h7, y)), h8);
+    const auto ex = hn::Sub(hn::Div(u, w), hn::Load(d, x2 + i));
+    const auto ey = hn::Sub(hn::Div(v, w), hn::Load(d, y2 + i));
+    const auto e2 = hn::Add(hn::Mul(ex, ex), hn::Mul(ey, ey));
+    count += hn::CountTrue(d, hn::Lt(e2, t2));  // NaN (padding, w = 0) compares false
+  }
+  return static_cast<int>(count);
+}
+
 }  // namespace parvis::homography_internal::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 

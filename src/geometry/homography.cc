@@ -25,6 +25,7 @@
 namespace parvis {
 namespace homography_internal {
 HWY_EXPORT(ScoreModel);
+HWY_EXPORT(CountModelInliers);
 HWY_EXPORT(CompiledTarget);
 }  // namespace homography_internal
 
@@ -85,6 +86,12 @@ struct Padded {
       if (orig[i] != static_cast<int>(i)) x1[i] = nan;
     }
     return Status::Ok();
+  }
+
+  int CountInliers(const Homography& H, float threshold2) const {
+    const std::array<float, 9> h = ToFloatModel(H);
+    return HWY_DYNAMIC_DISPATCH(CountModelInliers)(h.data(), x1.get(), y1.get(), x2.get(), y2.get(),
+                                                   padded, threshold2);
   }
 
   // The mask is written in place (padded length, then cut to n): no copy.
@@ -186,11 +193,16 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       std::array<int, 4> idx;
       valid[j] = DrawSample(matches, o.seed, k0 + j, idx) && SolveMinimal(matches, idx, models[j]);
     };
-    // With preemption, the stage's loop scores on the subset only (scores[j].inliers is then the
-    // subset count), and the survivors get their full score below.
-    const Padded& first_pass = preempt ? W.sub : pts;
+    // With preemption, the stage's loop counts the inliers on the subset only (in
+    // scores[j].inliers), and the survivors get their full score below.
     auto verify = [&](int j) {
-      scores[j] = valid[j] ? first_pass.Score(models[j], threshold2, nullptr, 0) : ModelScore{};
+      if (!valid[j]) {
+        scores[j] = ModelScore{};
+      } else if (preempt) {
+        scores[j] = ModelScore{W.sub.CountInliers(models[j], threshold2), 0};
+      } else {
+        scores[j] = pts.Score(models[j], threshold2, nullptr, 0);
+      }
     };
     if (static_cast<int64_t>(M) * n < kSerialStageWork) {
       // On the calling thread: all generation, then all verification (3 clock reads a stage
@@ -265,7 +277,7 @@ Status EstimateHomography(const PointCorrespondences& matches, const RansacOptio
       ++est.local_optimisations;
       est.refinement_ms += Ms(l0, Clock::now());
     }
-    if (preempt && improved) best_sub_inliers = W.sub.Score(best, threshold2, nullptr, 0).inliers;
+    if (preempt && improved) best_sub_inliers = W.sub.CountInliers(best, threshold2);
     est.hypotheses += M;
     ++est.stages;
     stages_needed = StagesNeeded(best_score.inliers, n, o.confidence, M, o.max_stages);

@@ -155,21 +155,33 @@ bool DegenerateSample(const PointCorrespondences& m, const std::array<int, 4>& i
   // close to it there. A ratio of lengths: the same verdict at any image scale.
   constexpr int kTriples[4][3] = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
   constexpr double kMinSine = 1e-3;
-  for (const auto& t : kTriples) {
-    double c[2];
+  double px[2][4], py[2][4];
+  for (int j = 0; j < 4; ++j) {
+    px[0][j] = m.x1[idx[j]], py[0][j] = m.y1[idx[j]];
+    px[1][j] = m.x2[idx[j]], py[1][j] = m.y2[idx[j]];
+  }
+  // The verdict is an OR over the triples and tests, so the order is free: the orientation
+  // test first, which rejects most samples that hold an outlier after one or two triples.
+  double c[4][2];
+  for (int k = 0; k < 4; ++k) {
+    const int* t = kTriples[k];
     for (int img = 0; img < 2; ++img) {
-      const std::vector<float>& X = img == 0 ? m.x1 : m.x2;
-      const std::vector<float>& Y = img == 0 ? m.y1 : m.y2;
-      const double ax = X[idx[t[0]]], ay = Y[idx[t[0]]];
-      const double bx = X[idx[t[1]]], by = Y[idx[t[1]]];
-      const double cx = X[idx[t[2]]], cy = Y[idx[t[2]]];
-      c[img] = Cross(ax, ay, bx, by, cx, cy);
+      c[k][img] = Cross(px[img][t[0]], py[img][t[0]], px[img][t[1]], py[img][t[1]], px[img][t[2]],
+                        py[img][t[2]]);
+    }
+    if ((c[k][0] > 0) != (c[k][1] > 0)) return true;  // orientation not kept
+  }
+  for (int k = 0; k < 4; ++k) {
+    const int* t = kTriples[k];
+    for (int img = 0; img < 2; ++img) {
+      const double ax = px[img][t[0]], ay = py[img][t[0]];
+      const double bx = px[img][t[1]], by = py[img][t[1]];
+      const double cx = px[img][t[2]], cy = py[img][t[2]];
       // |cross| > sin * |ab| |ac|, squared (no square roots: this runs for every draw).
       const double lab2 = (bx - ax) * (bx - ax) + (by - ay) * (by - ay);
       const double lac2 = (cx - ax) * (cx - ax) + (cy - ay) * (cy - ay);
-      if (!(c[img] * c[img] > kMinSine * kMinSine * lab2 * lac2)) return true;
+      if (!(c[k][img] * c[k][img] > kMinSine * kMinSine * lab2 * lac2)) return true;
     }
-    if ((c[0] > 0) != (c[1] > 0)) return true;  // orientation not kept
   }
   return false;
 }
