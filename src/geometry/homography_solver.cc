@@ -205,10 +205,11 @@ bool NormaliseH(Homography& H) {
   for (double v : H) norm += v * v;
   norm = std::sqrt(norm);
   if (!(norm > 0) || !std::isfinite(norm)) return false;
-  const double d = std::abs(H[8]) > 1e-10 * norm ? H[8] : norm;
-  const double inv = 1 / d;  // one division instead of nine: this runs for every hypothesis
+  const bool by_h8 = std::abs(H[8]) > 1e-10 * norm;
+  const double inv = 1 / (by_h8 ? H[8] : norm);  // one division instead of nine: every hypothesis
   bool finite = true;
   for (double& v : H) v *= inv, finite = finite && std::isfinite(v);
+  if (by_h8) H[8] = 1;  // x (1 / x) can miss 1 by an ulp (it did on AArch64)
   return finite;
 }
 
