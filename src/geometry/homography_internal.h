@@ -106,7 +106,7 @@ inline constexpr int kPreemptPoints = 128;
 inline constexpr int64_t kPreemptMinDistinct = 4 * kPreemptPoints;
 
 // kPreemptPoints distinct first occurrences (orig[i] == i), uniformly drawn from a stream of
-// `seed`, in increasing order; empty when n_distinct < kPreemptMinDistinct. `pool` is scratch
+// `seed`, in draw order; empty when n_distinct < kPreemptMinDistinct. `pool` is scratch
 // (reused from call to call by the fast path's workspace).
 void PreemptSubset(const std::vector<int>& orig, int64_t n_distinct, uint64_t seed,
                    std::vector<int>& pool, std::vector<int>& subset);

@@ -29,26 +29,6 @@ struct Similarity {
   double s = 1, tx = 0, ty = 0;  // x' = s x + tx
 };
 
-template <typename Get>
-bool Normaliser(int n, Get get, Similarity& t) {
-  double cx = 0, cy = 0;
-  for (int i = 0; i < n; ++i) {
-    auto [x, y] = get(i);
-    cx += x, cy += y;
-  }
-  cx /= n, cy /= n;
-  double d2 = 0;
-  for (int i = 0; i < n; ++i) {
-    auto [x, y] = get(i);
-    d2 += (x - cx) * (x - cx) + (y - cy) * (y - cy);
-  }
-  d2 /= n;
-  if (!(d2 > 0) || !std::isfinite(d2)) return false;
-  t.s = std::sqrt(2.0 / d2);
-  t.tx = -t.s * cx, t.ty = -t.s * cy;
-  return true;
-}
-
 // H = T2^-1 Hn T1.
 // H = T2^-1 Hn T1 written out: T1 = [s 0 tx; 0 s ty; 0 0 1], T2^-1 rows (r - t2 row 3) / s2.
 Homography Denormalise(const double* hn, const Similarity& t1, const Similarity& t2) {
@@ -201,12 +181,12 @@ bool DrawSample(const PointCorrespondences& m, uint64_t seed, int64_t k, std::ar
 }
 
 bool NormaliseH(Homography& H) {
-  double norm = 0;
-  for (double v : H) norm += v * v;
-  norm = std::sqrt(norm);
-  if (!(norm > 0) || !std::isfinite(norm)) return false;
-  const bool by_h8 = std::abs(H[8]) > 1e-10 * norm;
-  const double inv = 1 / (by_h8 ? H[8] : norm);  // one division instead of nine: every hypothesis
+  double norm2 = 0;
+  for (double v : H) norm2 += v * v;
+  if (!(norm2 > 0) || !std::isfinite(norm2)) return false;
+  // |H[8]| > 1e-10 |H|, squared: the square root only where the norm is the divisor.
+  const bool by_h8 = H[8] * H[8] > 1e-20 * norm2;
+  const double inv = 1 / (by_h8 ? H[8] : std::sqrt(norm2));  // one division instead of nine
   bool finite = true;
   for (double& v : H) v *= inv, finite = finite && std::isfinite(v);
   if (by_h8) H[8] = 1;  // x (1 / x) can miss 1 by an ulp (it did on AArch64)
@@ -296,6 +276,29 @@ namespace {
 // GCC may on AArch64, it does so for the fast path and ref:: alike: they share this code).
 typedef double Moments2 __attribute__((vector_size(2 * sizeof(double))));
 
+// The similarities of both images' selected points in one pass (lane 0 image 1, lane 1 image 2),
+// the mean squared distance as E[x^2 + y^2] - |c|^2: pixel coordinates lose ~(extent / spread)^2
+// ulps to the cancellation, far below what the conditioning needs. False when the points of an
+// image coincide (no spread).
+bool Normalisers(const PointCorrespondences& m, const std::vector<int>& sel, Similarity& t1,
+                 Similarity& t2) {
+  Moments2 sx = {}, sy = {}, sr = {};
+  for (int i : sel) {
+    const Moments2 x = {m.x1[i], m.x2[i]}, y = {m.y1[i], m.y2[i]};
+    sx += x, sy += y, sr += x * x + y * y;
+  }
+  const double n = static_cast<double>(sel.size());
+  for (int img = 0; img < 2; ++img) {
+    const double cx = sx[img] / n, cy = sy[img] / n;
+    const double d2 = sr[img] / n - (cx * cx + cy * cy);
+    if (!(d2 > 0) || !std::isfinite(d2)) return false;
+    Similarity& t = img == 0 ? t1 : t2;
+    t.s = std::sqrt(2.0 / d2);
+    t.tx = -t.s * cx, t.ty = -t.s * cy;
+  }
+  return true;
+}
+
 // Solves a x = b for the symmetric 8x8 `a` (lower triangle read and overwritten) by LDL^T without
 // pivoting: the normal matrix is positive definite when the points determine H, and Cholesky-type
 // factorisations of such matrices are stable without pivoting (Higham, "Accuracy and Stability
@@ -339,12 +342,7 @@ bool SolveNormal8(double a[8][8], const double b[8], double x[8]) {
 bool Dlt(const PointCorrespondences& m, const std::vector<int>& sel, Homography& H) {
   const int k = static_cast<int>(sel.size());
   Similarity t1, t2;
-  if (!Normaliser(
-          k, [&](int i) { return std::pair<double, double>(m.x1[sel[i]], m.y1[sel[i]]); }, t1) ||
-      !Normaliser(
-          k, [&](int i) { return std::pair<double, double>(m.x2[sel[i]], m.y2[sel[i]]); }, t2)) {
-    return false;
-  }
+  if (!Normalisers(m, sel, t1, t2)) return false;
   // Normal equations of the DLT with h33 = 1 in normalised coordinates (the minimal solver's
   // parametrisation; the normalised origin is the centroid of image 1's points, which a
   // homography of these points never sends to infinity), solved as an 8x8 system instead of the
@@ -477,8 +475,7 @@ void PreemptSubset(const std::vector<int>& orig, int64_t n_distinct, uint64_t se
   pool.resize(c);
   SplitMix64 rng(seed ^ 0x707265656d707421ull);  // a constant apart from the other streams
   rng.Next();
-  SampleFrom(pool, kPreemptPoints, rng, subset);
-  std::sort(subset.begin(), subset.end());  // memory order for the copy
+  SampleFrom(pool, kPreemptPoints, rng, subset);  // in draw order: a count does not need another
 }
 
 int64_t FirstOccurrences(const PointCorrespondences& m, std::vector<int>& orig) {
@@ -694,13 +691,19 @@ Status CheckHomographyInput(const PointCorrespondences& m, const RansacOptions& 
   if (n > (size_t{1} << 30)) {
     return InvalidArgumentError(fn + "at most 2^30 correspondences, got " + std::to_string(n));
   }
-  // One branch-free pass first (a float is finite iff |v| <= FLT_MAX; NaN compares false): the
-  // search for the offending index runs only on bad input.
-  bool all_finite = true;
-  for (size_t i = 0; i < n; ++i) {
-    all_finite &= std::abs(m.x1[i]) <= FLT_MAX && std::abs(m.y1[i]) <= FLT_MAX &&
-                  std::abs(m.x2[i]) <= FLT_MAX && std::abs(m.y2[i]) <= FLT_MAX;
+  // One branch-free integer pass first (a float is not finite iff its exponent bits are all
+  // ones; integer ORs vectorise where float compares in a bool chain did not): the search for
+  // the offending index runs only on bad input.
+  uint32_t non_finite = 0;
+  for (const std::vector<float>* v : {&m.x1, &m.y1, &m.x2, &m.y2}) {
+    const float* p = v->data();
+    for (size_t i = 0; i < n; ++i) {
+      uint32_t b;
+      std::memcpy(&b, p + i, sizeof b);
+      non_finite |= static_cast<uint32_t>((b & 0x7f800000u) == 0x7f800000u);
+    }
   }
+  const bool all_finite = non_finite == 0;
   for (size_t i = 0; i < n && !all_finite; ++i) {
     if (!std::isfinite(m.x1[i]) || !std::isfinite(m.y1[i]) || !std::isfinite(m.x2[i]) ||
         !std::isfinite(m.y2[i])) {
