@@ -101,6 +101,87 @@ inline constexpr int kMaxRegisterGroups = 0;
 template <int kG>
 using RegisterSums = typename RegisterSumsOf<kG>::type;
 
+// ---- winners of packed keys, kBatch pixels at a time ----
+// With packed keys a pixel's winner is the low bits of the lane-wise minimum's smallest lane.
+// MinOfLanes per pixel is a chain of shuffles and minima (about as much work as one group of
+// disparities at D = 16) whose latency also sits on the row's critical path. Instead the
+// minima of kBatch = N pixels are stored and reduced together: log2 N levels of pairs, each
+// pair of vectors giving one vector (two blends or block shuffles, one shuffle, one minimum),
+// so N - 1 pair steps for N pixels instead of N reductions. SVE's sizeless vectors cannot be
+// array elements, so scalable targets keep MinOfLanes (kBatch = 1, as on HWY_SCALAR).
+#if !HWY_HAVE_SCALABLE && HWY_TARGET != HWY_SCALAR
+inline constexpr int kBatch = static_cast<int>(hn::MaxLanes(DU()));
+#else
+inline constexpr int kBatch = 1;
+#endif
+
+#if !HWY_HAVE_SCALABLE && HWY_TARGET != HWY_SCALAR
+// One reduction step at lane distance kS (a power of two below N): the result's lanes whose
+// index has bit kS clear hold min(a[i], a[i ^ kS]), the others min(b[i], b[i ^ kS]).
+template <int kS>
+HWY_INLINE VU PairMin(VU a, VU b) {
+  const DU du;
+  VU x, y;
+  if constexpr (2 * kS == kBatch) {
+    x = hn::ConcatUpperLower(du, b, a);  // a's lower half, b's upper half
+    y = hn::ConcatLowerUpper(du, b, a);  // a's upper half, b's lower half
+  } else if constexpr (kS == 4) {
+    // Only with 16 lanes (AVX-512): 128-bit blocks.
+    x = hn::OddEvenBlocks(b, a);
+    y = hn::SwapAdjacentBlocks(hn::OddEvenBlocks(a, b));
+  } else if constexpr (kS == 2) {
+    const hn::Repartition<uint64_t, DU> d64;
+    x = hn::BitCast(du, hn::OddEven(hn::BitCast(d64, b), hn::BitCast(d64, a)));
+    y = hn::Shuffle1032(hn::BitCast(du, hn::OddEven(hn::BitCast(d64, a), hn::BitCast(d64, b))));
+  } else {
+    static_assert(kS == 1);
+    x = hn::OddEven(b, a);
+    y = hn::Shuffle2301(hn::OddEven(a, b));
+  }
+  return hn::Min(x, y);
+}
+
+// Levels from distance kS down to 1 on v[0, kCount): pair (v[2i], v[2i + 1]) -> v[i].
+template <int kS, int kCount>
+HWY_INLINE void ReduceLevels(VU* v) {
+  HWY_UNROLL(16)
+  for (int i = 0; i < kCount / 2; ++i) v[i] = PairMin<kS>(v[2 * i], v[2 * i + 1]);
+  if constexpr (kS > 1) ReduceLevels<kS / 2, kCount / 2>(v);
+}
+
+// The slot whose pixel ends in lane i: level k pairs slots by bit k of their index and puts
+// the odd one in the lanes with bit N / 2^(k + 1) set, so lane i holds slot bitreverse(i).
+constexpr int BitReverseSlot(int i) {
+  int r = 0;
+  for (int b = 1, t = kBatch / 2; b < kBatch; b *= 2, t /= 2) r |= (i & b) ? t : 0;
+  return r;
+}
+#endif
+
+#if !HWY_HAVE_SCALABLE && HWY_TARGET != HWY_SCALAR
+// out[i] = (min over the lanes of minima[i * kBatch ..]) & mask for i in [0, n), n <= kBatch.
+HWY_INLINE void BatchWinners(const uint32_t* minima, int n, uint32_t mask, int32_t* out) {
+  const DU du;
+  VU v[kBatch];
+  HWY_UNROLL(16)
+  for (int i = 0; i < kBatch; ++i) {
+    v[i] = hn::Load(du, minima + static_cast<size_t>(BitReverseSlot(i)) * kBatch);
+  }
+  ReduceLevels<kBatch / 2, kBatch>(v);
+  const VU winners = hn::And(v[0], hn::Set(du, mask));
+  if (HWY_LIKELY(n == kBatch)) {
+    hn::StoreU(winners, du, reinterpret_cast<uint32_t*>(out));
+  } else {
+    HWY_ALIGN uint32_t tmp[kBatch];
+    hn::Store(winners, du, tmp);
+    for (int i = 0; i < n; ++i) out[i] = static_cast<int32_t>(tmp[i]);
+  }
+}
+#else
+// Not called (kBatch = 1 takes MinOfLanes per pixel), but named in discarded branches.
+HWY_INLINE void BatchWinners(const uint32_t*, int, uint32_t, int32_t*) {}
+#endif
+
 class Matcher {
  public:
   explicit Matcher(const PassArgs& a) : a_(a), N_(static_cast<int>(hn::Lanes(DU()))) {
@@ -268,8 +349,11 @@ class Matcher {
   // or `right_mem` (G vectors) and the finished keys in `rrev` (w + 2 d_pad words).
   // t: the column sums' change for this row (all zero for the first row of a stripe).
   template <int kG, bool kPacked, bool kRight>
-  void PlainRow(uint32_t* col, uint32_t* hs_mem, const Delta& t, int32_t* out, uint32_t* right_mem,
-                uint32_t* rrev, int32_t* out_right) const {
+  void PlainRow(uint32_t* col, uint32_t* hs_mem, const Delta& t_ref, int32_t* out,
+                uint32_t* right_mem, uint32_t* rrev, int32_t* out_right) const {
+    // A local copy: the vector stores below (may_alias) would otherwise make the compiler reload
+    // the delta pointers through t_ref for every column.
+    const Delta t = t_ref;
     static_assert(kPacked || !kRight, "the right view needs packed keys");
     const DU du;
     const hn::RebindToSigned<DU> di;
@@ -294,6 +378,9 @@ class Matcher {
     const auto rot = RotateIndices(lane);
     const auto lane0 = FirstLane(lane);
     VU exit = hn::Set(du, ~0u);
+    // The lane-wise minima of the last pixels whose winners are not out yet (BatchWinners);
+    // zeroed so that a partial batch reads no indeterminate values.
+    HWY_ALIGN uint32_t batch[kBatch * kBatch] = {};
     for (int c = 0; c <= 2 * r; ++c) UpdateColumn(col + static_cast<size_t>(c) * dp, t, c);
     int x = 0;
     VU best = hn::Set(du, ~0u);
@@ -322,7 +409,13 @@ class Matcher {
       // Winner: the smallest d whose sum equals the minimum, without a data-dependent branch
       // (the winner's group is random; a branch per group mispredicts).
       if constexpr (kPacked) {
-        out[x] = static_cast<int32_t>(hn::GetLane(hn::MinOfLanes(du, best)) & 63u);
+        if constexpr (kBatch == 1) {
+          out[x] = static_cast<int32_t>(hn::GetLane(hn::MinOfLanes(du, best)) & 63u);
+        } else {
+          const int slot = x & (kBatch - 1);
+          hn::Store(best, du, batch + slot * kBatch);
+          if (slot == kBatch - 1) BatchWinners(batch, kBatch, 63u, out + x - slot);
+        }
         if (++x == w) break;
       }
       const VU m = hn::MinOfLanes(du, best);
@@ -394,6 +487,9 @@ class Matcher {
         exit = ShiftUp(carry, exit, rot, lane0);
         hn::StoreU(exit, du, rrev + (w - 1 - x + dp));
       }
+    }
+    if constexpr (kPacked && kBatch > 1) {
+      if (const int n = w & (kBatch - 1); n > 0) BatchWinners(batch, n, 63u, out + w - n);
     }
     if constexpr (kRight) {
       // Lane d of the minima (and exit after them) holds right pixel w - 1 - d: rrev[d].
@@ -588,6 +684,7 @@ class Matcher {
         exit = ShiftUp(carry, exit, rot, lane0);
         hn::StoreU(exit, du, rrev + (w - 1 - x + dp));
       }
+      // Per pixel, not batched as in PlainRow: batching measured slower here.
       out[x] = packed ? static_cast<int32_t>(hn::GetLane(hn::MinOfLanes(du, best)) & 63u)
                       : Winner(cost, best);
     }
