@@ -25,6 +25,22 @@ namespace hn = hwy::HWY_NAMESPACE;
 // other export of the file dispatches to.
 int64_t CompiledTarget() { return HWY_TARGET; }
 
+// The squared forward transfer error of the vector of points at i under the broadcast model
+// h0..h8 (the contract's operations in their order; vectors as parameters, not captured or held
+// in a struct: SVE vectors are sizeless).
+template <class D, class V>
+HWY_INLINE V TransferError2(D d, V h0, V h1, V h2, V h3, V h4, V h5, V h6, V h7, V h8,
+                            const float* x1, const float* y1, const float* x2, const float* y2,
+                            size_t i) {
+  const V x = hn::Load(d, x1 + i), y = hn::Load(d, y1 + i);
+  const V u = hn::Add(hn::Add(hn::Mul(h0, x), hn::Mul(h1, y)), h2);
+  const V v = hn::Add(hn::Add(hn::Mul(h3, x), hn::Mul(h4, y)), h5);
+  const V w = hn::Add(hn::Add(hn::Mul(h6, x), hn::Mul(h7, y)), h8);
+  const V ex = hn::Sub(hn::Div(u, w), hn::Load(d, x2 + i));
+  const V ey = hn::Sub(hn::Div(v, w), hn::Load(d, y2 + i));
+  return hn::Add(hn::Mul(ex, ex), hn::Mul(ey, ey));
+}
+
 // x1..y2: padded_n floats each, padded_n a multiple of 64 (>= any vector length), aligned;
 // padding lanes hold NaN and never count. h: the float model, row-major. mask (may be null):
 // padded_n bytes, 1 where e2 < mask_threshold2 (the local optimisation asks for the inliers at the
@@ -58,13 +74,7 @@ int ScoreModel(const float* h, const float* x1, const float* y1, const float* x2
     since_flush = 0;
   };
   for (size_t i = 0; i < padded_n; i += N) {
-    const auto x = hn::Load(d, x1 + i), y = hn::Load(d, y1 + i);
-    const auto u = hn::Add(hn::Add(hn::Mul(h0, x), hn::Mul(h1, y)), h2);
-    const auto v = hn::Add(hn::Add(hn::Mul(h3, x), hn::Mul(h4, y)), h5);
-    const auto w = hn::Add(hn::Add(hn::Mul(h6, x), hn::Mul(h7, y)), h8);
-    const auto ex = hn::Sub(hn::Div(u, w), hn::Load(d, x2 + i));
-    const auto ey = hn::Sub(hn::Div(v, w), hn::Load(d, y2 + i));
-    const auto e2 = hn::Add(hn::Mul(ex, ex), hn::Mul(ey, ey));
+    const auto e2 = TransferError2(d, h0, h1, h2, h3, h4, h5, h6, h7, h8, x1, y1, x2, y2, i);
     const auto in = hn::Lt(e2, t2);  // NaN (padding, w = 0) compares false
     count += hn::CountTrue(d, in);
     // Zero the outliers before the conversion (NaN has no integer value); inliers have
@@ -99,13 +109,7 @@ int CountModelInliers(const float* h, const float* x1, const float* y1, const fl
   const auto t2 = hn::Set(d, threshold2);
   size_t count = 0;
   for (size_t i = 0; i < padded_n; i += N) {
-    const auto x = hn::Load(d, x1 + i), y = hn::Load(d, y1 + i);
-    const auto u = hn::Add(hn::Add(hn::Mul(h0, x), hn::Mul(h1, y)), h2);
-    const auto v = hn::Add(hn::Add(hn::Mul(h3, x), hn::Mul(h4, y)), h5);
-    const auto w = hn::Add(hn::Add(hn::Mul(h6, x), hn::Mul(h7, y)), h8);
-    const auto ex = hn::Sub(hn::Div(u, w), hn::Load(d, x2 + i));
-    const auto ey = hn::Sub(hn::Div(v, w), hn::Load(d, y2 + i));
-    const auto e2 = hn::Add(hn::Mul(ex, ex), hn::Mul(ey, ey));
+    const auto e2 = TransferError2(d, h0, h1, h2, h3, h4, h5, h6, h7, h8, x1, y1, x2, y2, i);
     count += hn::CountTrue(d, hn::Lt(e2, t2));  // NaN (padding, w = 0) compares false
   }
   return static_cast<int>(count);
