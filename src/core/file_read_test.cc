@@ -144,6 +144,18 @@ TEST(QuoteForMessageTest, LongTextIsCutWithItsByteCount) {
   EXPECT_EQ(QuoteForMessage("abc", 3), "\"abc\"");  // exactly max_bytes: not cut
 }
 
+TEST(ListForMessageTest, ShowsWhatFitsAndCountsTheRest) {
+  EXPECT_EQ(ListForMessage({}), "");
+  EXPECT_EQ(ListForMessage({"aa", "bb", "cc"}, 9), " aa bb cc");  // exactly max_bytes: all shown
+  EXPECT_EQ(ListForMessage({"aa", "bb", "cc"}, 8), " aa bb and 1 more");
+  EXPECT_EQ(ListForMessage({std::string(300, 'x'), "b"}, 100), " and 2 more");  // order is kept
+  // 100 000 entries of a hostile folder: one short line.
+  const std::vector<std::string> many(100000, "intel-rapl:7 (core)");
+  const std::string m = ListForMessage(many);
+  EXPECT_LE(m.size(), 160u + 32u);
+  EXPECT_NE(m.find(" and 99992 more"), std::string::npos) << m;
+}
+
 // ---------------------------------------------------------------------------------------------
 // CheckJsonLimits
 

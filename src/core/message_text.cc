@@ -44,4 +44,14 @@ std::string SizeText(int64_t width, int64_t height) {
   return std::to_string(width) + "x" + std::to_string(height);
 }
 
+std::string ListForMessage(const std::vector<std::string>& items, size_t max_bytes) {
+  std::string out;
+  size_t shown = 0;
+  while (shown < items.size() && out.size() + 1 + items[shown].size() <= max_bytes) {
+    out += " " + items[shown++];
+  }
+  if (shown < items.size()) out += " and " + std::to_string(items.size() - shown) + " more";
+  return out;
+}
+
 }  // namespace parvis

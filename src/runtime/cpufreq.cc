@@ -408,11 +408,13 @@ Result<std::unique_ptr<SysfsCpufreq>> SysfsCpufreq::Open(const CpufreqOptions& o
     knob->available_khz_ = std::move(common);
   }
   if (knob->available_khz_.empty()) {
-    std::string m = "the selected cpufreq policies offer no common frequency:";
+    // A server has a policy per core: the message shows what fits in one bounded line.
+    std::vector<std::string> offers;
     for (const auto& p : knob->policies_) {
-      m += " " + p->info.dir + " offers " + DescribeKhz(p->info.freq_khz) + ";";
+      offers.push_back(p->info.dir + " offers " + DescribeKhz(p->info.freq_khz) + ";");
     }
-    return UnavailableError(m);
+    return UnavailableError("the selected cpufreq policies offer no common frequency:" +
+                            ListForMessage(offers, 640));
   }
   return knob;
 }

@@ -533,6 +533,21 @@ TEST(CpufreqCpus, NoCommonFrequencyIsUnavailable) {
   EXPECT_NE(r.status().message().find("no common frequency"), std::string::npos);
 }
 
+TEST(CpufreqCpus, NoCommonFrequencyOnManyPoliciesIsOneBoundedLine) {
+  TempDir t;
+  for (int i = 0; i < 96; ++i) {  // a server with a policy per core, no two alike
+    FakePolicy p;
+    p.freqs = std::to_string(800000 + 1000 * i) + " " + std::to_string(2000000 + 1000 * i);
+    MakePolicy(t.path(), i, p, {i});
+  }
+  auto r = OpenTree(t);
+  ASSERT_EQ(r.status().code(), StatusCode::kUnavailable) << r.status().ToString();
+  const std::string& m = r.status().message();
+  EXPECT_LE(m.size(), 1024u) << m;
+  EXPECT_NE(m.find("policy0 offers 2 frequencies"), std::string::npos) << m;
+  EXPECT_NE(m.find(" more"), std::string::npos) << m;
+}
+
 TEST(CpufreqRestore, DestructorRestoresEveryPolicyTouched) {
   TempDir t;
   const fs::path dir = MakePolicy(t.path(), 0, PstateActive(), {0});

@@ -76,7 +76,7 @@ bool PlainSysfsName(const std::string& s) {
 }
 
 std::string RefusedName(const std::string& name) {
-  return "name " + QuoteForMessage(name) + " refused: not 1.." +
+  return "name " + QuoteForMessage(name, 16) + " refused: not 1.." +
          std::to_string(kMaxSysfsNameBytes) + " letters, digits, '_', '-', '.', ':'";
 }
 
@@ -108,9 +108,10 @@ Result<uint64_t> ReadEnergyUj(SysfsFs& fs, const std::string& zone_dir) {
   return v;
 }
 
-constexpr const char* kRaplLookedFor = "class/powercap/intel-rapl:N (package zones)";
-constexpr const char* kHwmonLookedFor =
-    "class/hwmon/hwmon*/ power*_input, power*_average, or curr*_input with a matching in*_input";
+// What one list of skipped zones or seen devices may take of a message. DiscoverPowerSensor joins
+// the RAPL and the hwmon message, and the whole must stay one readable line of at most 1 KiB
+// (docs/fuzzing.md) however many entries a hostile tree holds.
+constexpr size_t kListBytes = 200;
 
 }  // namespace
 
@@ -157,8 +158,7 @@ Result<std::unique_ptr<RaplSensor>> RaplSensor::Open(const PowerSensorOptions& o
   if (s->zones_.empty()) {
     std::string m = "no RAPL package zones under " + base + " (looked for intel-rapl:N";
     if (!skipped.empty()) {
-      m += "; skipped";
-      for (const auto& k : skipped) m += " " + k;
+      m += "; skipped" + ListForMessage(skipped, kListBytes);
     }
     return UnavailableError(m + ")");
   }
@@ -286,11 +286,10 @@ Result<std::unique_ptr<HwmonSensor>> HwmonSensor::Open(const PowerSensorOptions&
   }
   if (s->channels_.empty()) {
     std::string m = "no hwmon power sensor under " + base;
-    if (!options.hwmon_name.empty()) m += " named \"" + options.hwmon_name + "\"";
+    if (!options.hwmon_name.empty()) m += " named " + QuoteForMessage(options.hwmon_name, 32);
     m += " (looked for hwmon*/power*_input, power*_average, or curr*_input with a matching "
          "in*_input; devices:";
-    if (seen.empty()) m += " none";
-    for (const auto& d : seen) m += " " + d;
+    m += seen.empty() ? " none" : ListForMessage(seen, kListBytes);
     return UnavailableError(m + ")");
   }
   s->now_s_ = options.now_s ? options.now_s : [] {
@@ -364,9 +363,9 @@ Result<std::unique_ptr<PowerSensor>> DiscoverPowerSensor(const PowerSensorOption
   }
   if (hwmon.status().code() != StatusCode::kUnavailable) return hwmon.status();
   if (rapl.status().code() != StatusCode::kUnavailable) return rapl.status();
-  return UnavailableError("no power sensor under " + options.sysfs_root + " (looked for " +
-                          kRaplLookedFor + " and " + kHwmonLookedFor +
-                          "): " + rapl.status().message() + "; " + hwmon.status().message() +
+  // Each part says what it looked for and what it found; the root is the one thing they share.
+  return UnavailableError("no power sensor under " + options.sysfs_root + ": " +
+                          rapl.status().message() + "; " + hwmon.status().message() +
                           "; energy and power are unavailable");
 }
 

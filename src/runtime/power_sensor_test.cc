@@ -162,6 +162,27 @@ TEST(RaplSensor, PermissionLostAfterOpenFailsWithoutLosingEnergy) {
   EXPECT_NEAR(*e, 1.0, 1e-12);
 }
 
+// A tree of many skipped zones and devices (the fuzzer's crash-c40cc126: 1097 bytes before the
+// lists were bounded) gives one line of at most 1 KiB that still names the first of them.
+TEST(DiscoverPowerSensor, ManySkippedEntriesGiveABoundedMessage) {
+  TempDir t;
+  for (int i = 0; i < 300; ++i) {
+    MakeZone(t.path(), "intel-rapl:" + std::to_string(i),
+             i % 2 ? "psys" : "bad name\n" + std::string(80, 'x'), 1);
+    Put(t.path() / ("class/hwmon/hwmon" + std::to_string(i)) / "name", "acpitz");
+  }
+  PowerSensorOptions o = Opts(t);
+  o.hwmon_name = std::string(5000, 'n');
+  auto r = DiscoverPowerSensor(o);
+  ASSERT_EQ(r.status().code(), StatusCode::kUnavailable) << r.status().ToString();
+  const std::string& m = r.status().message();
+  EXPECT_LE(m.size(), 1024u) << m;
+  EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+  EXPECT_NE(m.find("intel-rapl:0 (name \"bad name\\n"), std::string::npos) << m;
+  EXPECT_NE(m.find("hwmon0 (acpitz)"), std::string::npos) << m;
+  EXPECT_NE(m.find("more"), std::string::npos) << m;
+}
+
 TEST(RaplSensor, MissingZonesAreUnavailable) {
   TempDir t;
   auto none = RaplSensor::Open(Opts(t));  // no class/powercap at all

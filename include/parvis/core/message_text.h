@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "parvis/core/export.h"
 
@@ -31,5 +32,13 @@ PARVIS_API std::string NumText(double v, int significant = 6);
 
 // "WxH".
 PARVIS_API std::string SizeText(int64_t width, int64_t height);
+
+// `items` in order, each preceded by one space, as many as fit in `max_bytes`, then
+// " and N more" for those left out; "" for none. However many hostile entries a folder holds and
+// however long each is, the result stays under max_bytes + 32 bytes and on one line if the items
+// are (quote untrusted text with QuoteForMessage first).
+//   ListForMessage({"aa", "bb", "cc"}, 7) -> " aa bb and 1 more"
+PARVIS_API std::string ListForMessage(const std::vector<std::string>& items,
+                                      size_t max_bytes = 160);
 
 }  // namespace parvis
