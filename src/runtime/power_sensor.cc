@@ -113,6 +113,12 @@ Result<uint64_t> ReadEnergyUj(SysfsFs& fs, const std::string& zone_dir) {
 // (docs/fuzzing.md) however many entries a hostile tree holds.
 constexpr size_t kListBytes = 200;
 
+// What each sensor looks for, said in its Unavailable message whether the folder is missing or
+// holds nothing usable.
+constexpr const char* kRaplLookedFor = "looked for intel-rapl:N package zones";
+constexpr const char* kHwmonLookedFor =
+    "looked for hwmon*/power*_input, power*_average, or curr*_input with a matching in*_input";
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -125,9 +131,9 @@ Result<std::unique_ptr<RaplSensor>> RaplSensor::Open(const PowerSensorOptions& o
   const std::string base = options.sysfs_root + "/class/powercap";
   auto names = fs.ListDir(base);
   if (!names.ok()) {
-    return UnavailableError("no RAPL: " + base +
-                            " does not exist (no powercap driver: not an Intel or AMD Zen CPU "
-                            "with RAPL, or a virtual machine)");
+    return UnavailableError("no RAPL: " + base + " does not exist (" + kRaplLookedFor +
+                            "; no powercap driver: not an Intel or AMD Zen CPU with RAPL, or a "
+                            "virtual machine)");
   }
   std::unique_ptr<RaplSensor> s(new RaplSensor());
   s->fs_ = fsp;
@@ -156,7 +162,7 @@ Result<std::unique_ptr<RaplSensor>> RaplSensor::Open(const PowerSensorOptions& o
     s->zones_.push_back(std::move(z));
   }
   if (s->zones_.empty()) {
-    std::string m = "no RAPL package zones under " + base + " (looked for intel-rapl:N";
+    std::string m = "no RAPL package zones under " + base + " (" + kRaplLookedFor;
     if (!skipped.empty()) {
       m += "; skipped" + ListForMessage(skipped, kListBytes);
     }
@@ -257,7 +263,8 @@ Result<std::unique_ptr<HwmonSensor>> HwmonSensor::Open(const PowerSensorOptions&
   const std::string base = options.sysfs_root + "/class/hwmon";
   auto names = fs.ListDir(base);
   if (!names.ok()) {
-    return UnavailableError("no hwmon power sensor: " + base + " does not exist");
+    return UnavailableError("no hwmon power sensor: " + base + " does not exist (" +
+                            kHwmonLookedFor + ")");
   }
   std::unique_ptr<HwmonSensor> s(new HwmonSensor());
   s->fs_ = fsp;
@@ -287,8 +294,7 @@ Result<std::unique_ptr<HwmonSensor>> HwmonSensor::Open(const PowerSensorOptions&
   if (s->channels_.empty()) {
     std::string m = "no hwmon power sensor under " + base;
     if (!options.hwmon_name.empty()) m += " named " + QuoteForMessage(options.hwmon_name, 32);
-    m += " (looked for hwmon*/power*_input, power*_average, or curr*_input with a matching "
-         "in*_input; devices:";
+    m += std::string(" (") + kHwmonLookedFor + "; devices:";
     m += seen.empty() ? " none" : ListForMessage(seen, kListBytes);
     return UnavailableError(m + ")");
   }
