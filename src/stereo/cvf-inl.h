@@ -262,86 +262,74 @@ void FilterSliceLanes(const LaneArgs& a) {
 }
 
 // Weighted median of the filled disparities in the window around (x, y): weights
-// exp(spatial - |I(q) - I(p)|^2 / sigma_c^2) accumulated into a histogram over the window's
-// disparity range; the first bin where the running sum reaches half the total.
+// exp(spatial - |I(q) - I(p)|^2 / sigma_c^2); the lowest disparity d of the window's range at
+// which the weights of the pixels with disparity <= d reach half the total.
 // col_min / col_max: per column, the lowest / highest filled disparity over the window's rows
-// (MedianColumnRange for row y). hist: kMedianSlots * D floats of scratch; wbuf:
-// MedianWeightFloats(radius, Lanes) floats of scratch.
+// (MedianColumnRange for row y). wbuf: MedianWeightFloats(radius, Lanes) floats of scratch,
+// dbuf: as many int32s.
 int WeightedMedian(const MedianArgs& m, int x, int y, const int* HWY_RESTRICT col_min,
-                   const int* HWY_RESTRICT col_max, float* HWY_RESTRICT hist,
-                   float* HWY_RESTRICT wbuf) {
+                   const int* HWY_RESTRICT col_max, float* HWY_RESTRICT wbuf,
+                   int32_t* HWY_RESTRICT dbuf) {
   const hn::ScalableTag<float> df;
+  const hn::RebindToSigned<decltype(df)> di;
   const int N = static_cast<int>(hn::Lanes(df));
   const ViewPlanes& L = *m.left;
   const int w = L.w, h = L.h, mr = m.radius, D = m.num_disparities;
   const int qx0 = std::max(0, x - mr), qx1 = std::min(w - 1, x + mr);
   const int n = qx1 - qx0 + 1;
   const int qy0 = std::max(0, y - mr), qy1 = std::min(h - 1, y + mr);
-  // The window's disparity range bounds the histogram work; a window holding a single
+  // The window's disparity range bounds the work; a window holding a single
   // disparity (common inside occlusions, where the fill copies one value) is its own median.
   int dmin = D, dmax = -1;
   for (int i = qx0; i <= qx1; ++i)
     dmin = std::min(dmin, col_min[i]), dmax = std::max(dmax, col_max[i]);
   if (dmin == dmax) return dmin;
-  const int range = dmax - dmin + 1;
   const size_t pi = static_cast<size_t>(y) * L.stride + x;
   const auto pr = hn::Set(df, L.c[0][pi]), pg = hn::Set(df, L.c[1][pi]);
   const auto pb = hn::Set(df, L.c[2][pi]);
   const auto vic = hn::Set(df, m.inv_c2);
-  // The exponents, window row k at wbuf + k n: a window row (2 radius + 1 = 19 by default)
-  // fills whole vectors badly, so Exp runs over the rows packed end to end. A whole-vector
-  // store runs past n into the next row's place, which that row then overwrites.
+  // The exponents and the disparities, window row k at k n of wbuf and dbuf: a window row
+  // (2 radius + 1 = 19 by default) fills whole vectors badly, so everything after runs over the
+  // rows packed end to end. A whole-vector store runs past n into the next row's place, which
+  // that row then overwrites.
   for (int qy = qy0; qy <= qy1; ++qy) {
     // Rows of the planes and of the spatial table are padded (see cvf.cc), so whole-vector
-    // loads past n stay inside the allocation.
+    // loads past n stay inside the allocation; the filled map is not, so its row is copied.
     const size_t q = static_cast<size_t>(qy) * L.stride + qx0;
     const float* sw =
         m.spatial + static_cast<size_t>(qy - y + mr) * m.spatial_stride + (qx0 - x + mr);
-    float* out = wbuf + static_cast<size_t>(qy - qy0) * n;
+    const size_t k = static_cast<size_t>(qy - qy0) * n;
     for (int i = 0; i < n; i += N) {
       const auto dr = hn::Sub(hn::LoadU(df, L.c[0] + q + i), pr);
       const auto dg = hn::Sub(hn::LoadU(df, L.c[1] + q + i), pg);
       const auto db = hn::Sub(hn::LoadU(df, L.c[2] + q + i), pb);
       const auto c2 = hn::MulAdd(dr, dr, hn::MulAdd(dg, dg, hn::Mul(db, db)));
-      hn::StoreU(hn::NegMulAdd(c2, vic, hn::LoadU(df, sw + i)), df, out + i);
-    }
-  }
-  // Exp is lane-wise, so each weight is the one it would be in its row's own vector.
-  const int packed = (qy1 - qy0 + 1) * n;
-  for (int j = 0; j < packed; j += N)
-    hn::StoreU(hn::Exp(df, hn::LoadU(df, wbuf + j)), df, wbuf + j);
-  // kMedianSlots interleaved histograms: consecutive pixels usually share a disparity, and
-  // adding them into one bin would chain every add on the previous one's store.
-  static_assert(kMedianSlots == 4);
-  for (int i = 0; i < kMedianSlots * range; ++i) hist[i] = 0.0f;
-  float* HWY_RESTRICT h0 = hist;
-  float* HWY_RESTRICT h1 = hist + range;
-  float* HWY_RESTRICT h2 = hist + 2 * range;
-  float* HWY_RESTRICT h3 = hist + 3 * range;
-  // The total adds the weights row by row, vector by vector, lanes past n as 0: the same sums
-  // per lane as a row-by-row loop over whole vectors, whatever the packing.
-  auto total = hn::Zero(df);
-  for (int qy = qy0; qy <= qy1; ++qy) {
-    const float* wr = wbuf + static_cast<size_t>(qy - qy0) * n;
-    for (int i = 0; i < n; i += N) {
-      const auto wgt = hn::LoadU(df, wr + i);
-      total = hn::Add(total, hn::IfThenElseZero(hn::FirstN(df, static_cast<size_t>(n - i)), wgt));
+      hn::StoreU(hn::NegMulAdd(c2, vic, hn::LoadU(df, sw + i)), df, wbuf + k + i);
     }
     const int* frow = m.filled + static_cast<size_t>(qy) * w + qx0;
-    int i = 0;
-    for (; i + 4 <= n; i += 4) {
-      h0[frow[i] - dmin] += wr[i];
-      h1[frow[i + 1] - dmin] += wr[i + 1];
-      h2[frow[i + 2] - dmin] += wr[i + 2];
-      h3[frow[i + 3] - dmin] += wr[i + 3];
-    }
-    for (; i < n; ++i) hist[(i % kMedianSlots) * range + frow[i] - dmin] += wr[i];
+    std::copy(frow, frow + n, dbuf + k);
   }
-  const double half = 0.5 * static_cast<double>(hn::GetLane(hn::SumOfLanes(df, total)));
-  double cum = 0;
-  for (int d = 0; d < range; ++d) {
-    for (int k = 0; k < kMedianSlots; ++k) cum += hist[k * range + d];
-    if (cum >= half) return dmin + d;
+  // Exp is lane-wise, so each weight is the one it would be in its row's own vector. Past the
+  // last weight: weight 0 and a disparity no pixel has, up to the next whole vector.
+  const int packed = (qy1 - qy0 + 1) * n;
+  const int padded = (packed + N - 1) / N * N;
+  for (int j = 0; j < padded; j += N)
+    hn::StoreU(hn::Exp(df, hn::LoadU(df, wbuf + j)), df, wbuf + j);
+  for (int j = packed; j < padded; ++j) wbuf[j] = 0.0f, dbuf[j] = -1;
+  auto total = hn::Zero(df);
+  for (int j = 0; j < padded; j += N) total = hn::Add(total, hn::LoadU(df, wbuf + j));
+  const float half = 0.5f * hn::GetLane(hn::SumOfLanes(df, total));
+  // The weight of disparity d, d ascending from dmin, until the running sum reaches half:
+  // compares and masked adds over the packed window, no scatter into a histogram (one bin
+  // updated by consecutive pixels chains every add on the previous one's store).
+  auto cum = hn::Zero(df);
+  for (int d = dmin; d < dmax; ++d) {
+    const auto vd = hn::Set(di, d);
+    for (int j = 0; j < padded; j += N) {
+      const auto same = hn::RebindMask(df, hn::Eq(hn::LoadU(di, dbuf + j), vd));
+      cum = hn::Add(cum, hn::IfThenElseZero(same, hn::LoadU(df, wbuf + j)));
+    }
+    if (hn::GetLane(hn::SumOfLanes(df, cum)) >= half) return d;
   }
   return dmax;
 }

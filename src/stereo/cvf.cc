@@ -700,18 +700,19 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   const cvf_internal::MedianArgs margs{
       vp[0],  filled.data(), D, mr, spatial.data(), spatial_stride,
       static_cast<float>(1.0 / (double{o.sigma_c} * o.sigma_c))};
-  // Per worker: the histograms, then the window's weights; the column ranges of a row.
-  const size_t hist_floats = static_cast<size_t>(cvf_internal::kMedianSlots) * D;
+  // Per worker: the window's weights; the column ranges of a row, then the window's disparities.
+  const size_t window_floats = cvf_internal::MedianWeightFloats(mr, lanes);
   for (int k = 0; k < workers; ++k) {
-    W.median[k].resize(hist_floats + cvf_internal::MedianWeightFloats(mr, lanes));
-    W.median_cols[k].resize(2 * static_cast<size_t>(w));
+    W.median[k].resize(window_floats);
+    W.median_cols[k].resize(2 * static_cast<size_t>(w) + window_floats);
   }
   if (stats) stats->peak_workspace_bytes = static_cast<int64_t>(W.Bytes());
   const auto median_fn = HWY_DYNAMIC_DISPATCH(cvf_internal::WeightedMedian);
   ex.ParallelForStripes(h, 16, [&](int y0, int y1, int worker) {
-    float* scratch = W.median[worker].data();
+    float* weights = W.median[worker].data();
     int* col_min = W.median_cols[worker].data();
     int* col_max = col_min + w;
+    int32_t* window_d = col_max + w;
     for (int y = y0; y < y1; ++y) {
       const size_t row = static_cast<size_t>(y) * w;
       if (mr > 0 && std::find(ok.begin() + row, ok.begin() + row + w, 0) != ok.begin() + row + w) {
@@ -721,8 +722,7 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
         const size_t i = row + x;
         float out = static_cast<float>(filled[i]);
         if (!ok[i] && mr > 0) {
-          out = static_cast<float>(
-              median_fn(margs, x, y, col_min, col_max, scratch, scratch + hist_floats));
+          out = static_cast<float>(median_fn(margs, x, y, col_min, col_max, weights, window_d));
         } else if (o.subpixel && ok[i]) {
           const int d = dl[i];
           if (d > 0 && d < D - 1) {

@@ -16,10 +16,8 @@ namespace parvis::cvf_internal {
 inline int RowPadFloats(int lanes) { return std::max(16, lanes); }
 // Widest weighted-median window row (median_radius <= 64).
 inline constexpr int kMaxWindow = 129;
-// Interleaved histograms of the weighted median (see WeightedMedian).
-inline constexpr int kMedianSlots = 4;
-
-// Floats of WeightedMedian's weight scratch: the window's rows packed, plus a vector's overrun.
+// Floats (and int32s) of WeightedMedian's scratch: the window's rows packed, plus a vector's
+// overrun.
 inline size_t MedianWeightFloats(int radius, int lanes) {
   const size_t side = static_cast<size_t>(2 * radius + 1);
   return side * side + static_cast<size_t>(RowPadFloats(lanes));
