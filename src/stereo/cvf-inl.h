@@ -261,6 +261,115 @@ void FilterSliceLanes(const LaneArgs& a) {
   }
 }
 
+// The guide statistics (GuideStream in cvf.cc) in double, whole vectors and then a scalar tail,
+// each expression in the order of ref::'s. A compiler may still contract a multiply and an add
+// into an FMA where the target has one (GCC does, for vector code too): a statistic then moves
+// by an ulp of a double, far below what changes a winner (CvfVsReference holds on every target).
+
+// col[x] += sign * a[x] (b null) or sign * a[x] b[x], x in [0, w).
+void AccumulateColumns(double* HWY_RESTRICT col, const double* HWY_RESTRICT a,
+                       const double* HWY_RESTRICT b, int w, int sign) {
+  int x = 0;
+#if HWY_HAVE_FLOAT64
+  const hn::ScalableTag<double> dd;
+  const int N = static_cast<int>(hn::Lanes(dd));
+  for (; x + N <= w; x += N) {
+    auto v = hn::LoadU(dd, a + x);
+    if (b != nullptr) v = hn::Mul(v, hn::LoadU(dd, b + x));
+    const auto c = hn::LoadU(dd, col + x);
+    hn::StoreU(sign > 0 ? hn::Add(c, v) : hn::Sub(c, v), dd, col + x);
+  }
+#endif
+  for (; x < w; ++x) {
+    const double v = b != nullptr ? a[x] * b[x] : a[x];
+    col[x] = sign > 0 ? col[x] + v : col[x] - v;
+  }
+}
+
+// out[x] = (prefix[x1 + 1] - prefix[x0]) / ((x1 - x0 + 1) ny), [x0, x1] = [x - r, x + r] clipped
+// to [0, w - 1]: the box means of one statistic's row from its prefix sums.
+void BoxMeanRow(const double* HWY_RESTRICT prefix, double* HWY_RESTRICT out, int w, int r, int ny) {
+  auto clipped = [&](int x) {
+    const int x0 = std::max(0, x - r), x1 = std::min(w - 1, x + r);
+    out[x] = (prefix[x1 + 1] - prefix[x0]) / ((x1 - x0 + 1) * ny);
+  };
+  // Inside [r, w - 1 - r] the window is whole.
+  const int in0 = std::min(r, w), in1 = std::max(in0, w - r);
+  const double whole = (2 * r + 1) * ny;
+  for (int x = 0; x < in0; ++x) clipped(x);
+  int x = in0;
+#if HWY_HAVE_FLOAT64
+  const hn::ScalableTag<double> dd;
+  const int N = static_cast<int>(hn::Lanes(dd));
+  const auto vw = hn::Set(dd, whole);
+  for (; x + N <= in1; x += N) {
+    const auto s = hn::Sub(hn::LoadU(dd, prefix + x + r + 1), hn::LoadU(dd, prefix + x - r));
+    hn::StoreU(hn::Div(s, vw), dd, out + x);
+  }
+#endif
+  for (; x < in1; ++x) out[x] = (prefix[x + r + 1] - prefix[x - r]) / whole;
+  for (x = in1; x < w; ++x) clipped(x);
+}
+
+void GuideInverseRow(const GuideInverseArgs& g) {
+  const double* const* mean = g.mean;
+  const double eps = g.eps;
+  int x = 0;
+#if HWY_HAVE_FLOAT64
+  const hn::ScalableTag<double> dd;
+  const hn::Rebind<float, decltype(dd)> df;
+  const int N = static_cast<int>(hn::Lanes(dd));
+  const auto veps = hn::Set(dd, eps), vshift = hn::Set(dd, double{kColourShift});
+  const auto one = hn::Set(dd, 1.0);
+  for (; x + N <= g.w; x += N) {
+    auto ld = [&](int k) { return hn::LoadU(dd, mean[k] + x); };
+    const auto m0 = ld(0), m1 = ld(1), m2 = ld(2);
+    const auto a = hn::Add(hn::Sub(ld(3), hn::Mul(m0, m0)), veps);
+    const auto bb = hn::Sub(ld(4), hn::Mul(m0, m1));
+    const auto c = hn::Sub(ld(5), hn::Mul(m0, m2));
+    const auto d = hn::Add(hn::Sub(ld(6), hn::Mul(m1, m1)), veps);
+    const auto e = hn::Sub(ld(7), hn::Mul(m1, m2));
+    const auto f = hn::Add(hn::Sub(ld(8), hn::Mul(m2, m2)), veps);
+    const auto i00 = hn::Sub(hn::Mul(d, f), hn::Mul(e, e));
+    const auto i01 = hn::Sub(hn::Mul(c, e), hn::Mul(bb, f));
+    const auto i02 = hn::Sub(hn::Mul(bb, e), hn::Mul(c, d));
+    const auto i11 = hn::Sub(hn::Mul(a, f), hn::Mul(c, c));
+    const auto i12 = hn::Sub(hn::Mul(bb, c), hn::Mul(a, e));
+    const auto i22 = hn::Sub(hn::Mul(a, d), hn::Mul(bb, bb));
+    const auto det = hn::Add(hn::Add(hn::Mul(a, i00), hn::Mul(bb, i01)), hn::Mul(c, i02));
+    const auto inv_det = hn::Div(one, det);
+    auto st = [&](decltype(m0) v, float* out) { hn::StoreU(hn::DemoteTo(df, v), df, out + x); };
+    st(hn::Sub(m0, vshift), g.out_mean[0]);
+    st(hn::Sub(m1, vshift), g.out_mean[1]);
+    st(hn::Sub(m2, vshift), g.out_mean[2]);
+    st(hn::Mul(i00, inv_det), g.out_inv[0]);
+    st(hn::Mul(i01, inv_det), g.out_inv[1]);
+    st(hn::Mul(i02, inv_det), g.out_inv[2]);
+    st(hn::Mul(i11, inv_det), g.out_inv[3]);
+    st(hn::Mul(i12, inv_det), g.out_inv[4]);
+    st(hn::Mul(i22, inv_det), g.out_inv[5]);
+  }
+#endif
+  for (; x < g.w; ++x) {
+    const double m0 = mean[0][x], m1 = mean[1][x], m2 = mean[2][x];
+    const double a = mean[3][x] - m0 * m0 + eps, bb = mean[4][x] - m0 * m1,
+                 c = mean[5][x] - m0 * m2, d = mean[6][x] - m1 * m1 + eps, e = mean[7][x] - m1 * m2,
+                 f = mean[8][x] - m2 * m2 + eps;
+    const double i00 = d * f - e * e, i01 = c * e - bb * f, i02 = bb * e - c * d;
+    const double i11 = a * f - c * c, i12 = bb * c - a * e, i22 = a * d - bb * bb;
+    const double inv_det = 1.0 / (a * i00 + bb * i01 + c * i02);
+    g.out_mean[0][x] = static_cast<float>(m0 - kColourShift);
+    g.out_mean[1][x] = static_cast<float>(m1 - kColourShift);
+    g.out_mean[2][x] = static_cast<float>(m2 - kColourShift);
+    g.out_inv[0][x] = static_cast<float>(i00 * inv_det);
+    g.out_inv[1][x] = static_cast<float>(i01 * inv_det);
+    g.out_inv[2][x] = static_cast<float>(i02 * inv_det);
+    g.out_inv[3][x] = static_cast<float>(i11 * inv_det);
+    g.out_inv[4][x] = static_cast<float>(i12 * inv_det);
+    g.out_inv[5][x] = static_cast<float>(i22 * inv_det);
+  }
+}
+
 // Weighted median of the filled disparities in the window around (x, y): weights
 // exp(spatial - |I(q) - I(p)|^2 / sigma_c^2); the lowest disparity d of the window's range at
 // which the weights of the pixels with disparity <= d reach half the total.

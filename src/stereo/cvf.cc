@@ -30,6 +30,9 @@ namespace cvf_internal {
 HWY_EXPORT(FilterSliceLanes);
 HWY_EXPORT(LanesPerGroup);
 HWY_EXPORT(WeightedMedian);
+HWY_EXPORT(AccumulateColumns);
+HWY_EXPORT(BoxMeanRow);
+HWY_EXPORT(GuideInverseRow);
 HWY_EXPORT(CompiledTarget);
 }  // namespace cvf_internal
 
@@ -179,20 +182,9 @@ class GuideStream {
         PrefixSums<4>(k0);
       }
       const int ny = std::min(h - 1, y + r) - std::max(0, y - r) + 1;
-      // Inside [r, w - 1 - r] the window is whole: the same expression with constant bounds,
-      // which vectorises.
-      const int in0 = std::min(r, w), in1 = std::max(in0, w - r);
-      const double whole = (2 * r + 1) * ny;
       for (int k = k0; k < k1; ++k) {
-        const double* prefix = prefix_[k].data();
-        double* out = mean_[k].data() + static_cast<size_t>(y - y0) * w;
-        auto clipped = [&](int x) {
-          const int x0 = std::max(0, x - r), x1 = std::min(w - 1, x + r);
-          out[x] = (prefix[x1 + 1] - prefix[x0]) / ((x1 - x0 + 1) * ny);
-        };
-        for (int x = 0; x < in0; ++x) clipped(x);
-        for (int x = in0; x < in1; ++x) out[x] = (prefix[x + r + 1] - prefix[x - r]) / whole;
-        for (int x = in1; x < w; ++x) clipped(x);
+        HWY_DYNAMIC_DISPATCH(cvf_internal::BoxMeanRow)
+        (prefix_[k].data(), mean_[k].data() + static_cast<size_t>(y - y0) * w, w, r, ny);
       }
     }
   }
@@ -203,26 +195,13 @@ class GuideStream {
   void Inverse(int y, int y0, const cvf_internal::GuideRows& g) const {
     const size_t b = static_cast<size_t>(y - y0) * w_;
     const size_t o = static_cast<size_t>(y % g.rows) * g.stride;
-    const double eps = eps_;
-    for (int x = 0; x < w_; ++x) {
-      const size_t i = b + x;
-      const double m0 = mean_[0][i], m1 = mean_[1][i], m2 = mean_[2][i];
-      const double a = mean_[3][i] - m0 * m0 + eps, bb = mean_[4][i] - m0 * m1,
-                   c = mean_[5][i] - m0 * m2, d = mean_[6][i] - m1 * m1 + eps,
-                   e = mean_[7][i] - m1 * m2, f = mean_[8][i] - m2 * m2 + eps;
-      const double i00 = d * f - e * e, i01 = c * e - bb * f, i02 = bb * e - c * d;
-      const double i11 = a * f - c * c, i12 = bb * c - a * e, i22 = a * d - bb * bb;
-      const double inv_det = 1.0 / (a * i00 + bb * i01 + c * i02);
-      g.mean[0][o + x] = static_cast<float>(m0 - cvf_internal::kColourShift);
-      g.mean[1][o + x] = static_cast<float>(m1 - cvf_internal::kColourShift);
-      g.mean[2][o + x] = static_cast<float>(m2 - cvf_internal::kColourShift);
-      g.inv[0][o + x] = static_cast<float>(i00 * inv_det);
-      g.inv[1][o + x] = static_cast<float>(i01 * inv_det);
-      g.inv[2][o + x] = static_cast<float>(i02 * inv_det);
-      g.inv[3][o + x] = static_cast<float>(i11 * inv_det);
-      g.inv[4][o + x] = static_cast<float>(i12 * inv_det);
-      g.inv[5][o + x] = static_cast<float>(i22 * inv_det);
-    }
+    cvf_internal::GuideInverseArgs a{};
+    for (int k = 0; k < 9; ++k) a.mean[k] = mean_[k].data() + b;
+    a.w = w_;
+    a.eps = eps_;
+    for (int c = 0; c < 3; ++c) a.out_mean[c] = g.mean[c] + o;
+    for (int k = 0; k < 6; ++k) a.out_inv[k] = g.inv[k] + o;
+    HWY_DYNAMIC_DISPATCH(cvf_internal::GuideInverseRow)(a);
   }
 
  private:
@@ -265,22 +244,9 @@ class GuideStream {
       u[2][x] = kByteToUnit[row[x].b];
     }
     for (int k = kFirst[task]; k < kFirst[task + 1]; ++k) {
-      double* col = col_[k].data();
-      const double* a = u[kChannels[k][0]];
-      if (kChannels[k][1] < 0) {
-        if (sign > 0) {
-          for (int x = 0; x < w_; ++x) col[x] += a[x];
-        } else {
-          for (int x = 0; x < w_; ++x) col[x] -= a[x];
-        }
-      } else {
-        const double* b = u[kChannels[k][1]];
-        if (sign > 0) {
-          for (int x = 0; x < w_; ++x) col[x] += a[x] * b[x];
-        } else {
-          for (int x = 0; x < w_; ++x) col[x] -= a[x] * b[x];
-        }
-      }
+      const double* b = kChannels[k][1] < 0 ? nullptr : u[kChannels[k][1]];
+      HWY_DYNAMIC_DISPATCH(cvf_internal::AccumulateColumns)
+      (col_[k].data(), u[kChannels[k][0]], b, w_, sign);
     }
   }
 

@@ -93,6 +93,17 @@ struct LaneArgs {
   int volume_stride;    // floats per volume row
 };
 
+// One row of the guide's inverse (GuideStream::Inverse in cvf.cc): from the nine box means of
+// I_c (3) and I_i I_j (rr, rg, rb, gg, gb, bb), in double, the means minus kColourShift and the
+// inverse of cov + eps I, as float.
+struct GuideInverseArgs {
+  const double* mean[9];
+  int w;
+  double eps;
+  float* out_mean[3];
+  float* out_inv[6];
+};
+
 struct MedianArgs {
   const ViewPlanes* left;
   const int* filled;  // h x w disparities after the fill
