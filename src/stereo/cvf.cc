@@ -55,6 +55,13 @@ Status SizeOverflow(const std::string& what) {
   return InternalError("StereoCvf: the size of the " + what + " overflows size_t");
 }
 
+// v / 255.0 for every byte v, the very doubles the division gives.
+constexpr std::array<double, 256> kByteToUnit = [] {
+  std::array<double, 256> t{};
+  for (int i = 0; i < 256; ++i) t[i] = i / 255.0;
+  return t;
+}();
+
 // Colour and gradient planes of one view, with margins (ViewPlanes). Lives in the workspace:
 // reallocated only when the size, the margin or the vector width grows.
 class ColourPlanes {
@@ -97,7 +104,7 @@ class ColourPlanes {
       const Rgb8* row = img.Row(y);
       const size_t o = static_cast<size_t>(y) * v_.stride;
       for (int x = 0; x < w; ++x) {
-        const double rgb[3] = {row[x].r / 255.0, row[x].g / 255.0, row[x].b / 255.0};
+        const double rgb[3] = {kByteToUnit[row[x].r], kByteToUnit[row[x].g], kByteToUnit[row[x].b]};
         for (int c = 0; c < 3; ++c) {
           v_.c[c][o + x] = static_cast<float>(rgb[c] - cvf_internal::kColourShift);
         }
@@ -121,12 +128,7 @@ class ColourPlanes {
   size_t floats_ = 0;
 };
 
-// v / 255.0 for every byte v, the very doubles the division gives.
-constexpr std::array<double, 256> kByteToUnit = [] {
-  std::array<double, 256> t{};
-  for (int i = 0; i < 256; ++i) t[i] = i / 255.0;
-  return t;
-}();
+
 
 // Box means of I_c (3) and I_i I_j (6) of one view over the clipped (2r+1)^2 window, in
 // double, produced row by row: each statistic keeps its column sums and carries them down the
