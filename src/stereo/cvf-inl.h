@@ -32,22 +32,38 @@ int LanesPerGroup() {
   return static_cast<int>(hn::Lanes(df));
 }
 
-// Steps [t_begin, t_end) of the top-to-bottom sweep over the slices d0 .. d0 + lanes - 1 of
+// Vectors of slices one task may sweep together (LaneArgs::vecs): 2 where the target has 32
+// vector registers (AVX-512, NEON, SVE), which hold both vectors' running sums; 1 elsewhere.
+int MaxVectorsPerTask() {
+#if HWY_ARCH_X86 && HWY_TARGET >= HWY_AVX2
+  return 1;
+#else
+  return 2;
+#endif
+}
+
+// Steps [t_begin, t_end) of the top-to-bottom sweep over the slices d0 .. d0 + V lanes - 1 of
 // one view, slices in vector lanes (see LaneScratch); the sweep's state stays in the scratch
 // between calls, so a frame may be run in any split of its steps with the same result.
 // Stage 1: box sums of p and I p; stage 2: the guided filter's a and b; stage 3: box sums of
 // a and b, the filtered cost q = mean(a) . I + mean(b), and the winner-takes-all over the lanes.
-void FilterSliceLanes(const LaneArgs& a) {
+// With V = 2 the two vectors share every per-pixel scalar (guide, colours, counts) and one
+// reduction for the winner; each lane's arithmetic is the same as with V = 1, so the winners
+// are the same bits whatever V.
+template <int V>
+void FilterSliceVectors(const LaneArgs& a) {
+  static_assert(V == 1 || V == 2);
   const hn::ScalableTag<float> df;
   const int N = static_cast<int>(hn::Lanes(df));
+  const int L = V * N;  // floats per x in every scratch row
   const ViewPlanes& R = *a.ref;
   const ViewPlanes& O = *a.other;
   const GuideRows& G = *a.guide;
   LaneScratch& s = *a.scratch;
   const CostParams& p = *a.cost;
   const int w = R.w, h = R.h, stride = R.stride, r = a.radius, ring = 2 * r + 2;
-  const size_t row_floats = static_cast<size_t>(w) * N;         // one LI row of one channel
-  const size_t vline = static_cast<size_t>(w + 2 * r) * N;      // one padded v channel
+  const size_t row_floats = static_cast<size_t>(w) * L;     // one LI row of one channel
+  const size_t vline = static_cast<size_t>(w + 2 * r) * L;  // one padded v channel
   if (a.t_begin == 0) {
     for (size_t i = 0; i < 4 * vline; i += N) {
       hn::Store(hn::Zero(df), df, s.v1 + i);
@@ -55,7 +71,8 @@ void FilterSliceLanes(const LaneArgs& a) {
     }
   }
   const auto lane = hn::Iota(df, 0.0f);
-  const auto valid = hn::Lt(lane, hn::Set(df, static_cast<float>(a.count)));
+  const auto valid0 = hn::Lt(lane, hn::Set(df, static_cast<float>(a.count)));
+  const auto valid1 = hn::Lt(lane, hn::Set(df, static_cast<float>(a.count - N)));
   const auto v_colour_w = hn::Set(df, 1.0f - p.alpha), v_grad_w = hn::Set(df, p.alpha);
   const auto v_tc = hn::Set(df, p.tc), v_tg = hn::Set(df, p.tg);
   const auto v_scale = hn::Set(df, p.color_scale);
@@ -71,27 +88,59 @@ void FilterSliceLanes(const LaneArgs& a) {
   // the double reference without the shifts, none with them.
   const auto v_c0 = hn::Mul(v_max, hn::Set(df, 0.5f));
 
-  // Cost of ref pixel (x, y), lane k comparing it with other x + sign (d0 + k).
-  auto cost_at = [&](const float* const* oc, size_t row, int x) {
-    // Left view: matches x - d0 - k, k = 0..N-1, descend: load ascending and reverse.
-    // Right view: matches x + d0 + k ascend.
-    const int base = a.sign < 0 ? x - a.d0 - (N - 1) : x + a.d0;
+  // Cost of a ref pixel x of colours (pc0, pc1, pc2) and gradient pg, lane k of vector v
+  // comparing it with other x + sign (d0 + vN + k); oc: the other view's row.
+  using VF = hn::Vec<decltype(df)>;
+  auto cost_at = [&](const float* const* oc, int x, int v, VF pc0, VF pc1, VF pc2, VF pg) {
+    const int dv = a.d0 + v * N;
+    // Left view: matches x - dv - k, k = 0..N-1, descend: load ascending and reverse.
+    // Right view: matches x + dv + k ascend.
+    const int base = a.sign < 0 ? x - dv - (N - 1) : x + dv;
     auto load = [&](int c) {
-      const auto v = hn::LoadU(df, oc[c] + base);
-      return a.sign < 0 ? hn::Reverse(df, v) : v;
+      const auto m = hn::LoadU(df, oc[c] + base);
+      return a.sign < 0 ? hn::Reverse(df, m) : m;
     };
-    auto m = hn::Abs(hn::Sub(hn::Set(df, R.c[0][row + x]), load(0)));
-    m = hn::Add(m, hn::Abs(hn::Sub(hn::Set(df, R.c[1][row + x]), load(1))));
-    m = hn::Add(m, hn::Abs(hn::Sub(hn::Set(df, R.c[2][row + x]), load(2))));
+    auto m = hn::Abs(hn::Sub(pc0, load(0)));
+    m = hn::Add(m, hn::Abs(hn::Sub(pc1, load(1))));
+    m = hn::Add(m, hn::Abs(hn::Sub(pc2, load(2))));
     m = hn::Mul(m, v_scale);
-    const auto g = hn::Abs(hn::Sub(hn::Set(df, R.grad[row + x]), load(3)));
+    const auto g = hn::Abs(hn::Sub(pg, load(3)));
     auto c = hn::MulAdd(v_colour_w, hn::Min(v_tc, m), hn::Mul(v_grad_w, hn::Min(v_tg, g)));
     if (p.truncated_border) {
-      // Lanes whose match lies outside the other image: k > x - d0 (left), k > w-1-x-d0 (right).
-      const int limit = a.sign < 0 ? x - a.d0 : w - 1 - x - a.d0;
+      // Lanes whose match lies outside the other image: k > x - dv (left), k > w-1-x-dv (right).
+      const int limit = a.sign < 0 ? x - dv : w - 1 - x - dv;
       c = hn::IfThenElse(hn::Gt(lane, hn::Set(df, static_cast<float>(limit))), v_max, c);
     }
     return hn::Sub(c, v_c0);
+  };
+
+  // One vector's vertical running-sum update of pass 1 at column i: + cost row y_add (computed,
+  // and kept in the ring; its pixel's colours pa0..pa2 and gradient pg), - cost row y_sub (from
+  // the ring; its colours ps0..ps2).
+  auto update_v1 = [&](float* v, float* ca, const float* cs, const float* const* oc, int i, int vi,
+                       VF pa0, VF pa1, VF pa2, VF pg, VF ps0, VF ps1, VF ps2) {
+    auto t0 = hn::Load(df, v), t1 = hn::Load(df, v + vline);
+    auto t2 = hn::Load(df, v + 2 * vline), t3 = hn::Load(df, v + 3 * vline);
+    const size_t xi = static_cast<size_t>(i) * L + static_cast<size_t>(vi) * N;
+    if (ca != nullptr) {
+      const auto c = cost_at(oc, i, vi, pa0, pa1, pa2, pg);
+      hn::Store(c, df, ca + xi);
+      t0 = hn::Add(t0, c);
+      t1 = hn::MulAdd(c, pa0, t1);
+      t2 = hn::MulAdd(c, pa1, t2);
+      t3 = hn::MulAdd(c, pa2, t3);
+    }
+    if (cs != nullptr) {
+      const auto c = hn::Load(df, cs + xi);
+      t0 = hn::Sub(t0, c);
+      t1 = hn::NegMulAdd(c, ps0, t1);
+      t2 = hn::NegMulAdd(c, ps1, t2);
+      t3 = hn::NegMulAdd(c, ps2, t3);
+    }
+    hn::Store(t0, df, v);
+    hn::Store(t1, df, v + vline);
+    hn::Store(t2, df, v + 2 * vline);
+    hn::Store(t3, df, v + 3 * vline);
   };
 
   // Each step is two passes along x, each fusing a vertical running-sum update of column i
@@ -99,6 +148,30 @@ void FilterSliceLanes(const LaneArgs& a) {
   // i has just been updated: the sums stay in registers and the running-sum columns are re-read
   // from L1. Per element the operations and their order are those of separate full-row passes
   // (horizontal: the first window summed left to right, then + (in[x + 2r] - in[x - 1])).
+  // The horizontal sums of vector 0 are h0..h3, of vector 1 k0..k3 (SVE vectors cannot live in
+  // arrays).
+#define PARVIS_CVF_HSUM(in, s0, s1, s2, s3)                                                  \
+  do {                                                                                       \
+    if (x == 0) {                                                                            \
+      s0 = hn::Load(df, in), s1 = hn::Load(df, in + vline);                                  \
+      s2 = hn::Load(df, in + 2 * vline), s3 = hn::Load(df, in + 3 * vline);                  \
+      for (int k = 1; k <= 2 * r; ++k) {                                                     \
+        const float* col = in + static_cast<size_t>(k) * L;                                  \
+        s0 = hn::Add(s0, hn::Load(df, col));                                                 \
+        s1 = hn::Add(s1, hn::Load(df, col + vline));                                         \
+        s2 = hn::Add(s2, hn::Load(df, col + 2 * vline));                                     \
+        s3 = hn::Add(s3, hn::Load(df, col + 3 * vline));                                     \
+      }                                                                                      \
+    } else {                                                                                 \
+      const float* hi = in + static_cast<size_t>(2 * r) * L;                                 \
+      const float* lo = in - L;                                                              \
+      s0 = hn::Add(s0, hn::Sub(hn::Load(df, hi), hn::Load(df, lo)));                         \
+      s1 = hn::Add(s1, hn::Sub(hn::Load(df, hi + vline), hn::Load(df, lo + vline)));         \
+      s2 = hn::Add(s2, hn::Sub(hn::Load(df, hi + 2 * vline), hn::Load(df, lo + 2 * vline))); \
+      s3 = hn::Add(s3, hn::Sub(hn::Load(df, hi + 3 * vline), hn::Load(df, lo + 3 * vline))); \
+    }                                                                                        \
+  } while (0)
+
   for (int t = a.t_begin; t < a.t_end; ++t) {
     // Pass 1: cost row t into the ring and v1 (+ row t, - row t - 2r - 1), then for the
     // output row yo = t - r the box means and the guided filter's a and b.
@@ -122,73 +195,54 @@ void FilterSliceLanes(const LaneArgs& a) {
       const float icy = do_ab ? a.inv_count_y[yo] : 0.0f;
       float* ab = do_ab ? s.ab_ring + static_cast<size_t>(yo % ring) * 4 * row_floats : nullptr;
       auto h0 = hn::Zero(df), h1 = hn::Zero(df), h2 = hn::Zero(df), h3 = hn::Zero(df);
+      auto k0 = hn::Zero(df), k1 = hn::Zero(df), k2 = hn::Zero(df), k3 = hn::Zero(df);
       const int iend = do_ab ? w + r : w;
       for (int i = 0; i < iend; ++i) {
         if (i < w) {
-          float* v = s.v1 + static_cast<size_t>(i + r) * N;
-          auto t0 = hn::Load(df, v), t1 = hn::Load(df, v + vline);
-          auto t2 = hn::Load(df, v + 2 * vline), t3 = hn::Load(df, v + 3 * vline);
-          if (ca != nullptr) {
-            const auto c = cost_at(oc, ra, i);
-            hn::Store(c, df, ca + static_cast<size_t>(i) * N);
-            t0 = hn::Add(t0, c);
-            t1 = hn::MulAdd(c, hn::Set(df, R.c[0][ra + i]), t1);
-            t2 = hn::MulAdd(c, hn::Set(df, R.c[1][ra + i]), t2);
-            t3 = hn::MulAdd(c, hn::Set(df, R.c[2][ra + i]), t3);
-          }
-          if (cs != nullptr) {
-            const auto c = hn::Load(df, cs + static_cast<size_t>(i) * N);
-            t0 = hn::Sub(t0, c);
-            t1 = hn::NegMulAdd(c, hn::Set(df, R.c[0][rs + i]), t1);
-            t2 = hn::NegMulAdd(c, hn::Set(df, R.c[1][rs + i]), t2);
-            t3 = hn::NegMulAdd(c, hn::Set(df, R.c[2][rs + i]), t3);
-          }
-          hn::Store(t0, df, v);
-          hn::Store(t1, df, v + vline);
-          hn::Store(t2, df, v + 2 * vline);
-          hn::Store(t3, df, v + 3 * vline);
+          float* v = s.v1 + static_cast<size_t>(i + r) * L;
+          // The pixels' scalars, loaded once for both vectors (0 for a row not in the sums).
+          const auto z = hn::Zero(df);
+          const auto pa0 = ca != nullptr ? hn::Set(df, R.c[0][ra + i]) : z;
+          const auto pa1 = ca != nullptr ? hn::Set(df, R.c[1][ra + i]) : z;
+          const auto pa2 = ca != nullptr ? hn::Set(df, R.c[2][ra + i]) : z;
+          const auto pg = ca != nullptr ? hn::Set(df, R.grad[ra + i]) : z;
+          const auto ps0 = cs != nullptr ? hn::Set(df, R.c[0][rs + i]) : z;
+          const auto ps1 = cs != nullptr ? hn::Set(df, R.c[1][rs + i]) : z;
+          const auto ps2 = cs != nullptr ? hn::Set(df, R.c[2][rs + i]) : z;
+          update_v1(v, ca, cs, oc, i, 0, pa0, pa1, pa2, pg, ps0, ps1, ps2);
+          if constexpr (V == 2)
+            update_v1(v + N, ca, cs, oc, i, 1, pa0, pa1, pa2, pg, ps0, ps1, ps2);
         }
         if (!do_ab || i < r) continue;
         const int x = i - r;
-        const float* in = s.v1 + static_cast<size_t>(x) * N;  // padded column x: image x - r
-        if (x == 0) {
-          h0 = hn::Load(df, in), h1 = hn::Load(df, in + vline);
-          h2 = hn::Load(df, in + 2 * vline), h3 = hn::Load(df, in + 3 * vline);
-          for (int k = 1; k <= 2 * r; ++k) {
-            const float* col = in + static_cast<size_t>(k) * N;
-            h0 = hn::Add(h0, hn::Load(df, col));
-            h1 = hn::Add(h1, hn::Load(df, col + vline));
-            h2 = hn::Add(h2, hn::Load(df, col + 2 * vline));
-            h3 = hn::Add(h3, hn::Load(df, col + 3 * vline));
-          }
-        } else {
-          const float* hi = in + static_cast<size_t>(2 * r) * N;
-          const float* lo = in - N;
-          h0 = hn::Add(h0, hn::Sub(hn::Load(df, hi), hn::Load(df, lo)));
-          h1 = hn::Add(h1, hn::Sub(hn::Load(df, hi + vline), hn::Load(df, lo + vline)));
-          h2 = hn::Add(h2, hn::Sub(hn::Load(df, hi + 2 * vline), hn::Load(df, lo + 2 * vline)));
-          h3 = hn::Add(h3, hn::Sub(hn::Load(df, hi + 3 * vline), hn::Load(df, lo + 3 * vline)));
-        }
-        const size_t xi = static_cast<size_t>(x) * N;
+        const float* in = s.v1 + static_cast<size_t>(x) * L;  // padded column x: image x - r
+        PARVIS_CVF_HSUM(in, h0, h1, h2, h3);
+        if constexpr (V == 2) PARVIS_CVF_HSUM(in + N, k0, k1, k2, k3);
         const auto ic = hn::Set(df, a.inv_count_x[x] * icy);
-        const auto mp = hn::Mul(h0, ic);
         const auto m0 = hn::Set(df, G.mean[0][grow + x]);
         const auto m1 = hn::Set(df, G.mean[1][grow + x]);
         const auto m2 = hn::Set(df, G.mean[2][grow + x]);
-        const auto cov0 = hn::NegMulAdd(m0, mp, hn::Mul(h1, ic));
-        const auto cov1 = hn::NegMulAdd(m1, mp, hn::Mul(h2, ic));
-        const auto cov2 = hn::NegMulAdd(m2, mp, hn::Mul(h3, ic));
         const auto i0 = hn::Set(df, G.inv[0][grow + x]), i1 = hn::Set(df, G.inv[1][grow + x]);
         const auto i2 = hn::Set(df, G.inv[2][grow + x]), i3 = hn::Set(df, G.inv[3][grow + x]);
         const auto i4 = hn::Set(df, G.inv[4][grow + x]), i5 = hn::Set(df, G.inv[5][grow + x]);
-        const auto a0 = hn::MulAdd(i0, cov0, hn::MulAdd(i1, cov1, hn::Mul(i2, cov2)));
-        const auto a1 = hn::MulAdd(i1, cov0, hn::MulAdd(i3, cov1, hn::Mul(i4, cov2)));
-        const auto a2 = hn::MulAdd(i2, cov0, hn::MulAdd(i4, cov1, hn::Mul(i5, cov2)));
-        const auto b = hn::NegMulAdd(a0, m0, hn::NegMulAdd(a1, m1, hn::NegMulAdd(a2, m2, mp)));
-        hn::Store(a0, df, ab + xi);
-        hn::Store(a1, df, ab + row_floats + xi);
-        hn::Store(a2, df, ab + 2 * row_floats + xi);
-        hn::Store(b, df, ab + 3 * row_floats + xi);
+        auto guided = [&](decltype(h0) s0, decltype(h0) s1, decltype(h0) s2, decltype(h0) s3,
+                          float* out) {
+          const auto mp = hn::Mul(s0, ic);
+          const auto cov0 = hn::NegMulAdd(m0, mp, hn::Mul(s1, ic));
+          const auto cov1 = hn::NegMulAdd(m1, mp, hn::Mul(s2, ic));
+          const auto cov2 = hn::NegMulAdd(m2, mp, hn::Mul(s3, ic));
+          const auto a0 = hn::MulAdd(i0, cov0, hn::MulAdd(i1, cov1, hn::Mul(i2, cov2)));
+          const auto a1 = hn::MulAdd(i1, cov0, hn::MulAdd(i3, cov1, hn::Mul(i4, cov2)));
+          const auto a2 = hn::MulAdd(i2, cov0, hn::MulAdd(i4, cov1, hn::Mul(i5, cov2)));
+          const auto b = hn::NegMulAdd(a0, m0, hn::NegMulAdd(a1, m1, hn::NegMulAdd(a2, m2, mp)));
+          hn::Store(a0, df, out);
+          hn::Store(a1, df, out + row_floats);
+          hn::Store(a2, df, out + 2 * row_floats);
+          hn::Store(b, df, out + 3 * row_floats);
+        };
+        const size_t xi = static_cast<size_t>(x) * L;
+        guided(h0, h1, h2, h3, ab + xi);
+        if constexpr (V == 2) guided(k0, k1, k2, k3, ab + xi + N);
       }
     }
     if (yo < 0) continue;
@@ -209,55 +263,72 @@ void FilterSliceLanes(const LaneArgs& a) {
       float* wta_cost = do_q ? s.wta_cost + static_cast<size_t>(yq - a.wta_row0) * w : nullptr;
       int32_t* wta_d = do_q ? s.wta_d + static_cast<size_t>(yq - a.wta_row0) * w : nullptr;
       auto h0 = hn::Zero(df), h1 = hn::Zero(df), h2 = hn::Zero(df), h3 = hn::Zero(df);
+      auto k0 = hn::Zero(df), k1 = hn::Zero(df), k2 = hn::Zero(df), k3 = hn::Zero(df);
       const int iend = do_q ? w + r : w;
       for (int i = 0; i < iend; ++i) {
         if (i < w) {
-          const size_t xi = static_cast<size_t>(i) * N;
-          float* v = s.v2 + static_cast<size_t>(i + r) * N;
+          const size_t xi = static_cast<size_t>(i) * L;
+          float* v = s.v2 + static_cast<size_t>(i + r) * L;
           for (int c = 0; c < 4; ++c) {
-            auto t2 = hn::Load(df, v + c * vline);
-            if (aa != nullptr) t2 = hn::Add(t2, hn::Load(df, aa + c * row_floats + xi));
-            if (as != nullptr) t2 = hn::Sub(t2, hn::Load(df, as + c * row_floats + xi));
-            hn::Store(t2, df, v + c * vline);
+            for (int vi = 0; vi < V; ++vi) {
+              const size_t o = static_cast<size_t>(vi) * N;
+              auto t2 = hn::Load(df, v + c * vline + o);
+              if (aa != nullptr) t2 = hn::Add(t2, hn::Load(df, aa + c * row_floats + xi + o));
+              if (as != nullptr) t2 = hn::Sub(t2, hn::Load(df, as + c * row_floats + xi + o));
+              hn::Store(t2, df, v + c * vline + o);
+            }
           }
         }
         if (!do_q || i < r) continue;
         const int x = i - r;
-        const float* in = s.v2 + static_cast<size_t>(x) * N;
-        if (x == 0) {
-          h0 = hn::Load(df, in), h1 = hn::Load(df, in + vline);
-          h2 = hn::Load(df, in + 2 * vline), h3 = hn::Load(df, in + 3 * vline);
-          for (int k = 1; k <= 2 * r; ++k) {
-            const float* col = in + static_cast<size_t>(k) * N;
-            h0 = hn::Add(h0, hn::Load(df, col));
-            h1 = hn::Add(h1, hn::Load(df, col + vline));
-            h2 = hn::Add(h2, hn::Load(df, col + 2 * vline));
-            h3 = hn::Add(h3, hn::Load(df, col + 3 * vline));
-          }
+        const float* in = s.v2 + static_cast<size_t>(x) * L;
+        PARVIS_CVF_HSUM(in, h0, h1, h2, h3);
+        if constexpr (V == 2) PARVIS_CVF_HSUM(in + N, k0, k1, k2, k3);
+        const auto c0 = hn::Set(df, R.c[0][row + x]), c1 = hn::Set(df, R.c[1][row + x]);
+        const auto c2 = hn::Set(df, R.c[2][row + x]);
+        const auto ic = hn::Set(df, a.inv_count_x[x] * icy);
+        auto filtered = [&](decltype(h0) s0, decltype(h0) s1, decltype(h0) s2, decltype(h0) s3) {
+          auto q = hn::MulAdd(s0, c0, s3);
+          q = hn::MulAdd(s1, c1, q);
+          q = hn::MulAdd(s2, c2, q);
+          return hn::Mul(q, ic);
+        };
+        const auto q0 = hn::IfThenElse(valid0, filtered(h0, h1, h2, h3), v_inf);
+        if constexpr (V == 1) {
+          const auto lowest = hn::MinOfLanes(df, q0);
+          wta_cost[x] = hn::GetLane(lowest);
+          wta_d[x] = a.d0 + static_cast<int32_t>(hn::FindFirstTrue(df, hn::Eq(q0, lowest)));
+          if (a.volume != nullptr) hn::Store(q0, df, s.q);
         } else {
-          const float* hi = in + static_cast<size_t>(2 * r) * N;
-          const float* lo = in - N;
-          h0 = hn::Add(h0, hn::Sub(hn::Load(df, hi), hn::Load(df, lo)));
-          h1 = hn::Add(h1, hn::Sub(hn::Load(df, hi + vline), hn::Load(df, lo + vline)));
-          h2 = hn::Add(h2, hn::Sub(hn::Load(df, hi + 2 * vline), hn::Load(df, lo + 2 * vline)));
-          h3 = hn::Add(h3, hn::Sub(hn::Load(df, hi + 3 * vline), hn::Load(df, lo + 3 * vline)));
+          const auto q1 = hn::IfThenElse(valid1, filtered(k0, k1, k2, k3), v_inf);
+          const auto lowest = hn::MinOfLanes(df, hn::Min(q0, q1));
+          wta_cost[x] = hn::GetLane(lowest);
+          // Ties go to the smaller disparity: vector 0's lanes first.
+          const intptr_t first0 = hn::FindFirstTrue(df, hn::Eq(q0, lowest));
+          wta_d[x] =
+              a.d0 + static_cast<int32_t>(
+                         first0 >= 0 ? first0 : N + hn::FindFirstTrue(df, hn::Eq(q1, lowest)));
+          if (a.volume != nullptr) {
+            hn::Store(q0, df, s.q);
+            hn::Store(q1, df, s.q + N);
+          }
         }
-        auto q = hn::MulAdd(h0, hn::Set(df, R.c[0][row + x]), h3);
-        q = hn::MulAdd(h1, hn::Set(df, R.c[1][row + x]), q);
-        q = hn::MulAdd(h2, hn::Set(df, R.c[2][row + x]), q);
-        q = hn::Mul(q, hn::Set(df, a.inv_count_x[x] * icy));
-        q = hn::IfThenElse(valid, q, v_inf);
-        const auto lowest = hn::MinOfLanes(df, q);
-        wta_cost[x] = hn::GetLane(lowest);
-        wta_d[x] = a.d0 + static_cast<int32_t>(hn::FindFirstTrue(df, hn::Eq(q, lowest)));
         if (a.volume != nullptr) {
-          hn::Store(q, df, s.q);
           for (int kk = 0; kk < a.count; ++kk) {
             a.volume[a.volume_plane * (a.d0 + kk) + vrow + x] = s.q[kk];
           }
         }
       }
     }
+  }
+#undef PARVIS_CVF_HSUM
+}
+
+void FilterSliceLanes(const LaneArgs& a) {
+  if (a.vecs == 2) {
+    FilterSliceVectors<2>(a);
+  } else {
+    FilterSliceVectors<1>(a);
   }
 }
 

@@ -29,6 +29,7 @@ namespace parvis {
 namespace cvf_internal {
 HWY_EXPORT(FilterSliceLanes);
 HWY_EXPORT(LanesPerGroup);
+HWY_EXPORT(MaxVectorsPerTask);
 HWY_EXPORT(WeightedMedian);
 HWY_EXPORT(AccumulateColumns);
 HWY_EXPORT(BoxMeanRow);
@@ -332,6 +333,7 @@ void MedianColumnRange(const int* filled, int w, int h, int y, int radius, int* 
 // Everything StereoCvf needs between frames; sized on first use and on size changes.
 struct CvfWorkspace::Impl {
   int w = 0, h = 0, r = 0, lanes = 0;
+  int task_lanes = 0;  // lanes of one task's scratch: lanes x the vectors a task sweeps
   ColourPlanes colour[2];
   GuideStream stream;
   hwy::AlignedFreeUniquePtr<float[]> guide_storage;
@@ -351,7 +353,8 @@ struct CvfWorkspace::Impl {
 
   // Vectors may throw std::bad_alloc; StereoCvf catches it and calls Reset(). lanes_:
   // LanesPerGroup() of the dispatched target (a test may switch targets between frames).
-  Status Prepare(int w_, int h_, int r_, int lanes_, int num_groups, int num_workers) {
+  Status Prepare(int w_, int h_, int r_, int lanes_, int task_lanes_, int num_tasks,
+                 int num_workers) {
     if (w_ != w || h_ != h || r_ != r || lanes_ != lanes) {
       w = h = r = lanes = 0;  // not ready until every buffer below exists
       groups.clear();
@@ -381,9 +384,13 @@ struct CvfWorkspace::Impl {
       bad_per_stripe.resize((h_ + 15) / 16);
       w = w_, h = h_, r = r_, lanes = lanes_;
     }
-    while (static_cast<int>(groups.size()) < num_groups) {
+    if (task_lanes_ != task_lanes) {
+      groups.clear();
+      task_lanes = task_lanes_;
+    }
+    while (static_cast<int>(groups.size()) < num_tasks) {
       groups.emplace_back();
-      const Status s = AllocateGroup(w, r, lanes, kBandRows, groups.back());
+      const Status s = AllocateGroup(w, r, task_lanes, kBandRows, groups.back());
       if (!s.ok()) {
         groups.pop_back();
         return s;
@@ -409,7 +416,7 @@ struct CvfWorkspace::Impl {
 
   // After a failed frame: the next call rebuilds everything (frees nothing, cannot fail).
   void Reset() {
-    w = h = r = lanes = 0;
+    w = h = r = lanes = task_lanes = 0;
     groups.clear();
     colour[0].Reset();
     colour[1].Reset();
@@ -502,7 +509,15 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
   // Tasks are (group of `lanes` slices, one per vector lane); the winners do not depend on the
   // grouping, so neither on the SIMD width nor on the worker count.
   const int groups = (D + lanes - 1) / lanes;
-  if (Status s = W.Prepare(w, h, r, lanes, groups, workers); !s.ok()) return fail(std::move(s));
+  // A task sweeps two groups at once where the target's registers hold both groups' sums and
+  // every worker still gets a task: the per-pixel guide and colour loads and the winner's
+  // reduction are then shared. The winners are the same bits either way.
+  const int vecs =
+      HWY_DYNAMIC_DISPATCH(cvf_internal::MaxVectorsPerTask)() >= 2 && groups >= 2 * workers ? 2 : 1;
+  const int tasks = (groups + vecs - 1) / vecs;
+  if (Status s = W.Prepare(w, h, r, lanes, lanes * vecs, tasks, workers); !s.ok()) {
+    return fail(std::move(s));
+  }
   for (ColourPlanes& c : W.colour) {
     if (Status s = c.Prepare(w, h, D + lanes, lanes); !s.ok()) return fail(std::move(s));
   }
@@ -552,7 +567,7 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
     for (int x = 0; x < w; ++x) {
       float bc = c0[x];
       int bd = d0[x];
-      for (int g = 1; g < groups; ++g) {
+      for (int g = 1; g < tasks; ++g) {
         const float c = W.groups[g].lanes.wta_cost[band_row + x];
         const int d = W.groups[g].lanes.wta_d[band_row + x];
         if (c < bc || (c == bc && d < bd)) bc = c, bd = d;
@@ -597,18 +612,20 @@ Status StereoCvf(ImageView<const Rgb8> left, ImageView<const Rgb8> right, const 
       int n0 = 0, n1 = 0;
       if (b + 1 < bands) guide_rows(b + 1, &n0, &n1);
       const int produce = n1 > n0 ? GuideStream::kTasks : 0;
-      ex.ParallelFor(0, groups + produce, [&](int64_t k, int) {
-        if (k >= groups) {
-          W.stream.Produce(static_cast<int>(k - groups), n0, n1);
+      ex.ParallelFor(0, tasks + produce, [&](int64_t k, int) {
+        if (k >= tasks) {
+          W.stream.Produce(static_cast<int>(k - tasks), n0, n1);
           return;
         }
         const int g = static_cast<int>(k);
-        const int d0 = g * lanes;
+        const int d0 = g * vecs * lanes;
+        const int count = std::min(vecs * lanes, D - d0);
         const cvf_internal::LaneArgs args{vp[v],
                                           vp[1 - v],
                                           &W.guide,
                                           d0,
-                                          std::min(lanes, D - d0),
+                                          count > lanes ? vecs : 1,
+                                          count,
                                           v == 0 ? -1 : +1,
                                           r,
                                           &cp,

@@ -77,7 +77,8 @@ struct LaneArgs {
   const ViewPlanes* other;
   const GuideRows* guide;  // of ref, holding rows t - r for every step t of [t_begin, t_end)
   int d0;     // first disparity of the group
-  int count;  // valid lanes (disparities d0 .. d0 + count - 1)
+  int vecs;   // vectors of slices swept together, 1 or 2 (<= MaxVectorsPerTask())
+  int count;  // valid lanes (disparities d0 .. d0 + count - 1), in (vecs - 1) N + 1 .. vecs N
   int sign;   // the matching pixel of ref x is other x + sign * d
   int radius;
   const CostParams* cost;
