@@ -3,6 +3,7 @@
 //    split into planes;
 //  - GradientRow: [-1 0 1] gradients of the gamma-corrected planar rows, the strongest channel,
 //    magnitude and unsigned orientation split between the two nearest of 9 bins;
+//  - VoteRow: a pixel row's votes into the half-block cell histograms;
 //  - ScoreWindowRow: the linear SVM over one row of windows, 7 contiguous dot products of
 //    15 x 36 = 540 floats per window (the block array is column-major, see hog.cc).
 // Every output value is computed by the same operations in the same order whichever stripe or
@@ -189,6 +190,54 @@ void ResizedPlanarRow(const uint8_t* r0, const uint8_t* r1, int32_t yw0, int32_t
   // The last columns again as one whole vector ending at dst_width: same values, no reads or
   // writes past the tables.
   if (x < dst_width) columns(dst_width - n);
+}
+
+// The cell votes of one pixel row, from GradientRow's bin, w0 and w1 of columns [0, wu), wu a
+// multiple of 8, into `cells`: slot s (18 floats: the 9 bins of a block's left cell, then of its
+// right cell) of block s - 1, slots 0 .. wu / 8 (slot 0 and the last catch the edge votes);
+// cells must be zero and readable and writable 16 floats past the last slot. axis: the
+// horizontal interpolation weights, axis[c * 16 + t] for cell column c and offset t in the
+// block (AxisWeight). Pixel j of quadrant q (x = 8 q + j) votes into the left half of block q
+// (slot q + 1) with weights axis[j], axis[16 + j] and into the right half of block q - 1 (slot q)
+// with axis[8 + j], axis[24 + j]; each of those weights is 0 for half of the pixels.
+// A pixel's two votes become one vector over the bins, v0 E[bin] + v1 E[bin + 1 mod 9] with unit
+// vectors E, so a quadrant's four half-block sums stay in registers instead of six scattered
+// read-modify-writes per pixel (each waiting on the last one's store when neighbours share a bin).
+void VoteRow(const int32_t* HWY_RESTRICT bin, const float* HWY_RESTRICT w0,
+             const float* HWY_RESTRICT w1, int wu, const float* HWY_RESTRICT axis,
+             float* HWY_RESTRICT cells) {
+  const hn::CappedTag<float, 16> d;
+  const int N = static_cast<int>(hn::Lanes(d));
+  // unit[k][i] = (i == k), unit[9 + k][i] = (i == (k + 1) % 9), 16 columns past the bins.
+  struct UnitTable {
+    alignas(64) float v[18][32];
+  };
+  static const UnitTable kUnit = [] {
+    UnitTable t{};
+    for (int k = 0; k < 9; ++k) t.v[k][k] = 1.0f, t.v[9 + k][(k + 1) % 9] = 1.0f;
+    return t;
+  }();
+  for (int c0 = 0; c0 < 9; c0 += N) {  // bins [c0, c0 + N): one chunk, one vector
+    for (int q = 0; 8 * q < wu; ++q) {
+      auto a0 = hn::Zero(d), a1 = hn::Zero(d), b0 = hn::Zero(d), b1 = hn::Zero(d);
+      for (int j = 0; j < 8; ++j) {
+        const int x = 8 * q + j;
+        const auto e = hn::MulAdd(hn::Set(d, w1[x]), hn::LoadU(d, kUnit.v[9 + bin[x]] + c0),
+                                  hn::Mul(hn::Set(d, w0[x]), hn::LoadU(d, kUnit.v[bin[x]] + c0)));
+        a0 = hn::MulAdd(e, hn::Set(d, axis[j]), a0);
+        if (j >= 4) a1 = hn::MulAdd(e, hn::Set(d, axis[16 + j]), a1);
+        if (j < 4) b0 = hn::MulAdd(e, hn::Set(d, axis[8 + j]), b0);
+        b1 = hn::MulAdd(e, hn::Set(d, axis[24 + j]), b1);
+      }
+      // Lanes past bin 8 hold 0 and land on the next cell's bins or past the slot: + 0.
+      float* a = cells + (q + 1) * 18 + c0;
+      float* b = cells + q * 18 + c0;
+      hn::StoreU(hn::Add(hn::LoadU(d, a), a0), d, a);
+      hn::StoreU(hn::Add(hn::LoadU(d, a + 9), a1), d, a + 9);
+      hn::StoreU(hn::Add(hn::LoadU(d, b), b0), d, b);
+      hn::StoreU(hn::Add(hn::LoadU(d, b + 9), b1), d, b + 9);
+    }
+  }
 }
 
 namespace {

@@ -32,6 +32,7 @@ HWY_EXPORT(LanesF32);
 HWY_EXPORT(GradientRow);
 HWY_EXPORT(ResizedPlanarRow);
 HWY_EXPORT(ScoreWindowRow);
+HWY_EXPORT(VoteRow);
 HWY_EXPORT(CompiledTarget);
 
 int DispatchedLanesF32() { return HWY_DYNAMIC_DISPATCH(LanesF32)(); }
@@ -88,7 +89,7 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
   constexpr int C = Channels<P>();
   const int wu = kHogCellPixels * (L.nbx + 1);  // pixel columns the blocks cover
   const int slots = (L.nbx + 2) * 18;           // slot 0 and nbx + 1 catch the edge votes
-  const int cell_stride = 2 * slots;
+  const int cell_stride = 2 * slots;  // the second half: VoteRow's vector overrun, never read
   const int y_begin = L.oy + kHogCellPixels * b0, y_end = L.oy + kHogCellPixels * b1 + 8;
   const AxisTable& ax = Axis();
   s.tag[0] = s.tag[1] = s.tag[2] = -1;  // the rings are per level and stripe
@@ -102,31 +103,8 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
     (rows, C, wu, s.bin.get(), s.w0.get(), s.w1.get());
     float* cells = s.cells.get() + static_cast<size_t>(y - y_begin) * cell_stride;
     std::fill(cells, cells + cell_stride, 0.0f);
-    const int32_t* bin = s.bin.get();
-    const float* w0 = s.w0.get();
-    const float* w1 = s.w1.get();
-    // Quadrant by quadrant (8 pixels): pixel j votes into the left half of block q (slot
-    // q + 1) and the right half of block q - 1 (slot q).
-    for (int q = 0; q * 8 < wu; ++q) {
-#pragma GCC unroll 8
-      for (int j = 0; j < 8; ++j) {
-        const int x = 8 * q + j;
-        const int k0 = bin[x], k1 = k0 == kHogBins - 1 ? 0 : k0 + 1;
-        const float v0 = w0[x], v1 = w1[x];
-        float* acc = cells + (j & 1) * slots;
-        float* a = acc + (q + 1) * 18;
-        float* b = acc + q * 18;
-        const float a0 = ax.w[0][j], a1 = ax.w[1][j], c0 = ax.w[0][j + 8], c1 = ax.w[1][j + 8];
-        // Pixels 0-3 of a quadrant lie left of the centre of the block's cell 1 (weight 0 for
-        // it), pixels 4-7 right of the centre of block q - 1's cell 0: 3 of the 4 weights are
-        // non-zero, 6 votes instead of 8 (the votes are >= 0, so skipping + 0 changes nothing).
-        a[k0] += v0 * a0, a[k1] += v1 * a0;
-        if (j >= 4) a[9 + k0] += v0 * a1, a[9 + k1] += v1 * a1;
-        if (j < 4) b[k0] += v0 * c0, b[k1] += v1 * c0;
-        b[9 + k0] += v0 * c1, b[9 + k1] += v1 * c1;
-      }
-    }
-    for (int i = 0; i < slots; ++i) cells[i] += cells[slots + i];
+    HWY_DYNAMIC_DISPATCH(hog_internal::VoteRow)
+    (s.bin.get(), s.w0.get(), s.w1.get(), wu, &ax.w[0][0], cells);
   }
   for (int by = b0; by < b1; ++by) {
     const float* base =
