@@ -4,6 +4,8 @@
 //  - GradientRow: [-1 0 1] gradients of the gamma-corrected planar rows, the strongest channel,
 //    magnitude and unsigned orientation split between the two nearest of 9 bins;
 //  - VoteRow: a pixel row's votes into the half-block cell histograms;
+//  - WeightedRows16: the vertical cell weighting of a row of blocks;
+//  - L2HysRow: the block normalisation of a row of blocks;
 //  - ScoreWindowRow: the linear SVM over one row of windows, 7 contiguous dot products of
 //    15 x 36 = 540 floats per window (the block array is column-major, see hog.cc).
 // Every output value is computed by the same operations in the same order whichever stripe or
@@ -19,6 +21,7 @@
 #include <hwy/contrib/math/math-inl.h>
 #include <hwy/highway.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -237,6 +240,58 @@ void VoteRow(const int32_t* HWY_RESTRICT bin, const float* HWY_RESTRICT w0,
       hn::StoreU(hn::Add(hn::LoadU(d, b), b0), d, b);
       hn::StoreU(hn::Add(hn::LoadU(d, b + 9), b1), d, b + 9);
     }
+  }
+}
+
+// out[x] = sum over i in [0, 16) of weights[i] rows[i stride + x], for x in [0, len), the terms
+// added in the order of i: the block histograms' vertical cell weighting over a whole row of
+// blocks at once. rows and out are readable (out writable) a vector past len.
+void WeightedRows16(const float* HWY_RESTRICT rows, size_t stride,
+                    const float* HWY_RESTRICT weights, int len, float* HWY_RESTRICT out) {
+  const DF d;
+  const int N = static_cast<int>(hn::Lanes(d));
+  for (int x = 0; x < len; x += N) {
+    auto acc = hn::Mul(hn::Set(d, weights[0]), hn::LoadU(d, rows + x));
+    for (int i = 1; i < 16; ++i) {
+      acc = hn::MulAdd(hn::Set(d, weights[i]), hn::LoadU(d, rows + i * stride + x), acc);
+    }
+    hn::StoreU(acc, d, out + x);
+  }
+}
+
+// L2-Hys (OpenCV's normalizeBlockHistogram) of the blocks bx in [0, nbx) of one block row,
+// block bx's histogram being [t0 + 18 bx, 9 bins of cell (0, 0)], [t1 + 18 bx, (0, 1)],
+// [t0 + 18 bx + 9, (1, 0)], [t1 + 18 bx + 9, (1, 1)]: v / (|v| + eps1), clipped at clip, then
+// / (|v| + eps2); block bx's 36 values to out + bx out_step.
+void L2HysRow(const float* HWY_RESTRICT t0, const float* HWY_RESTRICT t1, int nbx, float eps1,
+              float clip, float eps2, float* HWY_RESTRICT out, size_t out_step) {
+  const hn::CappedTag<float, 16> d;
+  const int N = static_cast<int>(hn::Lanes(d));
+  alignas(64) float hist[48] = {};  // 36 values, zero past them up to 3 vectors of 16
+  const auto vclip = hn::Set(d, clip);
+  for (int bx = 0; bx < nbx; ++bx) {
+    const float* a = t0 + 18 * bx;
+    const float* b = t1 + 18 * bx;
+    std::copy(a, a + 9, hist);
+    std::copy(b, b + 9, hist + 9);
+    std::copy(a + 9, a + 18, hist + 18);
+    std::copy(b + 9, b + 18, hist + 27);
+    auto acc = hn::Zero(d);
+    for (int i = 0; i < 36; i += N) {
+      const auto v = hn::Load(d, hist + i);
+      acc = hn::MulAdd(v, v, acc);
+    }
+    const float scale = 1.0f / (std::sqrt(hn::GetLane(hn::SumOfLanes(d, acc))) + eps1);
+    const auto vs = hn::Set(d, scale);
+    acc = hn::Zero(d);
+    for (int i = 0; i < 36; i += N) {
+      const auto v = hn::Min(hn::Mul(hn::Load(d, hist + i), vs), vclip);
+      hn::Store(v, d, hist + i);
+      acc = hn::MulAdd(v, v, acc);
+    }
+    const auto vs2 = hn::Set(d, 1.0f / (std::sqrt(hn::GetLane(hn::SumOfLanes(d, acc))) + eps2));
+    for (int i = 0; i < 36; i += N) hn::Store(hn::Mul(hn::Load(d, hist + i), vs2), d, hist + i);
+    std::copy(hist, hist + 36, out + static_cast<size_t>(bx) * out_step);
   }
 }
 

@@ -33,6 +33,8 @@ HWY_EXPORT(GradientRow);
 HWY_EXPORT(ResizedPlanarRow);
 HWY_EXPORT(ScoreWindowRow);
 HWY_EXPORT(VoteRow);
+HWY_EXPORT(WeightedRows16);
+HWY_EXPORT(L2HysRow);
 HWY_EXPORT(CompiledTarget);
 
 int DispatchedLanesF32() { return HWY_DYNAMIC_DISPATCH(LanesF32)(); }
@@ -109,33 +111,17 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
   for (int by = b0; by < b1; ++by) {
     const float* base =
         s.cells.get() + static_cast<size_t>(kHogCellPixels * (by - b0)) * cell_stride;
-    for (int bx = 0; bx < L.nbx; ++bx) {
-      // t[cy][cx * 9 + k]: vertical sums with the weights of cell row cy.
-      float t[2][18] = {};
-      for (int i = 0; i < 16; ++i) {
-        const float* h = base + static_cast<size_t>(i) * cell_stride + (bx + 1) * 18;
-        const float v0 = ax.w[0][i], v1 = ax.w[1][i];
-        for (int k = 0; k < 18; ++k) t[0][k] += v0 * h[k];
-        for (int k = 0; k < 18; ++k) t[1][k] += v1 * h[k];
-      }
-      float hist[kHogBlockValues];
-      for (int cx = 0; cx < 2; ++cx)
-        for (int cy = 0; cy < 2; ++cy)
-          for (int k = 0; k < kHogBins; ++k) hist[(cx * 2 + cy) * 9 + k] = t[cy][cx * 9 + k];
-      // L2-Hys (OpenCV normalizeBlockHistogram).
-      float sum = 0;
-      for (float v : hist) sum += v * v;
-      float scale = 1.0f / (std::sqrt(sum) + static_cast<float>(hog_internal::kL2HysEps1));
-      const float clip = static_cast<float>(hog_internal::kL2HysClip);
-      sum = 0;
-      for (float& v : hist) {
-        v = std::min(v * scale, clip);
-        sum += v * v;
-      }
-      scale = 1.0f / (std::sqrt(sum) + static_cast<float>(hog_internal::kL2HysEps2));
-      float* o = out + (static_cast<size_t>(bx) * out_nby + (by - b0)) * kHogBlockValues;
-      for (int i = 0; i < kHogBlockValues; ++i) o[i] = hist[i] * scale;
+    // t[cy][bx * 18 + cx * 9 + k]: the block row's 16 pixel rows with the weights of cell row cy.
+    const float* t[2] = {s.weighted.get(), s.weighted.get() + s.weighted_stride};
+    for (int cy = 0; cy < 2; ++cy) {
+      HWY_DYNAMIC_DISPATCH(hog_internal::WeightedRows16)
+      (base + 18, cell_stride, ax.w[cy], 18 * L.nbx, s.weighted.get() + cy * s.weighted_stride);
     }
+    HWY_DYNAMIC_DISPATCH(hog_internal::L2HysRow)
+    (t[0], t[1], L.nbx, static_cast<float>(hog_internal::kL2HysEps1),
+     static_cast<float>(hog_internal::kL2HysClip), static_cast<float>(hog_internal::kL2HysEps2),
+     out + static_cast<size_t>(by - b0) * kHogBlockValues,
+     static_cast<size_t>(out_nby) * kHogBlockValues);
   }
 }
 
@@ -195,7 +181,10 @@ Status Scratch::Prepare(int max_w, size_t cells_needed, int lanes) {
     w0 = hwy::AllocateAligned<float>(n);
     w1 = hwy::AllocateAligned<float>(n);
     sums = hwy::AllocateAligned<int32_t>(3 * n);
-    if (!planar || !bin || !w0 || !w1 || !sums)
+    // A level's cell row holds (nbx + 2) x 18 floats, nbx <= max_w / 8; plus a vector's overrun.
+    weighted_stride = 18 * (static_cast<size_t>(max_w) / 8 + 2) + 64;
+    weighted = hwy::AllocateAligned<float>(2 * weighted_stride);
+    if (!planar || !bin || !w0 || !w1 || !sums || !weighted)
       return InternalError("HOG: out of memory for row buffers");
     std::memset(planar.get(), 0, 9 * n * sizeof(float));
     std::memset(sums.get(), 0, 3 * n * sizeof(int32_t));  // read (times 0) past a row's end

@@ -54,7 +54,9 @@ struct Scratch {
   hwy::AlignedFreeUniquePtr<float[]> w0, w1;
   hwy::AlignedFreeUniquePtr<float[]> cells;   // rows x 2 x (nbx + 2) x 18
   hwy::AlignedFreeUniquePtr<float[]> blocks;  // a self-contained chunk's block histograms
+  hwy::AlignedFreeUniquePtr<float[]> weighted;  // 2 x cell row: a block row's two cell rows
   size_t width_capacity = 0, cells_capacity = 0, blocks_capacity = 0;
+  size_t weighted_stride = 0;  // floats per cell row of `weighted`
 
   Status PrepareBlocks(size_t n);
   Status Prepare(int max_w, size_t cells_needed, int lanes);
