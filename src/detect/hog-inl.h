@@ -295,35 +295,38 @@ void L2HysRow(const float* HWY_RESTRICT t0, const float* HWY_RESTRICT t1, int nb
   }
 }
 
-namespace {
-HWY_INLINE float Dot(const float* HWY_RESTRICT a, const float* HWY_RESTRICT b, int len) {
-  const DF d;
-  const int n = static_cast<int>(hn::Lanes(d));
-  auto s0 = hn::Zero(d), s1 = hn::Zero(d);
-  int i = 0;
-  for (; i + 2 * n <= len; i += 2 * n) {
-    s0 = hn::MulAdd(hn::LoadU(d, a + i), hn::LoadU(d, b + i), s0);
-    s1 = hn::MulAdd(hn::LoadU(d, a + i + n), hn::LoadU(d, b + i + n), s1);
-  }
-  for (; i + n <= len; i += n) s0 = hn::MulAdd(hn::LoadU(d, a + i), hn::LoadU(d, b + i), s0);
-  float s = hn::GetLane(hn::SumOfLanes(d, hn::Add(s0, s1)));
-  for (; i < len; ++i) s += a[i] * b[i];
-  return s;
-}
-}  // namespace
-
 // Scores of windows wx in [0, nwx) of window row wy: blocks is the column-major block array of
-// the level (block (bx, by) at 36 (bx * nby + by)), weights the 3780 model weights.
+// the level (block (bx, by) at 36 (bx * nby + by)), weights the 3780 model weights. A window is
+// 7 contiguous block columns of 15 x 36 = 540 floats, summed into two vector accumulators and
+// reduced once; a column's last partial vector is loaded ending at its last float, with the
+// weights of the lanes the previous vector already took set to zero (no read past a column).
 void ScoreWindowRow(const float* blocks, int nby, const float* weights, float bias, int wy, int nwx,
                     float* scores) {
   constexpr int kColumn = 15 * 36;  // one block column of a window, contiguous in both arrays
+  const DF d;
+  const DI di;
+  const int n = static_cast<int>(hn::Lanes(d));
+  const int full = kColumn / n * n;  // floats in whole vectors
+  const int rest = kColumn - full;
+  const auto fresh = hn::RebindMask(d, hn::Gt(hn::Iota(di, 0), hn::Set(di, n - rest - 1)));
   for (int wx = 0; wx < nwx; ++wx) {
-    float s = 0.0f;
+    auto s0 = hn::Zero(d), s1 = hn::Zero(d);
     for (int bx = 0; bx < 7; ++bx) {
-      s += Dot(blocks + (static_cast<size_t>(wx + bx) * nby + wy) * 36, weights + bx * kColumn,
-               kColumn);
+      const float* HWY_RESTRICT a = blocks + (static_cast<size_t>(wx + bx) * nby + wy) * 36;
+      const float* HWY_RESTRICT b = weights + bx * kColumn;
+      int i = 0;
+      for (; i + 2 * n <= full; i += 2 * n) {
+        s0 = hn::MulAdd(hn::LoadU(d, a + i), hn::LoadU(d, b + i), s0);
+        s1 = hn::MulAdd(hn::LoadU(d, a + i + n), hn::LoadU(d, b + i + n), s1);
+      }
+      for (; i < full; i += n) s0 = hn::MulAdd(hn::LoadU(d, a + i), hn::LoadU(d, b + i), s0);
+      if (rest > 0) {
+        const int last = kColumn - n;
+        s1 = hn::MulAdd(hn::LoadU(d, a + last), hn::IfThenElseZero(fresh, hn::LoadU(d, b + last)),
+                        s1);
+      }
     }
-    scores[wx] = s + bias;
+    scores[wx] = hn::GetLane(hn::SumOfLanes(d, hn::Add(s0, s1))) + bias;
   }
 }
 
