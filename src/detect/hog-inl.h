@@ -198,14 +198,17 @@ void ResizedPlanarRow(const uint8_t* r0, const uint8_t* r1, int32_t yw0, int32_t
 // The cell votes of one pixel row, from GradientRow's bin, w0 and w1 of columns [0, wu), wu a
 // multiple of 8, into `cells`: slot s (18 floats: the 9 bins of a block's left cell, then of its
 // right cell) of block s - 1, slots 0 .. wu / 8 (slot 0 and the last catch the edge votes);
-// cells must be zero and readable and writable 16 floats past the last slot. axis: the
-// horizontal interpolation weights, axis[c * 16 + t] for cell column c and offset t in the
-// block (AxisWeight). Pixel j of quadrant q (x = 8 q + j) votes into the left half of block q
+// cells is overwritten (no need to clear it) and must be writable 16 floats past the last slot.
+// axis: the horizontal interpolation weights, axis[c * 16 + t] for cell column c and offset t in
+// the block (AxisWeight). Pixel j of quadrant q (x = 8 q + j) votes into the left half of block q
 // (slot q + 1) with weights axis[j], axis[16 + j] and into the right half of block q - 1 (slot q)
 // with axis[8 + j], axis[24 + j]; each of those weights is 0 for half of the pixels.
 // A pixel's two votes become one vector over the bins, v0 E[bin] + v1 E[bin + 1 mod 9] with unit
 // vectors E, so a quadrant's four half-block sums stay in registers instead of six scattered
 // read-modify-writes per pixel (each waiting on the last one's store when neighbours share a bin).
+// Where one vector holds the 9 bins, slot q + 1 is first reached by quadrant q's left-half sums,
+// which are stored, not added (their lanes past bin 8 are 0 and land on bins the next store or
+// quadrant writes); elsewhere the row is cleared first and every sum added.
 void VoteRow(const int32_t* HWY_RESTRICT bin, const float* HWY_RESTRICT w0,
              const float* HWY_RESTRICT w1, int wu, const float* HWY_RESTRICT axis,
              float* HWY_RESTRICT cells) {
@@ -220,6 +223,8 @@ void VoteRow(const int32_t* HWY_RESTRICT bin, const float* HWY_RESTRICT w0,
     for (int k = 0; k < 9; ++k) t.v[k][k] = 1.0f, t.v[9 + k][(k + 1) % 9] = 1.0f;
     return t;
   }();
+  const bool one_vector = N >= 9;
+  if (!one_vector) std::fill(cells, cells + (wu / 8 + 1) * 18 + 16, 0.0f);
   for (int c0 = 0; c0 < 9; c0 += N) {  // bins [c0, c0 + N): one chunk, one vector
     for (int q = 0; 8 * q < wu; ++q) {
       auto a0 = hn::Zero(d), a1 = hn::Zero(d), b0 = hn::Zero(d), b1 = hn::Zero(d);
@@ -235,10 +240,23 @@ void VoteRow(const int32_t* HWY_RESTRICT bin, const float* HWY_RESTRICT w0,
       // Lanes past bin 8 hold 0 and land on the next cell's bins or past the slot: + 0.
       float* a = cells + (q + 1) * 18 + c0;
       float* b = cells + q * 18 + c0;
-      hn::StoreU(hn::Add(hn::LoadU(d, a), a0), d, a);
-      hn::StoreU(hn::Add(hn::LoadU(d, a + 9), a1), d, a + 9);
-      hn::StoreU(hn::Add(hn::LoadU(d, b), b0), d, b);
-      hn::StoreU(hn::Add(hn::LoadU(d, b + 9), b1), d, b + 9);
+      if (one_vector) {
+        if (q == 0) {  // slot 0: no quadrant before it; stored before slot 1, which b1 overlaps
+          hn::StoreU(b0, d, b);
+          hn::StoreU(b1, d, b + 9);
+        }
+        hn::StoreU(a0, d, a);
+        hn::StoreU(a1, d, a + 9);
+        if (q > 0) {
+          hn::StoreU(hn::Add(hn::LoadU(d, b), b0), d, b);
+          hn::StoreU(hn::Add(hn::LoadU(d, b + 9), b1), d, b + 9);
+        }
+      } else {
+        hn::StoreU(hn::Add(hn::LoadU(d, a), a0), d, a);
+        hn::StoreU(hn::Add(hn::LoadU(d, a + 9), a1), d, a + 9);
+        hn::StoreU(hn::Add(hn::LoadU(d, b), b0), d, b);
+        hn::StoreU(hn::Add(hn::LoadU(d, b + 9), b1), d, b + 9);
+      }
     }
   }
 }

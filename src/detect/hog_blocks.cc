@@ -104,7 +104,6 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
     HWY_DYNAMIC_DISPATCH(hog_internal::GradientRow)
     (rows, C, wu, s.bin.get(), s.w0.get(), s.w1.get());
     float* cells = s.cells.get() + static_cast<size_t>(y - y_begin) * cell_stride;
-    std::fill(cells, cells + cell_stride, 0.0f);
     HWY_DYNAMIC_DISPATCH(hog_internal::VoteRow)
     (s.bin.get(), s.w0.get(), s.w1.get(), wu, &ax.w[0][0], cells);
   }
