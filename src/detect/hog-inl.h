@@ -285,8 +285,43 @@ void L2HysRow(const float* HWY_RESTRICT t0, const float* HWY_RESTRICT t1, int nb
               float clip, float eps2, float* HWY_RESTRICT out, size_t out_step) {
   const hn::CappedTag<float, 16> d;
   const int N = static_cast<int>(hn::Lanes(d));
-  alignas(64) float hist[48] = {};  // 36 values, zero past them up to 3 vectors of 16
   const auto vclip = hn::Set(d, clip);
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
+  // 16 lanes: the histogram's three vectors straight from t0 and t1 by blends of overlapping
+  // loads (no round trip through a buffer, where the nine-float copies would stall the vector
+  // loads that read them back).
+  {
+    const hn::RebindToSigned<decltype(d)> di;
+    const auto lane = hn::Iota(di, 0);
+    const auto first9 = hn::RebindMask(d, hn::Lt(lane, hn::Set(di, 9)));
+    const auto first2 = hn::RebindMask(d, hn::Lt(lane, hn::Set(di, 2)));
+    const auto first11 = hn::RebindMask(d, hn::Lt(lane, hn::Set(di, 11)));
+    const auto first4 = hn::RebindMask(d, hn::Lt(lane, hn::Set(di, 4)));
+    for (int bx = 0; bx < nbx; ++bx) {
+      const float* a = t0 + 18 * bx;
+      const float* b = t1 + 18 * bx;
+      // hist[0, 16) = a[0..8] b[0..6]; [16, 32) = b[7..8] a[9..17] b[9..13]; [32, 36) = b[14..17].
+      auto h0 = hn::IfThenElse(first9, hn::LoadU(d, a), hn::LoadU(d, b - 9));
+      auto h1 = hn::IfThenElse(first2, hn::LoadU(d, b + 7),
+                               hn::IfThenElse(first11, hn::LoadU(d, a + 7), hn::LoadU(d, b - 2)));
+      auto h2 = hn::IfThenElseZero(first4, hn::LoadU(d, b + 14));
+      auto acc = hn::MulAdd(h2, h2, hn::MulAdd(h1, h1, hn::Mul(h0, h0)));
+      const auto vs = hn::Set(d, 1.0f / (std::sqrt(hn::GetLane(hn::SumOfLanes(d, acc))) + eps1));
+      h0 = hn::Min(hn::Mul(h0, vs), vclip);
+      h1 = hn::Min(hn::Mul(h1, vs), vclip);
+      h2 = hn::Min(hn::Mul(h2, vs), vclip);
+      acc = hn::MulAdd(h2, h2, hn::MulAdd(h1, h1, hn::Mul(h0, h0)));
+      const auto vs2 = hn::Set(d, 1.0f / (std::sqrt(hn::GetLane(hn::SumOfLanes(d, acc))) + eps2));
+      float* o = out + static_cast<size_t>(bx) * out_step;
+      hn::StoreU(hn::Mul(h0, vs2), d, o);
+      hn::StoreU(hn::Mul(h1, vs2), d, o + 16);
+      const hn::Full128<float> d4;  // the last 4 values, and nothing past the block's 36
+      hn::StoreU(hn::LowerHalf(hn::LowerHalf(hn::Mul(h2, vs2))), d4, o + 32);
+    }
+    return;
+  }
+#endif
+  alignas(64) float hist[48] = {};  // 36 values, zero past them up to 3 vectors of 16
   for (int bx = 0; bx < nbx; ++bx) {
     const float* a = t0 + 18 * bx;
     const float* b = t1 + 18 * bx;
