@@ -47,6 +47,10 @@ constexpr int kPadR = 32;
 
 int RoundUp(int n, int m) { return (n + m - 1) / m * m; }
 
+// Fewer candidates in a stripe than this are sorted by std::sort instead of SortByResponse:
+// n log2 n comparisons against the radix sort's ~4000 fixed operations plus ~30 per corner.
+constexpr size_t kRadixSortMinCorners = 256;
+
 // Stable LSD radix sort (8 passes of 8 bits, a pass skipped when one bucket holds every key) of
 // a stripe's candidates by response, descending. They arrive in raster order and equal
 // responses keep it, so without subpixel (reported coordinates = the pixel) this is
@@ -215,7 +219,9 @@ Status RunStripes(ImageView<const uint8_t> image, const HarrisOptions& o, Execut
                            [bound](const HarrisCorner& k) { return !(k.response > bound); }),
             c.end());
     // bound >= 0, so every response left is > 0, as SortByResponse needs.
-    if (o.subpixel) {
+    // The radix sort's fixed cost (8 x 256 counters cleared and summed) is more than a
+    // comparison sort of a few hundred corners; CornerOrder is the same order (see above).
+    if (o.subpixel || c.size() < kRadixSortMinCorners) {
       harris_internal::SortCorners(c, 0);
     } else {
       SortByResponse(c, W.sort_scratch[worker]);
