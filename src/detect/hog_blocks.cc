@@ -90,8 +90,7 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
                  int out_nby) {
   constexpr int C = Channels<P>();
   const int wu = kHogCellPixels * (L.nbx + 1);  // pixel columns the blocks cover
-  const int slots = (L.nbx + 2) * 18;           // slot 0 and nbx + 1 catch the edge votes
-  const int cell_stride = 2 * slots;  // the second half: VoteRow's vector overrun, never read
+  const int cell_stride = CellRowFloats(L);
   const int y_begin = L.oy + kHogCellPixels * b0, y_end = L.oy + kHogCellPixels * b1 + 8;
   const AxisTable& ax = Axis();
   s.tag[0] = s.tag[1] = s.tag[2] = -1;  // the rings are per level and stripe
@@ -218,7 +217,7 @@ template void LevelChunk(ImageView<const uint8_t>, Level&, const HogModel&, int,
 template void LevelChunk(ImageView<const Rgb8>, Level&, const HogModel&, int, int, Scratch&);
 
 size_t CellsNeeded(const Level& L, int block_rows) {
-  return static_cast<size_t>(kHogCellPixels * block_rows + 8) * 2 * (L.nbx + 2) * 18;
+  return static_cast<size_t>(kHogCellPixels * block_rows + 8) * CellRowFloats(L);
 }
 
 Status CheckModel(const std::string& fn, const HogModel& m) {

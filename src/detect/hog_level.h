@@ -63,6 +63,10 @@ struct Scratch {
   float* Plane(int slot, int c) { return planar.get() + (3 * slot + c) * plane_stride + 1; }
 };
 
+// Floats of one pixel row's cell histograms: (nbx + 2) slots of 18 (slot 0 and nbx + 1 catch
+// the edge votes), then the 16 floats VoteRow's last vector may write past them.
+inline int CellRowFloats(const Level& L) { return (L.nbx + 2) * 18 + 16; }
+
 // Floats of cell rows a stripe of `block_rows` block rows needs.
 size_t CellsNeeded(const Level& L, int block_rows);
 
