@@ -159,38 +159,38 @@ TEST(SsdVsReference, EveryTargetOddWidthsPaddedStridesSubViews) {
   }
 }
 
-// D > 64: no packed keys, so the right view is the second, mirrored pass (ssd.cc) instead of
-// coming from the left pass's keys, on every target.
-TEST(SsdVsReference, EveryTargetManyDisparitiesMirroredRightPass) {
+// The fast path on every target against the reference, for each of `options` on one pair.
+void ExpectEveryTargetMatchesReference(const Image<uint8_t>& l, const Image<uint8_t>& r,
+                                       const std::vector<SsdOptions>& options,
+                                       const std::string& what) {
   PerTarget per_target;
   auto ex = MakeExecutor(2);
-  Image<uint8_t> l, r;
-  StepPair(73, 9, 40, 4, 12, 31, &l, &r);
   for (int64_t target : per_target.targets()) {
     PerTarget::Select(target);
     SCOPED_TRACE(hwy::TargetName(target));
     SsdWorkspace ws;
-    for (const SsdOptions& o : Variants(70, 3)) {
-      ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, "73x9");
+    for (const SsdOptions& o : options) {
+      ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, what);
     }
   }
+}
+
+// D > 64: no packed keys, so the right view is the second, mirrored pass (ssd.cc) instead of
+// coming from the left pass's keys, on every target.
+TEST(SsdVsReference, EveryTargetManyDisparitiesMirroredRightPass) {
+  Image<uint8_t> l, r;
+  StepPair(73, 9, 40, 4, 12, 31, &l, &r);
+  ExpectEveryTargetMatchesReference(l, r, Variants(70, 3), "73x9");
 }
 
 // 5 windows with a ring of sum rows too large for one tile (ssd-inl.h, Mw5TileColumns: at
 // D = 140, window 5, 150 columns need two tiles on every target), so the tile edges are
 // matched against the reference. (With lr_check the stripe is one tile.)
 TEST(SsdVsReference, EveryTargetFiveWindowColumnTiles) {
-  PerTarget per_target;
-  auto ex = MakeExecutor(2);
   Image<uint8_t> l, r;
   StepPair(150, 8, 70, 5, 20, 41, &l, &r);
-  for (int64_t target : per_target.targets()) {
-    PerTarget::Select(target);
-    SCOPED_TRACE(hwy::TargetName(target));
-    SsdWorkspace ws;
-    const SsdOptions o{.num_disparities = 140, .window = 5, .multi_window = true};
-    ExpectMatchesReference(l.cview(), r.cview(), o, *ex, ws, "150x8");
-  }
+  ExpectEveryTargetMatchesReference(
+      l, r, {SsdOptions{.num_disparities = 140, .window = 5, .multi_window = true}}, "150x8");
 }
 
 TEST(SsdVsReference, HandMadeImages) {
