@@ -112,15 +112,17 @@ TEST(CliRtmEvaluate, ErrorsNameTheOptionAndTheValue) {
 }
 
 // hybrid-12 charges 20 ms per core-count change and 5 ms per frequency change: the manager's
-// settling estimate (ManagerStats::settle_ms, `rtm simulate --json`) finds a cost there and
-// none on xeon-phi, whose file has none.
+// settling estimate for a change of both (ManagerStats::settle_ms, `rtm simulate --json`)
+// finds the 25 ms there and none on xeon-phi, whose file has none. The estimate is a median of
+// first-frame-minus-steady differences on 2.5 % frame noise: seeds 1-8 give
+// 20-31 ms, hence 25 ms +- 50 %.
 TEST(CliRtmEvaluate, SimulateReportsTheSettlingEstimate) {
   auto hybrid = parvis::testing::RunParvis("rtm simulate --platform " + kPlatforms +
                                            "hybrid-12.json --seed 1 --json");
   ASSERT_EQ(hybrid.rc, 0) << hybrid.err;
   const double settle = nlohmann::json::parse(hybrid.out)["settle_ms"].get<double>();
-  EXPECT_GT(settle, 4.0);
-  EXPECT_LT(settle, 30.0);
+  EXPECT_GT(settle, 12.5);
+  EXPECT_LT(settle, 37.5);
   auto phi = parvis::testing::RunParvis("rtm simulate --platform " + kPlatforms +
                                         "xeon-phi.json --seed 1 --json");
   ASSERT_EQ(phi.rc, 0) << phi.err;

@@ -251,10 +251,11 @@ Status Manager::Refit() {
   for (const PointSums& p : observed_) {
     all.push_back({p.knobs, VoltAt(space_, p.knobs.freq_khz), p.MeanLatencyMs(), p.MeanPowerW()});
     frames.push_back(p.frames());
-    // Only the point being run gets the benefit of the doubt: staying needs evidence that it
-    // is short, moving to a point needs its mean to meet the target.
-    const bool current = choice_ && choice_->knobs == p.knobs;
-    tolerance.push_back(current && !deadline_mode() ? FpsTolerance(p.frames()) : 0.0);
+    // Every measured point gets the same benefit of the doubt, not only the point being run: a
+    // point whose true rate meets the target by less than the noise is otherwise lost for good
+    // once a probe or a target change has moved the manager off it (its mean must then meet
+    // the target outright), for a dearer one.
+    tolerance.push_back(deadline_mode() ? 0.0 : FpsTolerance(p.frames()));
   }
   auto perf = PerformanceModel::Fit(all, space_);
   if (!perf.ok()) return Status::Ok();  // keep the current models

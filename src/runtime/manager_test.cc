@@ -146,6 +146,33 @@ TEST(RtmManager, KeepsAPointWhoseShortfallIsWithinTheNoiseAndLeavesOneThatIsShor
   EXPECT_LT(without, with_tolerance);
 }
 
+// The same allowance holds for a measured point the manager is not running. A target 0.2 %
+// below the true optimum's frame rate, 3 % frame noise, no probes: after 100 frames, a target
+// change and back, the manager chooses again the point it held before (one that truly meets
+// the target, whose mean over 32 frames is as often a little below the target as above),
+// instead of passing it over for a dearer one because its mean alone is short.
+TEST(RtmManager, ReturnsToAMeasuredPointWhoseShortfallIsWithinTheNoise) {
+  ModelWorkload probe_w(true, 0.0, 1);
+  const Knobs opt = TrueOptimum(probe_w, 6.0);
+  const double target = 0.998 * 1000.0 / probe_w.TrueLatencyMs(opt);
+  ASSERT_EQ(TrueOptimum(probe_w, target), opt);
+  ManagerOptions o;
+  o.probes_per_target = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    ModelWorkload w(true, 0.03, seed);
+    Manager rtm(w.Space(), o);
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = target}).ok());
+    RunFrames(rtm, w, 12 + 100);
+    const Knobs held = rtm.NextKnobs();
+    ASSERT_GE(1000.0 / w.TrueLatencyMs(held), target) << "seed " << seed;
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = 0.6 * target}).ok());
+    RunFrames(rtm, w, 40);
+    ASSERT_NE(rtm.NextKnobs(), held) << "seed " << seed;
+    ASSERT_TRUE(rtm.SetConstraint({.target_fps = target}).ok());
+    EXPECT_EQ(rtm.NextKnobs(), held) << "seed " << seed;
+  }
+}
+
 // A probe runs an unmeasured point for probe_frames steady frames once the choice has settled,
 // at most probes_per_target times per target, and the manager then chooses again.
 TEST(RtmManager, ProbesAreBoundedAndEndInAChoiceThatMeetsTheTarget) {

@@ -54,11 +54,12 @@ struct ManagerOptions {
   // used by the optimiser; with refine_online, every refinement also re-optimises so the
   // manager moves to a cheaper point the sharper predictions reveal (hysteresis applies).
   bool local_correction = true;
-  // Noise-aware "meets the target": a measured point whose mean frame rate is short of the
-  // target by less than fps_tolerance_z standard errors of that mean (the frame-to-frame spread
-  // pooled over every measured point, over sqrt(frames)) still counts as meeting it, so the
-  // true optimum, often within a fraction of a percent of the target, is not abandoned on a
-  // run of slow frames. 0: a mean below the target is short at once.
+  // Noise-aware "meets the target": a measured point (the one being run or any other) whose
+  // mean frame rate is short of the target by less than fps_tolerance_z standard errors of
+  // that mean (the frame-to-frame spread pooled over every measured point, over sqrt(frames))
+  // still counts as meeting it, so the true optimum, often within a fraction of a percent of
+  // the target, is neither abandoned on a run of slow frames nor passed over once left.
+  // 0: a mean below the target is short at once.
   double fps_tolerance_z = 2.0;
   // Probes: the models are smooth, the platform need not be, and a training point is one
   // noisy frame; so once a choice has run settle_frames steady frames, the manager may run,
