@@ -49,12 +49,14 @@ Result<RunResult> RunScenario(Workload& w, const Scenario& scenario, const Polic
   int power_frames = 0, misses = 0;
   std::vector<double> latencies_ms;
   bool first_training = (*policy)->training();
+  if (!first_training) w.ScheduleStarts();
   std::optional<int64_t> truth_version;
   if (options.truth_version) truth_version = options.truth_version();
   for (;;) {
     if (first_training && !(*policy)->training()) {
       first_training = false;
       r.train_frames = static_cast<int>(r.trace.size());
+      w.ScheduleStarts();
     }
     if (first_training && r.trace.size() > 1000) {
       return InternalError("RunScenario: training did not end");

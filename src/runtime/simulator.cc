@@ -405,13 +405,19 @@ SimulatedPlatform::SimulatedPlatform(PlatformModel model, uint64_t seed)
 
 void SimulatedPlatform::ApplyEvents() {
   while (next_event_ < static_cast<int64_t>(model_.events.size()) &&
-         model_.events[next_event_].time_s <= now_s_) {
+         model_.events[next_event_].time_s <= now_s_ - event_origin_s_) {
     EventState s{gcycles_scale_, cap_level_};
     ApplyEvent(model_, model_.events[next_event_], &s);
     gcycles_scale_ = s.gcycles_scale;
     cap_level_ = s.cap_level;
     ++next_event_;
   }
+}
+
+void SimulatedPlatform::ScheduleStarts() {
+  if (schedule_started_) return;
+  schedule_started_ = true;
+  event_origin_s_ = now_s_;
 }
 
 Result<OperatingPoint> SimulatedPlatform::TruePointNow(const Knobs& knobs) const {

@@ -77,6 +77,12 @@ class PARVIS_API Workload {
     (void)seconds;
     return std::optional<double>();
   }
+  // The schedule's time 0 is now: RunScenario calls it once, after an unpaced first training
+  // (PacerOptions::first_training_unpaced) or before the first frame. A workload whose
+  // behaviour changes at set times (the simulator's events) counts them from here, so a
+  // policy that trains first meets them at the same point of the schedule as one that does
+  // not. Real workloads ignore it.
+  virtual void ScheduleStarts() {}
 };
 
 }  // namespace parvis::rtm

@@ -180,7 +180,8 @@ PARVIS_API std::vector<PaperPoint> PaperCalibrationPoints();
 // as if the manager had called SetKhz. A change of frequency or of the active core count adds
 // the model's transition cost to the next frame (0 by default).
 //
-// Events (PlatformModel::events) are applied when the clock reaches their time_s: a frame that
+// Events (PlatformModel::events) are applied when the clock reaches their time_s, counted from
+// ScheduleStarts() once it has been called (from Create before): a frame that
 // starts before an event runs wholly in the old state. A thermal cap makes SetKhz of a level
 // above it run the highest level <= the cap (no error, no settling cost: hardware throttling);
 // frequency_knob().CurrentKhz() reports the level that runs. TruePointNow gives the ground
@@ -205,6 +206,9 @@ class PARVIS_API SimulatedPlatform final : public Workload {
   // part draws static + leakage v^2 + uncore v^2 f (the power model without its core term).
   // Advances the clock; returns the energy (noise-free).
   Result<std::optional<double>> Idle(double seconds) override;
+  // Event times count from the first call (from Create until then): RunScenario calls it when
+  // the schedule starts, after the manager's unpaced first training.
+  void ScheduleStarts() override;
 
   // Views of this platform; valid while it lives.
   FrequencyKnob& frequency_knob();
@@ -225,7 +229,7 @@ class PARVIS_API SimulatedPlatform final : public Workload {
   class Sensor;
   SimulatedPlatform(PlatformModel model, uint64_t seed);
   Status SetLevel(int freq_khz);  // InvalidArgument unless a level; settle cost on change
-  void ApplyEvents();             // the events with time_s <= now_s_ not yet applied
+  void ApplyEvents();  // the events with time_s <= now_s_ - event_origin_s_ not yet applied
   int RunningLevel() const { return std::min(level_, cap_level_); }
 
   PlatformModel model_;
@@ -239,6 +243,8 @@ class PARVIS_API SimulatedPlatform final : public Workload {
   int last_cores_ = 0;  // 0 until the first frame
   double pending_settle_s_ = 0;
   double now_s_ = 0;
+  double event_origin_s_ = 0;  // NowS() at ScheduleStarts (0 before)
+  bool schedule_started_ = false;
   double energy_j_ = 0;
   int64_t frames_ = 0;
 };
