@@ -60,6 +60,44 @@ TEST(CliRtmEvaluate, JsonHasEveryFileSeedAndTheOverallSpread) {
                    js["oracle_power_saving_percent"].get<double>());
 }
 
+// The bars read "the manager's saving >= share x the oracle's", P_B - P_rtm >= share (P_B -
+// P_oracle): where the oracle saves something that is fraction >= share; where it saves nothing
+// (embedded-6 seeds 8 and 9 against dvfs-ideal: the best all-core level is the optimum, and the
+// oracle's measured power comes out a little above it) the fraction is undefined but the bar is
+// not, and the share counts it as the inequality says.
+TEST(CliRtmEvaluate, SharesCountTheBarAsAnInequalityAlsoWithoutOracleSaving) {
+  auto r = parvis::testing::RunParvis("rtm evaluate " + kPlatforms +
+                                      "embedded-6.json --seeds 4-9 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& f = j["files"][0];
+  for (const std::string baseline : {"vs_dvfs_ideal", "vs_dvfs_only"}) {
+    int undefined = 0;
+    double met_090 = 0, met_080 = 0;
+    for (const auto& seed : f["seeds"]) {
+      const double saving = seed["power_saving_" + baseline + "_percent"].get<double>();
+      const double oracle = seed["oracle_power_saving_" + baseline + "_percent"].get<double>();
+      const bool m090 = seed["meets_0_9_" + baseline].get<bool>();
+      const bool m080 = seed["meets_0_8_" + baseline].get<bool>();
+      EXPECT_EQ(m090, saving >= 0.9 * oracle - 1e-9) << baseline << " seed " << seed["seed"];
+      EXPECT_EQ(m080, saving >= 0.8 * oracle - 1e-9) << baseline << " seed " << seed["seed"];
+      const auto& fraction = seed["oracle_fraction_" + baseline];
+      if (fraction.is_null()) {
+        ++undefined;
+        EXPECT_LE(oracle, 0) << baseline << " seed " << seed["seed"];
+      } else {
+        EXPECT_EQ(m090, fraction.get<double>() >= 0.9) << baseline << " seed " << seed["seed"];
+      }
+      met_090 += m090, met_080 += m080;
+    }
+    const auto& b = f[baseline];
+    EXPECT_EQ(b["runs_without_oracle_saving"].get<int>(), undefined) << baseline;
+    EXPECT_DOUBLE_EQ(b["share_oracle_fraction_ge_0_9"].get<double>(), met_090 / 6) << baseline;
+    EXPECT_DOUBLE_EQ(b["share_oracle_fraction_ge_0_8"].get<double>(), met_080 / 6) << baseline;
+  }
+  EXPECT_EQ(f["vs_dvfs_ideal"]["runs_without_oracle_saving"].get<int>(), 2);
+}
+
 TEST(CliRtmEvaluate, DeadlineModeReportsTheMeanModeAndThePowerCost) {
   auto r = parvis::testing::RunParvis("rtm evaluate " + kPlatforms +
                                       "desktop-16.json --seeds 4 --deadline-quantile 0.95 --json");

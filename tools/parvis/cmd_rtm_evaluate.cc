@@ -50,11 +50,18 @@ Result<std::pair<uint64_t, uint64_t>> ParseSeeds(const std::string& text) {
 
 // What one run says of the manager against a baseline B and the oracle: the fraction of the
 // oracle's saving the manager achieves, (P_B - P_rtm) / (P_B - P_oracle); empty where the oracle
-// saves nothing against B (P_oracle >= P_B): there it has no meaning and the run counts as below
-// every bar.
+// saves nothing against B (P_oracle >= P_B), where a ratio has no meaning.
 std::optional<double> OracleFraction(double p_base, double p_rtm, double p_oracle) {
   if (!(p_base - p_oracle > 0)) return std::nullopt;
   return (p_base - p_rtm) / (p_base - p_oracle);
+}
+
+// The bar "the manager's saving is at least `share` of the oracle's" read as what it says,
+// P_B - P_rtm >= share (P_B - P_oracle): the same as fraction >= share where the oracle saves
+// something, and still defined where it does not (then the manager must not spend more than B
+// by more than share times the oracle's excess).
+bool MeetsShare(double p_base, double p_rtm, double p_oracle, double share) {
+  return p_base - p_rtm >= share * (p_base - p_oracle);
 }
 
 double SavingPercent(double p_base, double p) { return p_base > 0 ? 100.0 * (1 - p / p_base) : 0; }
@@ -94,6 +101,7 @@ struct SeedResult {
   // Against dvfs-ideal (the equal-performance baseline: it meets every target) and against
   // dvfs-only (an ondemand-like governor, which may miss targets).
   std::optional<double> ideal_fraction, dvfs_fraction;
+  bool ideal_090 = false, ideal_080 = false, dvfs_090 = false, dvfs_080 = false;  // MeetsShare
   double saving_vs_ideal_percent = 0, saving_vs_dvfs_percent = 0;
   double oracle_saving_vs_ideal_percent = 0, oracle_saving_vs_dvfs_percent = 0;
   // P_rtm / P_oracle - 1: what the manager spends over the noise-free optimum. Unlike the
@@ -119,7 +127,7 @@ Spread SpreadOf(const std::vector<double>& v) {
 struct FractionSummary {
   Spread fraction;
   int undefined = 0;                    // runs whose oracle saves nothing against the baseline
-  double share_090 = 0, share_080 = 0;  // of all runs
+  double share_090 = 0, share_080 = 0;  // of all runs meeting MeetsShare at 0.9 and 0.8
   Spread oracle_saving;                 // % vs the baseline: a small one makes the fraction noisy
 };
 
@@ -134,18 +142,19 @@ struct Summary {
 };
 
 FractionSummary SummariseFraction(const std::vector<std::optional<double>>& fractions,
+                                  const std::vector<std::pair<bool, bool>>& meets,
                                   const std::vector<double>& oracle_saving) {
   FractionSummary f;
   std::vector<double> defined;
   int at_090 = 0, at_080 = 0;
-  for (const std::optional<double>& x : fractions) {
-    if (!x) {
+  for (size_t i = 0; i < fractions.size(); ++i) {
+    at_090 += meets[i].first;
+    at_080 += meets[i].second;
+    if (!fractions[i]) {
       ++f.undefined;
       continue;
     }
-    defined.push_back(*x);
-    at_090 += *x >= 0.9;
-    at_080 += *x >= 0.8;
+    defined.push_back(*fractions[i]);
   }
   f.fraction = SpreadOf(defined);
   f.oracle_saving = SpreadOf(oracle_saving);
@@ -161,10 +170,13 @@ Summary Summarise(const std::string& name, const std::vector<SeedResult>& rs) {
   s.name = name;
   s.runs = static_cast<int>(rs.size());
   std::vector<std::optional<double>> ideal, dvfs;
+  std::vector<std::pair<bool, bool>> ideal_meets, dvfs_meets;
   std::vector<double> ideal_saving, dvfs_saving, over_oracle, tracking, miss, mean_miss, cost,
       recovery;
   for (const SeedResult& r : rs) {
     ideal.push_back(r.ideal_fraction), dvfs.push_back(r.dvfs_fraction);
+    ideal_meets.push_back({r.ideal_090, r.ideal_080});
+    dvfs_meets.push_back({r.dvfs_090, r.dvfs_080});
     ideal_saving.push_back(r.oracle_saving_vs_ideal_percent);
     dvfs_saving.push_back(r.oracle_saving_vs_dvfs_percent);
     over_oracle.push_back(r.over_oracle_percent);
@@ -181,8 +193,8 @@ Summary Summarise(const std::string& name, const std::vector<SeedResult>& rs) {
       recovery.push_back(slowest);
     }
   }
-  s.ideal = SummariseFraction(ideal, ideal_saving);
-  s.dvfs = SummariseFraction(dvfs, dvfs_saving);
+  s.ideal = SummariseFraction(ideal, ideal_meets, ideal_saving);
+  s.dvfs = SummariseFraction(dvfs, dvfs_meets, dvfs_saving);
   s.over_oracle = SpreadOf(over_oracle);
   s.tracking = SpreadOf(tracking);
   s.miss = SpreadOf(miss);
@@ -212,6 +224,10 @@ Result<SeedResult> EvaluateSeed(const rtm::PlatformModel& m, uint64_t seed,
   s.seed = seed;
   s.ideal_fraction = OracleFraction(p_ideal, p_rtm, p_oracle);
   s.dvfs_fraction = OracleFraction(p_dvfs, p_rtm, p_oracle);
+  s.ideal_090 = MeetsShare(p_ideal, p_rtm, p_oracle, 0.9);
+  s.ideal_080 = MeetsShare(p_ideal, p_rtm, p_oracle, 0.8);
+  s.dvfs_090 = MeetsShare(p_dvfs, p_rtm, p_oracle, 0.9);
+  s.dvfs_080 = MeetsShare(p_dvfs, p_rtm, p_oracle, 0.8);
   s.saving_vs_ideal_percent = SavingPercent(p_ideal, p_rtm);
   s.saving_vs_dvfs_percent = SavingPercent(p_dvfs, p_rtm);
   s.oracle_saving_vs_ideal_percent = SavingPercent(p_ideal, p_oracle);
@@ -269,6 +285,10 @@ Json SeedJson(const SeedResult& r) {
   return {{"seed", r.seed},
           {"oracle_fraction_vs_dvfs_ideal", OptionalJson(r.ideal_fraction)},
           {"oracle_fraction_vs_dvfs_only", OptionalJson(r.dvfs_fraction)},
+          {"meets_0_9_vs_dvfs_ideal", r.ideal_090},
+          {"meets_0_8_vs_dvfs_ideal", r.ideal_080},
+          {"meets_0_9_vs_dvfs_only", r.dvfs_090},
+          {"meets_0_8_vs_dvfs_only", r.dvfs_080},
           {"power_saving_vs_dvfs_ideal_percent", r.saving_vs_ideal_percent},
           {"power_saving_vs_dvfs_only_percent", r.saving_vs_dvfs_percent},
           {"oracle_power_saving_vs_dvfs_ideal_percent", r.oracle_saving_vs_ideal_percent},
