@@ -135,6 +135,49 @@ TEST(SimEvents, MachineAppliesEventsWhenItsClockReachesThem) {
   EXPECT_NEAR(p.RunFrame({4, 0})->latency_ms, 500.0 / 3, 1e-9);
 }
 
+// Event times count from ScheduleStarts (the first call), from Create before it: a policy
+// that trains before the schedule (the manager) meets an event at the same point of the
+// schedule as one that does not. In RunScenario the manager's slow first training would
+// otherwise use up the time before the event.
+TEST(SimEvents, EventTimesCountFromTheStartOfTheSchedule) {
+  const PlatformModel m = EventsModel(R"([{"time_s": 1, "parallel_gcycles_scale": 2}])");
+  auto sim = SimulatedPlatform::Create(m);
+  ASSERT_TRUE(sim.ok());
+  SimulatedPlatform& p = **sim;
+  const Knobs low{4, 1000000};  // 0.25 s a frame
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(p.RunFrame(low).ok());
+  p.ScheduleStarts();  // at 0.75 s: the event is due at 1.75 s
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.RunFrame(low)->latency_ms, 250, 1e-9) << i;
+  EXPECT_EQ(p.events_applied(), 0);  // 1.5 s since Create, 0.75 s of schedule
+  p.ScheduleStarts();                // only the first call counts
+  EXPECT_NEAR(p.RunFrame(low)->latency_ms, 250, 1e-9);
+  EXPECT_EQ(p.events_applied(), 1);  // 1.0 s of schedule
+  EXPECT_NEAR(p.RunFrame(low)->latency_ms, 500, 1e-9);
+
+  // RunScenario starts the schedule after the manager's first training, which runs unpaced
+  // for seconds of the platform's clock (1-core frames of 1 s): the first frame that runs in
+  // the doubled state is still the one in the slot at 10 s of schedule.
+  const PlatformModel later = EventsModel(R"([{"time_s": 10, "parallel_gcycles_scale": 2}])");
+  auto run_sim = SimulatedPlatform::Create(later);
+  ASSERT_TRUE(run_sim.ok());
+  const Scenario scenario{.schedule = {{0, 1.0}}, .duration_s = 20};
+  auto r = RunScenario(**run_sim, scenario, {.kind = PolicyKind::kManager});
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_GT(r->train_frames, 0);
+  double first_slow_s = -1;
+  for (size_t i = static_cast<size_t>(r->train_frames); i < r->trace.size(); ++i) {
+    const SlotRecord& slot = r->trace[i];
+    auto before = TruePoint(later, slot.knobs, 0);  // noise-free: the state a frame ran in
+    ASSERT_TRUE(before.ok());
+    if (slot.latency_ms > 1.5 * before->latency_ms) {
+      first_slow_s = slot.time_s;
+      break;
+    }
+  }
+  EXPECT_GE(first_slow_s, 10.0);
+  EXPECT_LT(first_slow_s, 11.0);
+}
+
 TEST(SimEvents, OracleFollowsTheTruthAtTheTimeOfTheFrame) {
   // One target for the whole run; the workload doubles at 20 s: the oracle must re-choose.
   const PlatformModel m = EventsModel(R"([{"time_s": 20, "parallel_gcycles_scale": 2}])");
