@@ -39,7 +39,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // One level is no knob (PlatformSpace); otherwise every level is in the space.
   FUZZ_CHECK(space.max_cores == m.usable_cores &&
                  space.freq_khz.size() == (m.freq_khz.size() == 1 ? 0 : m.freq_khz.size()) &&
-                 space.volt.size() == space.freq_khz.size(),
+                 space.volt.size() == space.freq_khz.size() &&
+                 (space.core_capacity.empty() ||
+                  space.core_capacity.size() == static_cast<size_t>(space.max_cores)),
              "PlatformSpace disagrees with the model");
   CheckPoint(m, {.cores = 1, .freq_khz = m.freq_khz.front()});
   CheckPoint(m, {.cores = space.max_cores, .freq_khz = m.freq_khz.back()});

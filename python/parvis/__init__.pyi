@@ -101,7 +101,9 @@ class KnobSpace:
     max_cores: int
     freq_khz: list[int]
     volt: list[float]
-    def __init__(self, max_cores: int, freq_khz: list[int] = ..., volt: list[float] = ...) -> None: ...
+    core_capacity: list[float]
+    def __init__(self, max_cores: int, freq_khz: list[int] = ..., volt: list[float] = ...,
+                 core_capacity: list[float] = ...) -> None: ...
 
 class Manager:
     def __init__(self, space: KnobSpace, **options: Any) -> None: ...

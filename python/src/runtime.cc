@@ -242,15 +242,21 @@ void RegisterRuntime(py::module_& m) {
       });
   py::class_<KnobSpace>(m, "KnobSpace",
                         "What the manager may choose: 1..max_cores cores and the frequency levels "
-                        "(kHz, ascending; empty: no frequency knob), with their voltages if known.")
-      .def(py::init([](int max_cores, std::vector<int> freq_khz, std::vector<double> volt) {
-             return KnobSpace{max_cores, std::move(freq_khz), std::move(volt)};
+                        "(kHz, ascending; empty: no frequency knob), with their voltages if known, "
+                        "and the cores' relative throughput in the order they are added where "
+                        "they differ (core_capacity; empty: alike).")
+      .def(py::init([](int max_cores, std::vector<int> freq_khz, std::vector<double> volt,
+                       std::vector<double> core_capacity) {
+             return KnobSpace{max_cores, std::move(freq_khz), std::move(volt),
+                              std::move(core_capacity)};
            }),
            py::arg("max_cores"), py::arg("freq_khz") = std::vector<int>{},
-           py::arg("volt") = std::vector<double>{})
+           py::arg("volt") = std::vector<double>{},
+           py::arg("core_capacity") = std::vector<double>{})
       .def_readwrite("max_cores", &KnobSpace::max_cores)
       .def_readwrite("freq_khz", &KnobSpace::freq_khz)
-      .def_readwrite("volt", &KnobSpace::volt);
+      .def_readwrite("volt", &KnobSpace::volt)
+      .def_readwrite("core_capacity", &KnobSpace::core_capacity);
 
   py::class_<rtm::Manager>(m, "Manager", R"doc(
 The run-time manager (runtime/manager.h) for a loop the Python program runs itself:

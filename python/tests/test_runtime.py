@@ -69,6 +69,26 @@ def test_manager_driven_by_a_python_loop():
     assert rtm.choice["feasible"] and rtm.choice["knobs"] == parvis.Knobs(3, 0)
 
 
+def test_manager_counts_effective_cores_with_core_capacity():
+    # 2 fast cores, then 4 at half their throughput: a frame takes 60 ms / S(c) + 4 ms with S
+    # the summed capacity (1, 2, 2.5, 3, 3.5, 4). 40 fps (25 ms) needs S >= 2.86: 4 cores.
+    capacity = [1.0, 1.0, 0.5, 0.5, 0.5, 0.5]
+    space = parvis.KnobSpace(max_cores=6, core_capacity=capacity)
+    assert space.core_capacity == capacity
+    rtm = parvis.Manager(space)
+    rtm.set_constraint(target_fps=40)
+    for _ in range(30):
+        k = rtm.next_knobs()
+        rtm.observe(k, latency_ms=60.0 / sum(capacity[:k.cores]) + 4.0)
+    assert not rtm.training and rtm.next_knobs() == parvis.Knobs(4, 0)
+    with pytest.raises(ValueError, match="core_capacity must be empty or have max_cores"):
+        bad = parvis.Manager(parvis.KnobSpace(max_cores=6, core_capacity=[1.0, 0.5]))
+        bad.set_constraint(target_fps=40)
+        for _ in range(30):
+            k = bad.next_knobs()
+            bad.observe(k, latency_ms=10.0)
+
+
 def test_python_workload_in_a_scenario():
     class Frames:
         """A workload in Python: 200 ms of work spread over the cores, 10 ms serial."""

@@ -34,8 +34,26 @@ Result<Eigen::VectorXd> Solve(Eigen::MatrixXd x, Eigen::VectorXd y, const char* 
   return Eigen::VectorXd(qr.solve(y));
 }
 
+Status CheckCoreCapacity(const KnobSpace& space, const char* what) {
+  if (space.core_capacity.empty()) return Status::Ok();
+  if (space.core_capacity.size() != static_cast<size_t>(std::max(0, space.max_cores))) {
+    return InvalidArgumentError(std::string(what) + ": core_capacity must be empty or have " +
+                                "max_cores (" + std::to_string(space.max_cores) + ") values, got " +
+                                std::to_string(space.core_capacity.size()));
+  }
+  for (size_t i = 0; i < space.core_capacity.size(); ++i) {
+    const double c = space.core_capacity[i];
+    if (!(std::isfinite(c) && c > 0 && c <= 1e6)) {
+      return InvalidArgumentError(std::string(what) + ": core_capacity[" + std::to_string(i) +
+                                  "] must be finite and in (0, 1e6], got " + std::to_string(c));
+    }
+  }
+  return Status::Ok();
+}
+
 Status CheckSamples(std::span<const TrainingSample> samples, const KnobSpace& space,
                     size_t needed, const char* what) {
+  PARVIS_RETURN_IF_ERROR(CheckCoreCapacity(space, what));
   std::set<std::pair<int, int>> distinct;
   for (const TrainingSample& s : samples) {
     if (s.knobs.cores < 1 || s.knobs.cores > space.max_cores) {
@@ -110,23 +128,30 @@ Result<PerformanceModel> PerformanceModel::Fit(std::span<const TrainingSample> s
   const bool c_term = f_knob || space.max_cores >= 3;
   const int cols = f_knob ? 4 : (c_term ? 3 : 2);
   PARVIS_RETURN_IF_ERROR(CheckSamples(samples, space, cols, "PerformanceModel::Fit"));
+  PerformanceModel m;
+  // Alike capacities are a scale that a2 absorbs: the model stays the plain one (same digits).
+  const std::vector<double>& cap = space.core_capacity;
+  if (std::any_of(cap.begin(), cap.end(), [&](double v) { return v != cap.front(); })) {
+    double sum = 0;
+    for (double v : cap) m.effective_cores_.push_back(sum += v);
+  }
   Eigen::MatrixXd x(samples.size(), cols);
   Eigen::VectorXd y(samples.size());
   for (size_t i = 0; i < samples.size(); ++i) {
     const double c = samples[i].knobs.cores;
+    const double s = m.EffectiveCores(c);
     if (f_knob) {
       const double f = Ghz(samples[i].knobs);
-      x.row(i) << 1.0, 1.0 / f, 1.0 / (f * c), c;
+      x.row(i) << 1.0, 1.0 / f, 1.0 / (f * s), c;
     } else if (c_term) {
-      x.row(i) << 1.0, 1.0 / c, c;
+      x.row(i) << 1.0, 1.0 / s, c;
     } else {
-      x.row(i) << 1.0, 1.0 / c;
+      x.row(i) << 1.0, 1.0 / s;
     }
     y(i) = samples[i].latency_ms;
   }
   auto theta = Solve(x, y, "PerformanceModel::Fit");
   if (!theta.ok()) return theta.status();
-  PerformanceModel m;
   m.has_freq_ = f_knob;
   if (f_knob) {
     m.a_ = {(*theta)(0), (*theta)(1), (*theta)(2), (*theta)(3)};
@@ -136,11 +161,21 @@ Result<PerformanceModel> PerformanceModel::Fit(std::span<const TrainingSample> s
   return m;
 }
 
+double PerformanceModel::EffectiveCores(double cores) const {
+  const size_t n = effective_cores_.size();
+  if (n == 0 || !(cores >= 1)) return cores;
+  if (cores >= static_cast<double>(n)) return effective_cores_.back();
+  const size_t lo = static_cast<size_t>(cores);  // whole cores, 1..n-1
+  const double frac = cores - static_cast<double>(lo);
+  return effective_cores_[lo - 1] + frac * (effective_cores_[lo] - effective_cores_[lo - 1]);
+}
+
 double PerformanceModel::LatencyMs(const Knobs& k) const {
   const double c = k.cores;
-  if (!has_freq_) return a_[0] + a_[2] / c + a_[3] * c;
+  const double s = EffectiveCores(c);
+  if (!has_freq_) return a_[0] + a_[2] / s + a_[3] * c;
   const double f = Ghz(k);
-  return a_[0] + a_[1] / f + a_[2] / (f * c) + a_[3] * c;
+  return a_[0] + a_[1] / f + a_[2] / (f * s) + a_[3] * c;
 }
 
 double PerformanceModel::Fps(const Knobs& k) const {
@@ -460,7 +495,7 @@ Result<Choice> OptimizeGradient(const KnobSpace& space, const PerformanceModel& 
   // The model over continuous (f, c); without a frequency knob a1 is 0 and f is 1.
   const std::array<double, 4>& a = perf.coefficients();
   auto fps_at = [&](double f, double c) {
-    const double t = a[0] + a[1] / f + a[2] / (f * c) + a[3] * c;
+    const double t = a[0] + a[1] / f + a[2] / (f * perf.EffectiveCores(c)) + a[3] * c;
     return t > 0 ? 1000.0 / t : 0.0;
   };
   // Normalised coordinates u, w in [0, 1] for f and c so one step size fits both.

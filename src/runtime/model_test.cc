@@ -103,6 +103,61 @@ TEST(RtmModels, RecoverExactCoefficientsAndPredictEveryPoint) {
   }
 }
 
+// 4 big cores then 4 little ones at 0.4 of their throughput (big.LITTLE): with core_capacity
+// the model counts effective cores S(c) in the parallel term and recovers the coefficients;
+// the alike model is 5-7 % optimistic at 5-7 cores on the same samples. Alike capacities
+// give the plain model, digit for digit.
+TEST(RtmModels, CoreCapacityCountsEffectiveCores) {
+  KnobSpace s{.max_cores = 8, .freq_khz = {600000, 1000000, 1400000, 2000000}};
+  s.core_capacity = {1, 1, 1, 1, 0.4, 0.4, 0.4, 0.4};
+  const double sum[] = {1, 2, 3, 4, 4.4, 4.8, 5.2, 5.6};
+  auto truth = [&](const Knobs& k) {
+    const double f = k.freq_khz / 1e6;
+    return 5.0 + 50.0 / f + 6000.0 / (f * sum[k.cores - 1]) + 0.5 * k.cores;
+  };
+  std::vector<TrainingSample> samples;
+  for (const Knobs& k : TrainingPlan(s)) samples.push_back({k, 1.0, truth(k), std::nullopt});
+  auto perf = PerformanceModel::Fit(samples, s);
+  ASSERT_TRUE(perf.ok()) << perf.status().ToString();
+  EXPECT_NEAR(perf->coefficients()[2], 6000.0, 1e-6);
+  EXPECT_NEAR(perf->coefficients()[3], 0.5, 1e-9);
+  for (int f : s.freq_khz) {
+    for (int c = 1; c <= 8; ++c) {
+      EXPECT_NEAR(perf->LatencyMs({c, f}), truth({c, f}), 1e-6) << c << " cores, " << f;
+    }
+  }
+  EXPECT_DOUBLE_EQ(perf->EffectiveCores(5), 4.4);
+  EXPECT_DOUBLE_EQ(perf->EffectiveCores(4.5), 4.2);  // between whole counts, linearly
+  KnobSpace alike_space = s;
+  alike_space.core_capacity.clear();
+  auto alike = PerformanceModel::Fit(samples, alike_space);
+  ASSERT_TRUE(alike.ok());
+  EXPECT_GT(alike->Fps({6, 1000000}), 1.04 * 1000.0 / truth({6, 1000000}));
+  EXPECT_DOUBLE_EQ(alike->EffectiveCores(6), 6.0);
+  // Capacities all 2: a scale the parallel coefficient absorbs, the plain model exactly.
+  KnobSpace twos = alike_space;
+  twos.core_capacity.assign(8, 2.0);
+  auto scaled = PerformanceModel::Fit(samples, twos);
+  ASSERT_TRUE(scaled.ok());
+  EXPECT_EQ(scaled->coefficients(), alike->coefficients());
+  // The rule: empty or max_cores values, each finite in (0, 1e6].
+  KnobSpace bad = s;
+  bad.core_capacity.pop_back();
+  auto r = PerformanceModel::Fit(samples, bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("core_capacity must be empty or have max_cores (8) values, "
+                                      "got 7"),
+            std::string::npos)
+      << r.status().message();
+  bad = s;
+  bad.core_capacity[5] = 0;
+  r = PerformanceModel::Fit(samples, bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("core_capacity[5] must be finite and in (0, 1e6], got 0"),
+            std::string::npos)
+      << r.status().message();
+}
+
 TEST(RtmModels, WithoutFrequencyKnobTheFrequencyTermsCollapse) {
   const KnobSpace s{.max_cores = 16};
   std::vector<TrainingSample> samples;

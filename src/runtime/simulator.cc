@@ -317,6 +317,13 @@ Status ValidatePlatformModel(const PlatformModel& m, const std::string& source) 
 KnobSpace PlatformSpace(const PlatformModel& m) {
   KnobSpace s;
   s.max_cores = m.usable_cores;
+  // The cores' speeds in activation order, where they differ (the file's core_types).
+  std::vector<double> speed;
+  for (const CoreType& t : m.core_types) speed.insert(speed.end(), t.count, t.speed);
+  speed.resize(std::min(speed.size(), static_cast<size_t>(std::max(0, m.usable_cores))));
+  if (std::adjacent_find(speed.begin(), speed.end(), std::not_equal_to<>()) != speed.end()) {
+    s.core_capacity = std::move(speed);
+  }
   // One level is no knob: the manager then models cores alone (as on a machine without cpufreq).
   if (m.freq_khz.size() == 1) return s;
   s.freq_khz = m.freq_khz;

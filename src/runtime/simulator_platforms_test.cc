@@ -90,6 +90,13 @@ TEST(SimShippedPlatforms, Hybrid12HasSlowFrugalCoresAndSettlingCosts) {
   const double fast_core = (At(m, 4, top).fps - At(m, 1, top).fps) / 3;
   const double slow_core = (At(m, 12, top).fps - At(m, 4, top).fps) / 8;
   EXPECT_LT(slow_core, 0.7 * fast_core);
+  // The knob space carries the speeds in activation order (the manager's effective cores);
+  // a part with alike cores carries none.
+  const KnobSpace space = PlatformSpace(m);
+  ASSERT_EQ(space.core_capacity.size(), 12u);
+  EXPECT_EQ(space.core_capacity[3], m.core_types[0].speed);
+  EXPECT_EQ(space.core_capacity[4], m.core_types[1].speed);
+  EXPECT_TRUE(PlatformSpace(LoadShipped("desktop-16")).core_capacity.empty());
 }
 
 TEST(SimShippedPlatforms, FixedFreq8HasNoFrequencyKnob) {

@@ -38,22 +38,29 @@ PARVIS_API std::vector<Knobs> TrainingPlan(const KnobSpace& space, int core_poin
 // Voltage at a knob setting (KnobSpace::volt of that level; 1 where unknown).
 PARVIS_API double VoltAt(const KnobSpace& space, int freq_khz);
 
-// Latency t = a0 + a1 / f + a2 / (f c) + a3 c (f in GHz, t in ms). Without a frequency knob the
-// f terms collapse: t = a0 + a2 / c + a3 c; with, in addition, only 2 cores: t = a0 + a2 / c.
+// Latency t = a0 + a1 / f + a2 / (f s) + a3 c (f in GHz, t in ms), s the effective cores: c, or
+// with KnobSpace::core_capacity the sum of the first c capacities (the parallel work spreads
+// over what the cores can do; the contention term counts cores). Without a frequency knob the
+// f terms collapse: t = a0 + a2 / s + a3 c; with, in addition, only 2 cores: t = a0 + a2 / s.
 class PARVIS_API PerformanceModel {
  public:
   // Relative least squares over the samples (each residual divided by its measured latency).
-  // Fails (InvalidArgument) with fewer distinct points than
-  // coefficients, non-finite or non-positive latencies, or a rank-deficient plan.
+  // Fails (InvalidArgument) with fewer distinct points than coefficients, non-finite or
+  // non-positive latencies, a rank-deficient plan, or a core_capacity that breaks its rule
+  // (platform.h).
   static Result<PerformanceModel> Fit(std::span<const TrainingSample> samples,
                                       const KnobSpace& space);
   double LatencyMs(const Knobs& k) const;
   double Fps(const Knobs& k) const;  // 1000 / LatencyMs, 0 where the model predicts <= 0
   const std::array<double, 4>& coefficients() const { return a_; }
+  // s for a core count in [1, max_cores], linear between whole counts (OptimizeGradient's
+  // continuous search); c itself where the cores are alike.
+  double EffectiveCores(double cores) const;
 
  private:
   std::array<double, 4> a_{};
   bool has_freq_ = false;
+  std::vector<double> effective_cores_;  // s for 1..max_cores cores; empty: alike
 };
 
 // Current i = b0 + b1 v + b2 v f c, power P = v i (the sensor's power is turned into current

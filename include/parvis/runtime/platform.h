@@ -27,11 +27,15 @@ struct Knobs {
 
 // What can be chosen. freq_khz empty: no frequency knob (the models drop their f terms).
 // volt per frequency level (same length as freq_khz) where known; empty: unknown (the power
-// model then uses v = 1).
+// model then uses v = 1). core_capacity: the relative throughput of each core in the order the
+// core knob adds them (max_cores values, each finite and in (0, 1e6]), where the cores differ
+// (big.LITTLE, hybrid parts); empty: all alike. The latency model then counts effective cores
+// (the sum of the first c capacities) instead of c.
 struct KnobSpace {
   int max_cores = 1;
   std::vector<int> freq_khz;  // ascending
   std::vector<double> volt;
+  std::vector<double> core_capacity;
 };
 
 // What one frame measured.
