@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <hwy/targets.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -20,6 +21,7 @@
 #include "parvis/core/convert.h"
 #include "parvis/io/image_io.h"
 #include "parvis/stereo/block_match_ref.h"
+#include "stereo/lr_check.h"
 
 namespace parvis {
 namespace {
@@ -344,6 +346,67 @@ TEST(SsdLeftRight, FillGivesTheBackgroundAndNoFillGivesNan) {
     }
   EXPECT_EQ(nans, s_holes.inconsistent_pixels);
   EXPECT_GT(background_fills, 0);
+}
+
+// The shared left-right check and fill (stereo/lr_check.h, also used by StereoCvf) against
+// its rule stated pixel by pixel, on every target: widths 1 .. 3 x 16 + 1 and a wide row, runs
+// of inconsistent pixels at both ends, none and all inconsistent, many disparities.
+TEST(SsdLeftRight, CheckRowMatchesThePlainRuleOnEveryTarget) {
+  PerTarget per_target;
+  std::mt19937 rng(77);
+  for (int64_t target : per_target.targets()) {
+    PerTarget::Select(target);
+    SCOPED_TRACE(hwy::TargetName(target));
+    std::vector<int> widths;
+    for (int w = 1; w <= 49; ++w) widths.push_back(w);
+    widths.push_back(1283);
+    for (int w : widths) {
+      for (int kind = 0; kind < 5; ++kind) {
+        // kind 0: random disparities 0..3 against a random right row (mixed runs); 1: right =
+        // left's matches everywhere possible (few inconsistent); 2: nothing consistent;
+        // 3: disparities up to w - 1; 4: long inconsistent runs.
+        std::uniform_int_distribution<int> small(0, 3), any(0, w - 1), coin(0, 9);
+        std::vector<int32_t> dl(w), dr(w), filled(w, -7), want(w);
+        std::vector<uint8_t> ok(w, 9), want_ok(w);
+        for (int x = 0; x < w; ++x) {
+          dl[x] = kind == 3 ? any(rng) : small(rng);
+          dr[x] = small(rng);
+        }
+        if (kind == 1) {
+          for (int x = 0; x < w; ++x)
+            if (x - dl[x] >= 0 && coin(rng) > 0) dr[x - dl[x]] = dl[x];
+        } else if (kind == 2) {
+          for (int x = 0; x < w; ++x) dr[x] = 1000;
+        } else if (kind == 4) {
+          for (int x = 0; x < w; ++x) dr[x] = (x / 23) % 2 ? dr[x] : 1000;
+        }
+        int64_t want_bad = 0;
+        for (int x = 0; x < w; ++x) {
+          want_ok[x] = x - dl[x] >= 0 && dr[x - dl[x]] == dl[x];
+          want_bad += !want_ok[x];
+        }
+        for (int x = 0; x < w; ++x) {
+          if (want_ok[x]) {
+            want[x] = dl[x];
+            continue;
+          }
+          int left = -1, right = -1;
+          for (int k = x - 1; k >= 0 && left < 0; --k)
+            if (want_ok[k]) left = dl[k];
+          for (int k = x + 1; k < w && right < 0; ++k)
+            if (want_ok[k]) right = dl[k];
+          want[x] = left < 0 ? std::max(right, 0) : right < 0 ? left : std::min(left, right);
+        }
+        const int64_t bad =
+            stereo_internal::LeftRightCheckRow(dl.data(), dr.data(), w, ok.data(), filled.data());
+        ASSERT_EQ(bad, want_bad) << "w " << w << " kind " << kind;
+        for (int x = 0; x < w; ++x) {
+          ASSERT_EQ(ok[x], want_ok[x]) << "w " << w << " kind " << kind << " x " << x;
+          ASSERT_EQ(filled[x], want[x]) << "w " << w << " kind " << kind << " x " << x;
+        }
+      }
+    }
+  }
 }
 
 TEST(RefSsd, PlainEqualsRefBlockMatchSsdForEveryWindow) {
