@@ -483,9 +483,13 @@ class Matcher {
         }
       }
       if constexpr (kRight) {
-        // exit lane k: right pixel x - d_pad - k, final; stored every column (overlapping).
+        // exit lane k: right pixel x - d_pad - k, final. Stored every N columns: the N right
+        // pixels x - d_pad - N + 1 .. x - d_pad, so the stores meet without gaps (d_pad is a
+        // multiple of N) and the row's last ones are stored after the loop. (Storing it every
+        // column, overlapping and unaligned, measured up to 6 % (640x480, D = 16) and 15 %
+        // (D = 32) slower for ssd-lr, 2 workers, AVX3; no difference at D = 64 or 1280x720.)
         exit = ShiftUp(carry, exit, rot, lane0);
-        hn::StoreU(exit, du, rrev + (w - 1 - x + dp));
+        if ((x & (N - 1)) == 0) hn::StoreU(exit, du, rrev + (w - 1 - x + dp));
       }
     }
     if constexpr (kPacked && kBatch > 1) {
@@ -681,8 +685,8 @@ class Matcher {
         }
       }
       if constexpr (kRight) {
-        exit = ShiftUp(carry, exit, rot, lane0);
-        hn::StoreU(exit, du, rrev + (w - 1 - x + dp));
+        exit = ShiftUp(carry, exit, rot, lane0);  // stored every N columns, as in PlainRow
+        if ((x & (N_ - 1)) == 0) hn::StoreU(exit, du, rrev + (w - 1 - x + dp));
       }
       // Per pixel, not batched as in PlainRow: batching measured slower here.
       out[x] = packed ? static_cast<int32_t>(hn::GetLane(hn::MinOfLanes(du, best)) & 63u)
