@@ -221,39 +221,36 @@ TEST_F(CliVideo, StereoSsdFromSideBySideEqualsStereoBitForBit) {
   }
 }
 
-// A live 60 fps source into CVF on two 512x384 views on one worker (about 65 ms a frame on the
-// 2-vCPU test VM, 4 frame periods; two 256x192 views took 13-25 ms since the banded CVF, too
-// close to the 16.7 ms period): the newest frame wins, so no frame after the first is older than 2 periods
-// when its kernel starts, and the frames never taken are counted in the trace and the summary.
+// A live source far faster than the kernel (1000 fps against CVF on two 512x384 views on one
+// worker, some 20 ms a frame) into `parvis run`: the newest frame wins, so every frame after
+// the first skips the ones that arrived while the kernel ran (a backlog would hand them over in
+// order), and the frames never taken are counted in the trace and the summary. No wall-clock
+// bound is asserted: the pacing itself is tested on a manual clock (paced_loop_test.cc).
 TEST_F(CliVideo, LiveSourceBuildsNoBacklogAndCountsDrops) {
   TempDir t;
   parvis::testing::CliResult r;
   RunCli({"run", "stereo-cvf", "--input",
-       "gst:videotestsrc is-live=true pattern=ball ! "
-       "video/x-raw,width=1024,height=384,framerate=60/1",
-       "--stereo-layout", "side-by-side", "--max-disp", "16", "--target-fps", "60", "--policy",
-       "fixed", "--threads", "1", "--frames", "10", "--trace", t.File("trace.csv"), "--json"},
-      &r);
+          "gst:videotestsrc is-live=true pattern=ball ! "
+          "video/x-raw,width=1024,height=384,framerate=1000/1",
+          "--stereo-layout", "side-by-side", "--max-disp", "16", "--target-fps", "1000", "--policy",
+          "fixed", "--threads", "1", "--frames", "10", "--trace", t.File("trace.csv"), "--json"},
+         &r);
   ASSERT_EQ(r.rc, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   const auto rows = ReadCsv(t.File("trace.csv"));
   ASSERT_EQ(rows.size(), 10u);
-  const double period_ms = 1000.0 / 60;
-  ASSERT_GT(j["mean_latency_ms"].get<double>(), period_ms)
-      << "the kernel keeps up: the test needs one that cannot";
   int64_t dropped = 0;
-  double max_age_ms = 0;
   for (size_t i = 0; i < rows.size(); ++i) {
-    dropped += std::stoll(rows[i].at("dropped"));
+    const int64_t d = std::stoll(rows[i].at("dropped"));
+    dropped += d;
     if (i == 0) continue;  // waited through the warm-up
-    max_age_ms = std::max(max_age_ms, std::stod(rows[i].at("age_ms")));
+    const int64_t skipped =
+        std::stoll(rows[i].at("frame")) - std::stoll(rows[i - 1].at("frame")) - 1;
+    EXPECT_EQ(d, skipped) << "row " << i;
+    EXPECT_GT(d, 0) << "row " << i << ": a frame queued while the kernel ran was handed over";
   }
-  std::printf("live 60 fps: max frame age %.2f ms (2 periods = %.2f ms), %lld dropped, "
-              "mean latency %.2f ms\n",
-              max_age_ms, 2 * period_ms, static_cast<long long>(dropped),
-              j["mean_latency_ms"].get<double>());
-  EXPECT_LT(max_age_ms, 2 * period_ms);
-  EXPECT_GT(dropped, 0);
+  std::printf("live 1000 fps: %lld dropped over 10 frames, mean latency %.2f ms\n",
+              static_cast<long long>(dropped), j["mean_latency_ms"].get<double>());
   EXPECT_EQ(j["dropped_frames"].get<int64_t>(), dropped);
 }
 
