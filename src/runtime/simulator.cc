@@ -412,7 +412,7 @@ SimulatedPlatform::SimulatedPlatform(PlatformModel model, uint64_t seed)
 
 void SimulatedPlatform::ApplyEvents() {
   while (next_event_ < static_cast<int64_t>(model_.events.size()) &&
-         model_.events[next_event_].time_s <= now_s_ - event_origin_s_) {
+         model_.events[next_event_].time_s <= now_s_ - schedule_start_s_.value_or(0.0)) {
     EventState s{gcycles_scale_, cap_level_};
     ApplyEvent(model_, model_.events[next_event_], &s);
     gcycles_scale_ = s.gcycles_scale;
@@ -422,9 +422,7 @@ void SimulatedPlatform::ApplyEvents() {
 }
 
 void SimulatedPlatform::ScheduleStarts() {
-  if (schedule_started_) return;
-  schedule_started_ = true;
-  event_origin_s_ = now_s_;
+  if (!schedule_start_s_) schedule_start_s_ = now_s_;
 }
 
 Result<OperatingPoint> SimulatedPlatform::TruePointNow(const Knobs& knobs) const {

@@ -64,6 +64,17 @@ bool MeetsShare(double p_base, double p_rtm, double p_oracle, double share) {
   return p_base - p_rtm >= share * (p_base - p_oracle);
 }
 
+// The manager against one baseline in one run.
+struct Versus {
+  std::optional<double> fraction;             // OracleFraction
+  bool meets_090 = false, meets_080 = false;  // MeetsShare at 0.9 and 0.8
+};
+
+Versus Compare(double p_base, double p_rtm, double p_oracle) {
+  return {OracleFraction(p_base, p_rtm, p_oracle), MeetsShare(p_base, p_rtm, p_oracle, 0.9),
+          MeetsShare(p_base, p_rtm, p_oracle, 0.8)};
+}
+
 double SavingPercent(double p_base, double p) { return p_base > 0 ? 100.0 * (1 - p / p_base) : 0; }
 
 // Recovery after a platform event: the time from the event to the start of the first window of
@@ -100,8 +111,7 @@ struct SeedResult {
   uint64_t seed = 0;
   // Against dvfs-ideal (the equal-performance baseline: it meets every target) and against
   // dvfs-only (an ondemand-like governor, which may miss targets).
-  std::optional<double> ideal_fraction, dvfs_fraction;
-  bool ideal_090 = false, ideal_080 = false, dvfs_090 = false, dvfs_080 = false;  // MeetsShare
+  Versus ideal, dvfs;
   double saving_vs_ideal_percent = 0, saving_vs_dvfs_percent = 0;
   double oracle_saving_vs_ideal_percent = 0, oracle_saving_vs_dvfs_percent = 0;
   // P_rtm / P_oracle - 1: what the manager spends over the noise-free optimum. Unlike the
@@ -141,26 +151,25 @@ struct Summary {
   int not_recovered = 0;             // events after which no window qualified
 };
 
-FractionSummary SummariseFraction(const std::vector<std::optional<double>>& fractions,
-                                  const std::vector<std::pair<bool, bool>>& meets,
+FractionSummary SummariseFraction(const std::vector<Versus>& runs,
                                   const std::vector<double>& oracle_saving) {
   FractionSummary f;
   std::vector<double> defined;
   int at_090 = 0, at_080 = 0;
-  for (size_t i = 0; i < fractions.size(); ++i) {
-    at_090 += meets[i].first;
-    at_080 += meets[i].second;
-    if (!fractions[i]) {
+  for (const Versus& v : runs) {
+    at_090 += v.meets_090;
+    at_080 += v.meets_080;
+    if (!v.fraction) {
       ++f.undefined;
       continue;
     }
-    defined.push_back(*fractions[i]);
+    defined.push_back(*v.fraction);
   }
   f.fraction = SpreadOf(defined);
   f.oracle_saving = SpreadOf(oracle_saving);
-  if (!fractions.empty()) {
-    f.share_090 = static_cast<double>(at_090) / static_cast<double>(fractions.size());
-    f.share_080 = static_cast<double>(at_080) / static_cast<double>(fractions.size());
+  if (!runs.empty()) {
+    f.share_090 = static_cast<double>(at_090) / static_cast<double>(runs.size());
+    f.share_080 = static_cast<double>(at_080) / static_cast<double>(runs.size());
   }
   return f;
 }
@@ -169,14 +178,11 @@ Summary Summarise(const std::string& name, const std::vector<SeedResult>& rs) {
   Summary s;
   s.name = name;
   s.runs = static_cast<int>(rs.size());
-  std::vector<std::optional<double>> ideal, dvfs;
-  std::vector<std::pair<bool, bool>> ideal_meets, dvfs_meets;
+  std::vector<Versus> ideal, dvfs;
   std::vector<double> ideal_saving, dvfs_saving, over_oracle, tracking, miss, mean_miss, cost,
       recovery;
   for (const SeedResult& r : rs) {
-    ideal.push_back(r.ideal_fraction), dvfs.push_back(r.dvfs_fraction);
-    ideal_meets.push_back({r.ideal_090, r.ideal_080});
-    dvfs_meets.push_back({r.dvfs_090, r.dvfs_080});
+    ideal.push_back(r.ideal), dvfs.push_back(r.dvfs);
     ideal_saving.push_back(r.oracle_saving_vs_ideal_percent);
     dvfs_saving.push_back(r.oracle_saving_vs_dvfs_percent);
     over_oracle.push_back(r.over_oracle_percent);
@@ -193,8 +199,8 @@ Summary Summarise(const std::string& name, const std::vector<SeedResult>& rs) {
       recovery.push_back(slowest);
     }
   }
-  s.ideal = SummariseFraction(ideal, ideal_meets, ideal_saving);
-  s.dvfs = SummariseFraction(dvfs, dvfs_meets, dvfs_saving);
+  s.ideal = SummariseFraction(ideal, ideal_saving);
+  s.dvfs = SummariseFraction(dvfs, dvfs_saving);
   s.over_oracle = SpreadOf(over_oracle);
   s.tracking = SpreadOf(tracking);
   s.miss = SpreadOf(miss);
@@ -222,12 +228,8 @@ Result<SeedResult> EvaluateSeed(const rtm::PlatformModel& m, uint64_t seed,
                p_ideal = runs[2].mean_power_w, p_oracle = runs[3].mean_power_w;
   SeedResult s;
   s.seed = seed;
-  s.ideal_fraction = OracleFraction(p_ideal, p_rtm, p_oracle);
-  s.dvfs_fraction = OracleFraction(p_dvfs, p_rtm, p_oracle);
-  s.ideal_090 = MeetsShare(p_ideal, p_rtm, p_oracle, 0.9);
-  s.ideal_080 = MeetsShare(p_ideal, p_rtm, p_oracle, 0.8);
-  s.dvfs_090 = MeetsShare(p_dvfs, p_rtm, p_oracle, 0.9);
-  s.dvfs_080 = MeetsShare(p_dvfs, p_rtm, p_oracle, 0.8);
+  s.ideal = Compare(p_ideal, p_rtm, p_oracle);
+  s.dvfs = Compare(p_dvfs, p_rtm, p_oracle);
   s.saving_vs_ideal_percent = SavingPercent(p_ideal, p_rtm);
   s.saving_vs_dvfs_percent = SavingPercent(p_dvfs, p_rtm);
   s.oracle_saving_vs_ideal_percent = SavingPercent(p_ideal, p_oracle);
@@ -283,12 +285,12 @@ Json SeedJson(const SeedResult& r) {
     recoveries.push_back({{"seconds", e.seconds}, {"recovered", e.recovered}});
   }
   return {{"seed", r.seed},
-          {"oracle_fraction_vs_dvfs_ideal", OptionalJson(r.ideal_fraction)},
-          {"oracle_fraction_vs_dvfs_only", OptionalJson(r.dvfs_fraction)},
-          {"meets_0_9_vs_dvfs_ideal", r.ideal_090},
-          {"meets_0_8_vs_dvfs_ideal", r.ideal_080},
-          {"meets_0_9_vs_dvfs_only", r.dvfs_090},
-          {"meets_0_8_vs_dvfs_only", r.dvfs_080},
+          {"oracle_fraction_vs_dvfs_ideal", OptionalJson(r.ideal.fraction)},
+          {"oracle_fraction_vs_dvfs_only", OptionalJson(r.dvfs.fraction)},
+          {"meets_0_9_vs_dvfs_ideal", r.ideal.meets_090},
+          {"meets_0_8_vs_dvfs_ideal", r.ideal.meets_080},
+          {"meets_0_9_vs_dvfs_only", r.dvfs.meets_090},
+          {"meets_0_8_vs_dvfs_only", r.dvfs.meets_080},
           {"power_saving_vs_dvfs_ideal_percent", r.saving_vs_ideal_percent},
           {"power_saving_vs_dvfs_only_percent", r.saving_vs_dvfs_percent},
           {"oracle_power_saving_vs_dvfs_ideal_percent", r.oracle_saving_vs_ideal_percent},

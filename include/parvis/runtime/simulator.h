@@ -229,7 +229,7 @@ class PARVIS_API SimulatedPlatform final : public Workload {
   class Sensor;
   SimulatedPlatform(PlatformModel model, uint64_t seed);
   Status SetLevel(int freq_khz);  // InvalidArgument unless a level; settle cost on change
-  void ApplyEvents();  // the events with time_s <= now_s_ - event_origin_s_ not yet applied
+  void ApplyEvents();             // the events with time_s <= the schedule's time not yet applied
   int RunningLevel() const { return std::min(level_, cap_level_); }
 
   PlatformModel model_;
@@ -243,8 +243,7 @@ class PARVIS_API SimulatedPlatform final : public Workload {
   int last_cores_ = 0;  // 0 until the first frame
   double pending_settle_s_ = 0;
   double now_s_ = 0;
-  double event_origin_s_ = 0;  // NowS() at ScheduleStarts (0 before)
-  bool schedule_started_ = false;
+  std::optional<double> schedule_start_s_;  // NowS() at the first ScheduleStarts
   double energy_j_ = 0;
   int64_t frames_ = 0;
 };
