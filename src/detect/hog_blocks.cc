@@ -110,10 +110,10 @@ void BlockStripe(ImageView<const P> src, const Level& L, int b0, int b1, Scratch
     const float* base =
         s.cells.get() + static_cast<size_t>(kHogCellPixels * (by - b0)) * cell_stride;
     // t[cy][bx * 18 + cx * 9 + k]: the block row's 16 pixel rows with the weights of cell row cy.
-    const float* t[2] = {s.weighted.get(), s.weighted.get() + s.weighted_stride};
+    float* t[2] = {s.weighted.get(), s.weighted.get() + s.weighted_stride};
     for (int cy = 0; cy < 2; ++cy) {
       HWY_DYNAMIC_DISPATCH(hog_internal::WeightedRows16)
-      (base + 18, cell_stride, ax.w[cy], 18 * L.nbx, s.weighted.get() + cy * s.weighted_stride);
+      (base + 18, cell_stride, ax.w[cy], 18 * L.nbx, t[cy]);
     }
     HWY_DYNAMIC_DISPATCH(hog_internal::L2HysRow)
     (t[0], t[1], L.nbx, static_cast<float>(hog_internal::kL2HysEps1),

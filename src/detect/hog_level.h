@@ -52,7 +52,7 @@ struct Scratch {
   int tag[3] = {-1, -1, -1};
   hwy::AlignedFreeUniquePtr<int32_t[]> bin;
   hwy::AlignedFreeUniquePtr<float[]> w0, w1;
-  hwy::AlignedFreeUniquePtr<float[]> cells;   // rows x 2 x (nbx + 2) x 18
+  hwy::AlignedFreeUniquePtr<float[]> cells;   // rows x CellRowFloats(level)
   hwy::AlignedFreeUniquePtr<float[]> blocks;  // a self-contained chunk's block histograms
   hwy::AlignedFreeUniquePtr<float[]> weighted;  // 2 x cell row: a block row's two cell rows
   size_t width_capacity = 0, cells_capacity = 0, blocks_capacity = 0;
